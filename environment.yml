@@ -1,0 +1,25 @@
+# conda/mamba environment (Binder builds this file): everything to run the notebooks
+name: hyperseed-nb
+channels:
+  - conda-forge
+dependencies:
+  - python=3.11
+  - numpy
+  - scipy
+  - xarray
+  - numba
+  - dask
+  - netcdf4
+  - matplotlib
+  - pyvista
+  - vtk
+  - trame
+  - trame-vtk
+  - trame-vuetify
+  - ipywidgets
+  - jupyterlab
+  - jupyter-server-proxy
+  - tqdm
+  - pip
+  - pip:
+      - -e .

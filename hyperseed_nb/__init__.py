@@ -1,0 +1,40 @@
+"""hyperseed_nb: topologically-informed hyperstreamline seeding for nematic Q-tensor fields.
+
+Importing the package registers the ``ds.hyperseed`` xarray accessor. The
+rendering layer (pyvista, vtk, trame) is imported lazily, only when used.
+"""
+
+from __future__ import annotations
+
+from . import accessor as _accessor  # noqa: F401  (registers ds.hyperseed)
+from .eigen import biaxiality_of, eigen, eigh3, westin, westin_from_eigenvalues
+from .errors import (
+    FieldError,
+    FieldTypeError,
+    HyperseedError,
+    HyperseedWarning,
+    MissingDependencyError,
+    ParameterError,
+)
+from .field import from_arrays, from_components, from_director, validate_field
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "FieldError",
+    "FieldTypeError",
+    "HyperseedError",
+    "HyperseedWarning",
+    "MissingDependencyError",
+    "ParameterError",
+    "__version__",
+    "biaxiality_of",
+    "eigen",
+    "eigh3",
+    "from_arrays",
+    "from_components",
+    "from_director",
+    "validate_field",
+    "westin",
+    "westin_from_eigenvalues",
+]

@@ -1,0 +1,60 @@
+"""The ``ds.hyperseed`` accessor: validates the Dataset and delegates to pure functions."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import xarray as xr
+
+from . import eigen as _eigen
+from . import field as _field
+
+
+@xr.register_dataset_accessor("hyperseed")
+class HyperseedAccessor:
+    """Entry point to the pipeline for a Q-tensor field Dataset.
+
+    The accessor stores nothing but the Dataset; every method validates it and
+    calls the function of the same task in its module.
+    """
+
+    def __init__(self, ds: xr.Dataset) -> None:
+        self._ds = ds
+
+    # -- field ---------------------------------------------------------------
+    def validate(self, *, project: bool = False, tol: float = _field.DEFAULT_TOL) -> xr.Dataset:
+        """Validate the field; see :func:`hyperseed_nb.field.validate_field`."""
+        return _field.validate_field(self._ds, project=project, tol=tol)
+
+    @property
+    def grid(self) -> _field.Grid:
+        """The uniform grid (x, y, spacings, bounds) of the field."""
+        return _field.grid_of(self.validate())
+
+    # -- eigen ---------------------------------------------------------------
+    def eigen(self) -> xr.Dataset:
+        """Eigenvalues (decreasing) and eigenvectors n, m, l of D = Q + I/3, S, biaxiality."""
+        return _eigen.eigen(self.validate())
+
+    def westin(self) -> xr.Dataset:
+        """Westin metrics c_l, c_p, c_s of D."""
+        return _eigen.westin(self.validate())
+
+    def summary(self) -> dict[str, Any]:
+        """A dict of headline numbers of the field (grid, l_n, means of S and Westin metrics)."""
+        ds = self.validate()
+        mask = _field.domain_mask(ds)
+        e = _eigen.eigen(ds)
+        w = _eigen.westin(ds)
+        sel = xr.DataArray(mask, dims=("y", "x"))
+        g = _field.grid_of(ds)
+        return {
+            "shape": dict(ds["Q"].sizes),
+            "dx": g.dx,
+            "dy": g.dy,
+            "l_n": ds.attrs.get("l_n"),
+            "S_mean": float(e["S"].where(sel).mean()),
+            "c_l_mean": float(w["c_l"].where(sel).mean()),
+            "c_p_max": float(w["c_p"].where(sel).max()),
+            "c_s_mean": float(w["c_s"].where(sel).mean()),
+        }

@@ -1,0 +1,146 @@
+"""Built-in fields: analytic defect fields with exact ground truth, and the paper's cases.
+
+The paper's three cases (``uniform_disk``, ``two_defect_disk``,
+``many_defect_square``) are produced by :mod:`hyperseed_nb.simulate`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ._validation import check_choice, check_nonnegative, check_positive
+from .errors import ParameterError
+from .field import from_arrays, uniaxial_q
+
+CORES = ("melted", "biaxial", "none")
+
+
+def _disk_mask(X: np.ndarray, Y: np.ndarray, center: tuple[float, float], radius: float):
+    return (X - center[0]) ** 2 + (Y - center[1]) ** 2 <= radius**2
+
+
+def analytic_defects(
+    positions: Any = ((0.3, 0.5), (0.7, 0.5)),
+    charges: Any = (0.5, -0.5),
+    *,
+    n: int = 128,
+    extent: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0),
+    S0: float = 0.6,
+    l_n: float = 0.02,
+    core: str = "melted",
+    core_radius: float | None = None,
+    phase: float = 0.0,
+    disk: bool = False,
+    noise: float = 0.0,
+    rng: Any = None,
+) -> xr.Dataset:
+    """An in-plane director field with point defects of given charges, exactly known.
+
+    The director angle is ``theta = phase + sum_k q_k atan2(y - y_k, x - x_k)``.
+    With ``core="melted"`` Q = S0 f (n n - I/3) with ``f = prod tanh(r_k / r_c)``
+    (the order melts in the core); with ``core="biaxial"`` the core turns into the
+    oblate state ``-S0/2 (z z - I/3)`` (planar in Westin terms, c_p -> S0), as in
+    Landau-de Gennes simulations; ``"none"`` keeps S constant (singular director).
+
+    Parameters
+    ----------
+    positions : array_like, shape (k, 2)
+        Defect positions (x, y); may be empty.
+    charges : array_like, shape (k,)
+        Topological charges (multiples of 1/2).
+    n : int
+        Grid points per side.
+    extent : (xmin, xmax, ymin, ymax)
+        Domain rectangle.
+    S0 : float
+        Bulk scalar order.
+    l_n : float
+        Nematic correlation length (stored in attrs).
+    core : {"melted", "biaxial", "none"}
+        Core structure.
+    core_radius : float, optional
+        r_c of the core profile; defaults to ``l_n``.
+    phase : float
+        Global rotation of the director (radians).
+    disk : bool
+        Add a mask of the largest disk inscribed in ``extent``.
+    noise : float
+        Standard deviation of Gaussian noise added to every independent Q
+        component, relative to S0 (0.03 means 3 %).
+    rng : int or numpy.random.Generator, optional
+        Randomness for the noise.
+
+    Returns
+    -------
+    xarray.Dataset
+        A field with ``attrs`` ``l_n``, and the ground truth ``defect_x``,
+        ``defect_y``, ``defect_charge``.
+    """
+    pos = np.asarray(positions, dtype=float).reshape(-1, 2)
+    q = np.asarray(charges, dtype=float).reshape(-1)
+    if pos.shape[0] != q.shape[0]:
+        raise ParameterError(
+            f"positions and charges must have the same length; got {pos.shape[0]} positions "
+            f"and {q.shape[0]} charges."
+        )
+    if np.any(np.abs(2 * q - np.round(2 * q)) > 1e-9):
+        raise ParameterError(f"charges must be multiples of 1/2; got {q.tolist()}.")
+    check_choice(core, CORES, name="core")
+    n = int(n)
+    if n < 4:
+        raise ParameterError(f"n must be >= 4 grid points; got {n}.")
+    S0 = check_positive(S0, name="S0")
+    l_n = check_positive(l_n, name="l_n")
+    rc = check_positive(core_radius, name="core_radius", allow_none=True) or l_n
+    noise = check_nonnegative(noise, name="noise")
+    x0, x1, y0, y1 = map(float, extent)
+    x = np.linspace(x0, x1, n)
+    y = np.linspace(y0, y1, n)
+    X, Y = np.meshgrid(x, y)
+    theta = np.full_like(X, float(phase))
+    f = np.ones_like(X)
+    for (px, py), qk in zip(pos, q):
+        theta += qk * np.arctan2(Y - py, X - px)
+        f *= np.tanh(np.hypot(X - px, Y - py) / rc)
+    director = np.stack([np.cos(theta), np.sin(theta), np.zeros_like(theta)], axis=-1)
+    if core == "none":
+        f = np.ones_like(X)
+    Q = uniaxial_q(director, S0 * f)
+    if core == "biaxial":
+        zz = np.diag([0.0, 0.0, 1.0]) - np.eye(3) / 3.0
+        Q = Q + (-0.5 * S0 * (1.0 - f))[..., None, None] * zz
+    if noise > 0:
+        gen = np.random.default_rng(rng)
+        E = gen.normal(scale=noise * S0, size=Q.shape)
+        E = 0.5 * (E + np.swapaxes(E, -1, -2))
+        E -= np.trace(E, axis1=-2, axis2=-1)[..., None, None] * np.eye(3) / 3.0
+        Q = Q + E
+    mask = None
+    if disk:
+        c = (0.5 * (x0 + x1), 0.5 * (y0 + y1))
+        mask = _disk_mask(X, Y, c, 0.5 * min(x1 - x0, y1 - y0))
+    attrs = {
+        "defect_x": pos[:, 0].copy(),
+        "defect_y": pos[:, 1].copy(),
+        "defect_charge": q.copy(),
+        "source": f"hyperseed_nb.datasets.analytic_defects(core={core!r})",
+    }
+    return from_arrays(Q, x=x, y=y, mask=mask, l_n=l_n, attrs=attrs)
+
+
+def uniform_field(
+    angle: float = 0.0,
+    *,
+    n: int = 64,
+    S0: float = 0.6,
+    l_n: float = 0.02,
+    disk: bool = False,
+    extent: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0),
+) -> xr.Dataset:
+    """A uniform uniaxial field with the director at ``angle`` (radians) in the plane."""
+    return analytic_defects(
+        np.zeros((0, 2)), [], n=n, S0=S0, l_n=l_n, phase=angle, disk=disk, extent=extent
+    )

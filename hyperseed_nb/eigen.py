@@ -1,0 +1,413 @@
+"""Batched eigen-analysis of Q / D = Q + I/3, Westin metrics, order and biaxiality.
+
+Output order and signs (documented in the README):
+
+* eigenvalues in decreasing order, ``lambda1 >= lambda2 >= lambda3``;
+* eigenvectors ``n, m, l`` (major, secondary, tertiary) are unit vectors; ``n`` and
+  ``m`` are signed so that their component of largest magnitude is positive, and
+  ``l = n x m`` (a right-handed frame). The sign carries no physics (n = -n).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import xarray as xr
+
+from ._numba import HAVE_NUMBA, njit, prange
+
+
+@njit(cache=True, inline="always")
+def _rot(app, aqq, apq, arp, arq, vp0, vp1, vp2, vq0, vq1, vq2):  # pragma: no cover
+    """One Jacobi rotation zeroing a_pq; r is the third index. Returns updated values."""
+    if apq == 0.0:
+        return app, aqq, arp, arq, vp0, vp1, vp2, vq0, vq1, vq2
+    theta = (aqq - app) / (2.0 * apq)
+    if abs(theta) > 1e150:
+        t = 0.5 / theta
+    else:
+        t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+        if theta < 0.0:
+            t = -t
+    c = 1.0 / math.sqrt(t * t + 1.0)
+    s = t * c
+    tau = s / (1.0 + c)
+    app = app - t * apq
+    aqq = aqq + t * apq
+    g, h = arp, arq
+    arp = g - s * (h + g * tau)
+    arq = h + s * (g - h * tau)
+    g, h = vp0, vq0
+    vp0 = g - s * (h + g * tau)
+    vq0 = h + s * (g - h * tau)
+    g, h = vp1, vq1
+    vp1 = g - s * (h + g * tau)
+    vq1 = h + s * (g - h * tau)
+    g, h = vp2, vq2
+    vp2 = g - s * (h + g * tau)
+    vq2 = h + s * (g - h * tau)
+    return app, aqq, arp, arq, vp0, vp1, vp2, vq0, vq1, vq2
+
+
+@njit(cache=True, inline="always")
+def _eig3(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
+    """Cyclic Jacobi on one symmetric 3x3; returns sorted (l0, l1, l2, n, m) scalars."""
+    # columns of V: u (col 0), v (col 1), w (col 2)
+    u0, u1, u2 = 1.0, 0.0, 0.0
+    v0, v1, v2 = 0.0, 1.0, 0.0
+    w0, w1, w2 = 0.0, 0.0, 1.0
+    diag = a00 * a00 + a11 * a11 + a22 * a22
+    for _sweep in range(50):
+        off = a01 * a01 + a02 * a02 + a12 * a12
+        if off <= 1e-30 * (diag + off) or not (off == off):
+            break
+        # (p, q, r) = (0, 1, 2)
+        a00, a11, a02, a12, u0, u1, u2, v0, v1, v2 = _rot(
+            a00, a11, a01, a02, a12, u0, u1, u2, v0, v1, v2
+        )
+        a01 = 0.0
+        # (0, 2, 1)
+        a00, a22, a01, a12, u0, u1, u2, w0, w1, w2 = _rot(
+            a00, a22, a02, a01, a12, u0, u1, u2, w0, w1, w2
+        )
+        a02 = 0.0
+        # (1, 2, 0)
+        a11, a22, a01, a02, v0, v1, v2, w0, w1, w2 = _rot(
+            a11, a22, a12, a01, a02, v0, v1, v2, w0, w1, w2
+        )
+        a12 = 0.0
+    l0, l1, l2 = a00, a11, a22
+    # sort descending, carrying the vectors
+    if l1 > l0:
+        l0, l1 = l1, l0
+        u0, u1, u2, v0, v1, v2 = v0, v1, v2, u0, u1, u2
+    if l2 > l1:
+        l1, l2 = l2, l1
+        v0, v1, v2, w0, w1, w2 = w0, w1, w2, v0, v1, v2
+        if l1 > l0:
+            l0, l1 = l1, l0
+            u0, u1, u2, v0, v1, v2 = v0, v1, v2, u0, u1, u2
+    big = u0
+    if abs(u1) > abs(big):
+        big = u1
+    if abs(u2) > abs(big):
+        big = u2
+    if big < 0.0:
+        u0, u1, u2 = -u0, -u1, -u2
+    big = v0
+    if abs(v1) > abs(big):
+        big = v1
+    if abs(v2) > abs(big):
+        big = v2
+    if big < 0.0:
+        v0, v1, v2 = -v0, -v1, -v2
+    return l0, l1, l2, u0, u1, u2, v0, v1, v2
+
+
+@njit(cache=True, inline="always")
+def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
+    """Trigonometric eigenvalues + one exact plane rotation, accurate near degeneracy.
+
+    The shifted, scaled matrix C = (A - q I) / p has eigenvalues 2 cos(phi + 2 pi k / 3)
+    with spread >= 3, so the most isolated one has a gap >= 1.5: its eigenvector from
+    a cross product of rows of C - mu I is accurate to round-off. The remaining 2x2
+    block in the orthogonal plane is diagonalised exactly by one Jacobi rotation, so
+    (nearly) degenerate pairs (uniaxial, planar Q) need no eigenvalue formula at all.
+    """
+    q = (a00 + a11 + a22) / 3.0
+    b00 = a00 - q
+    b11 = a11 - q
+    b22 = a22 - q
+    p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0
+    if not (p2 > 1e-300):  # isotropic (or NaN): any frame
+        if p2 != p2:
+            nan = math.nan
+            return nan, nan, nan, nan, nan, nan, nan, nan, nan
+        return q, q, q, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0
+    p = math.sqrt(p2)
+    ip = 1.0 / p
+    c00 = b00 * ip
+    c11 = b11 * ip
+    c22 = b22 * ip
+    c01 = a01 * ip
+    c02 = a02 * ip
+    c12 = a12 * ip
+    det = (
+        c00 * (c11 * c22 - c12 * c12)
+        - c01 * (c01 * c22 - c12 * c02)
+        + c02 * (c01 * c12 - c11 * c02)
+    )
+    r = 0.5 * det
+    if r > 1.0:
+        r = 1.0
+    elif r < -1.0:
+        r = -1.0
+    phi = math.acos(r) / 3.0
+    mu1 = 2.0 * math.cos(phi)
+    mu3 = 2.0 * math.cos(phi + 2.0943951023931957)
+    mu2 = -mu1 - mu3
+    mu = mu1 if (mu1 - mu2) >= (mu2 - mu3) else mu3
+    # rows of C - mu I
+    r00, r01, r02 = c00 - mu, c01, c02
+    r10, r11, r12 = c01, c11 - mu, c12
+    r20, r21, r22 = c02, c12, c22 - mu
+    x0 = r01 * r12 - r02 * r11
+    x1 = r02 * r10 - r00 * r12
+    x2 = r00 * r11 - r01 * r10
+    nx = x0 * x0 + x1 * x1 + x2 * x2
+    y0 = r01 * r22 - r02 * r21
+    y1 = r02 * r20 - r00 * r22
+    y2 = r00 * r21 - r01 * r20
+    ny = y0 * y0 + y1 * y1 + y2 * y2
+    z0 = r11 * r22 - r12 * r21
+    z1 = r12 * r20 - r10 * r22
+    z2 = r10 * r21 - r11 * r20
+    nz = z0 * z0 + z1 * z1 + z2 * z2
+    if ny > nx:
+        x0, x1, x2, nx = y0, y1, y2, ny
+    if nz > nx:
+        x0, x1, x2, nx = z0, z1, z2, nz
+    inv = 1.0 / math.sqrt(nx)
+    e0, e1, e2 = x0 * inv, x1 * inv, x2 * inv
+    # a unit vector f orthogonal to e: cross e with the axis least aligned with it
+    ae0, ae1, ae2 = abs(e0), abs(e1), abs(e2)
+    if ae0 <= ae1 and ae0 <= ae2:
+        f0, f1, f2 = 0.0, e2, -e1
+    elif ae1 <= ae2:
+        f0, f1, f2 = -e2, 0.0, e0
+    else:
+        f0, f1, f2 = e1, -e0, 0.0
+    inv = 1.0 / math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    f0, f1, f2 = f0 * inv, f1 * inv, f2 * inv
+    g0 = e1 * f2 - e2 * f1
+    g1 = e2 * f0 - e0 * f2
+    g2 = e0 * f1 - e1 * f0
+    # C e, C f, C g
+    ce0 = c00 * e0 + c01 * e1 + c02 * e2
+    ce1 = c01 * e0 + c11 * e1 + c12 * e2
+    ce2 = c02 * e0 + c12 * e1 + c22 * e2
+    cf0 = c00 * f0 + c01 * f1 + c02 * f2
+    cf1 = c01 * f0 + c11 * f1 + c12 * f2
+    cf2 = c02 * f0 + c12 * f1 + c22 * f2
+    cg0 = c00 * g0 + c01 * g1 + c02 * g2
+    cg1 = c01 * g0 + c11 * g1 + c12 * g2
+    cg2 = c02 * g0 + c12 * g1 + c22 * g2
+    nu_e = e0 * ce0 + e1 * ce1 + e2 * ce2
+    bff = f0 * cf0 + f1 * cf1 + f2 * cf2
+    bfg = f0 * cg0 + f1 * cg1 + f2 * cg2
+    bgg = g0 * cg0 + g1 * cg1 + g2 * cg2
+    # exact 2x2 rotation in the (f, g) plane
+    if bfg == 0.0:
+        c, s = 1.0, 0.0
+    else:
+        theta = (bgg - bff) / (2.0 * bfg)
+        t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+        if theta < 0.0:
+            t = -t
+        c = 1.0 / math.sqrt(t * t + 1.0)
+        s = t * c
+    nu_a = bff * c * c - 2.0 * bfg * c * s + bgg * s * s
+    nu_b = bff * s * s + 2.0 * bfg * c * s + bgg * c * c
+    a0, a1, a2 = c * f0 - s * g0, c * f1 - s * g1, c * f2 - s * g2
+    d0, d1, d2 = s * f0 + c * g0, s * f1 + c * g1, s * f2 + c * g2
+    if nu_b > nu_a:
+        nu_a, nu_b = nu_b, nu_a
+        a0, a1, a2, d0, d1, d2 = d0, d1, d2, a0, a1, a2
+    # order: the isolated pair (nu_e, e) goes first (top) or last (bottom)
+    if mu == mu1:
+        l0, l1, l2 = nu_e, nu_a, nu_b
+        u0, u1, u2, v0, v1, v2 = e0, e1, e2, a0, a1, a2
+    else:
+        l0, l1, l2 = nu_a, nu_b, nu_e
+        u0, u1, u2, v0, v1, v2 = a0, a1, a2, d0, d1, d2
+    big = u0
+    if abs(u1) > abs(big):
+        big = u1
+    if abs(u2) > abs(big):
+        big = u2
+    if big < 0.0:
+        u0, u1, u2 = -u0, -u1, -u2
+    big = v0
+    if abs(v1) > abs(big):
+        big = v1
+    if abs(v2) > abs(big):
+        big = v2
+    if big < 0.0:
+        v0, v1, v2 = -v0, -v1, -v2
+    return q + p * l0, q + p * l1, q + p * l2, u0, u1, u2, v0, v1, v2
+
+
+@njit(cache=True, parallel=True)
+def _eig_batch(A, lam, V, fast):  # pragma: no cover - compiled
+    for k in prange(A.shape[0]):
+        b01 = 0.5 * (A[k, 0, 1] + A[k, 1, 0])
+        b02 = 0.5 * (A[k, 0, 2] + A[k, 2, 0])
+        b12 = 0.5 * (A[k, 1, 2] + A[k, 2, 1])
+        if fast:
+            l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig3_fast(
+                A[k, 0, 0], b01, b02, A[k, 1, 1], b12, A[k, 2, 2]
+            )
+        else:
+            l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig3(
+                A[k, 0, 0], b01, b02, A[k, 1, 1], b12, A[k, 2, 2]
+            )
+        lam[k, 0] = l0
+        lam[k, 1] = l1
+        lam[k, 2] = l2
+        V[k, 0, 0] = n0
+        V[k, 0, 1] = n1
+        V[k, 0, 2] = n2
+        V[k, 1, 0] = m0
+        V[k, 1, 1] = m1
+        V[k, 1, 2] = m2
+        V[k, 2, 0] = n1 * m2 - n2 * m1
+        V[k, 2, 1] = n2 * m0 - n0 * m2
+        V[k, 2, 2] = n0 * m1 - n1 * m0
+
+
+def _fix_signs_numpy(vals: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """eigh output (ascending, columns) -> our convention (descending, rows n, m, l)."""
+    vals = vals[..., ::-1]
+    rows = np.swapaxes(vecs, -1, -2)[..., ::-1, :].copy()
+    for r in (0, 1):
+        v = rows[..., r, :]
+        idx = np.argmax(np.abs(v), axis=-1)[..., None]
+        sign = np.where(np.take_along_axis(v, idx, axis=-1) < 0, -1.0, 1.0)
+        rows[..., r, :] = v * sign
+    rows[..., 2, :] = np.cross(rows[..., 0, :], rows[..., 1, :])
+    return vals, rows
+
+
+def eigh3(A: np.ndarray, *, backend: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """Eigen-decompose a batch of real symmetric 3x3 matrices.
+
+    Parameters
+    ----------
+    A : ndarray, shape (..., 3, 3)
+        Symmetric matrices (the symmetric part is used).
+    backend : {"auto", "closed", "jacobi", "numpy"}
+        ``"closed"``: compiled trigonometric solver with an exact plane rotation
+        (needs numba, the fastest); ``"jacobi"``: compiled cyclic Jacobi;
+        ``"numpy"``: ``np.linalg.eigh`` (the reference and the fallback without
+        numba); ``"auto"`` picks ``"closed"`` when numba exists.
+
+    Returns
+    -------
+    values : ndarray, shape (..., 3)
+        Eigenvalues in decreasing order.
+    vectors : ndarray, shape (..., 3, 3)
+        ``vectors[..., r, :]`` is the r-th eigenvector (rows n, m, l), signed as the
+        module docstring says; ``l = n x m``.
+    """
+    A = np.asarray(A, dtype=float)
+    if A.shape[-2:] != (3, 3):
+        raise ValueError(f"expected (..., 3, 3) matrices; got shape {A.shape}")
+    if backend == "auto":
+        backend = "closed" if HAVE_NUMBA else "numpy"
+    lead = A.shape[:-2]
+    if backend == "numpy":
+        finite = np.isfinite(A).all(axis=(-1, -2))
+        safe = np.where(finite[..., None, None], A, 0.0)
+        vals, vecs = np.linalg.eigh(0.5 * (safe + np.swapaxes(safe, -1, -2)))
+        vals, rows = _fix_signs_numpy(vals, vecs)
+        vals = np.where(finite[..., None], vals, np.nan)
+        rows = np.where(finite[..., None, None], rows, np.nan)
+        return vals, rows
+    if backend not in ("closed", "jacobi"):
+        raise ValueError(
+            f"unknown backend {backend!r}; expected 'auto', 'closed', 'jacobi' or 'numpy'"
+        )
+    flat = np.ascontiguousarray(A.reshape(-1, 3, 3))
+    lam = np.empty((flat.shape[0], 3))
+    V = np.empty_like(flat)
+    _eig_batch(flat, lam, V, backend == "closed")
+    return lam.reshape(lead + (3,)), V.reshape(lead + (3, 3))
+
+
+def westin_from_eigenvalues(lam_d: np.ndarray) -> np.ndarray:
+    """Westin metrics (c_l, c_p, c_s) from eigenvalues of D in decreasing order.
+
+    ``c_l = l1 - l2, c_p = 2 (l2 - l3), c_s = 3 l3`` (they sum to tr D = 1). If
+    Q is outside the physical range (l3 < 0), the metrics are clipped at 0 and
+    renormalised to sum to 1, so they always lie in [0, 1].
+    """
+    l1, l2, l3 = lam_d[..., 0], lam_d[..., 1], lam_d[..., 2]
+    c = np.stack([l1 - l2, 2.0 * (l2 - l3), 3.0 * l3], axis=-1)
+    c = np.clip(c, 0.0, None)
+    total = c.sum(axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.where(total > 0, c / total, np.array([0.0, 0.0, 1.0]))
+    return c
+
+
+def biaxiality_of(Q: np.ndarray) -> np.ndarray:
+    """Biaxiality ``beta^2 = 1 - 6 (tr Q^3)^2 / (tr Q^2)^3`` in [0, 1] (0 where Q = 0)."""
+    q2 = np.einsum("...ij,...ji->...", Q, Q)
+    q3 = np.einsum("...ij,...jk,...ki->...", Q, Q, Q)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        b = 1.0 - 6.0 * q3**2 / q2**3
+    b = np.where(q2 > 1e-300, b, 0.0)
+    return np.clip(b, 0.0, 1.0)
+
+
+def _analyse(Q: np.ndarray) -> tuple[np.ndarray, ...]:
+    lam, vec = eigh3(Q)
+    lam_d = lam + 1.0 / 3.0
+    return lam_d, vec[..., 0, :], vec[..., 1, :], vec[..., 2, :]
+
+
+def eigen(ds: xr.Dataset) -> xr.Dataset:
+    """Eigen-analysis of D = Q + I/3 of a (validated) field.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``eigenvalues`` of dims ``(..., y, x, "eig")`` (eig = 1, 2, 3, decreasing),
+        ``n``, ``m``, ``l`` of dims ``(..., y, x, "i")``, plus ``S`` (3/2 of the
+        largest eigenvalue of Q) and ``biaxiality``. Lazy (dask) input gives lazy output.
+    """
+    Q = ds["Q"]
+    lam, n, m, l = xr.apply_ufunc(
+        _analyse,
+        Q,
+        input_core_dims=[["i", "j"]],
+        output_core_dims=[["eig"], ["i"], ["i"], ["i"]],
+        dask="parallelized",
+        output_dtypes=[float, float, float, float],
+        dask_gufunc_kwargs={"output_sizes": {"eig": 3, "i": 3}},
+    )
+    out = xr.Dataset(
+        {"eigenvalues": lam, "n": n, "m": m, "l": l},
+        coords={"eig": [1, 2, 3]},
+        attrs={"tensor": "D = Q + I/3", "order": "decreasing", "frame": "l = n x m"},
+    )
+    out["S"] = 1.5 * (lam.isel(eig=0) - 1.0 / 3.0)
+    out["biaxiality"] = xr.apply_ufunc(
+        biaxiality_of,
+        Q,
+        input_core_dims=[["i", "j"]],
+        dask="parallelized",
+        output_dtypes=[float],
+    )
+    return out
+
+
+def westin(ds: xr.Dataset) -> xr.Dataset:
+    """Westin metrics ``c_l``, ``c_p``, ``c_s`` of D = Q + I/3 (sum 1, each in [0, 1])."""
+    lam = eigen(ds)["eigenvalues"]
+    c = xr.apply_ufunc(
+        westin_from_eigenvalues,
+        lam,
+        input_core_dims=[["eig"]],
+        output_core_dims=[["eig"]],
+        dask="parallelized",
+        output_dtypes=[float],
+    )
+    return xr.Dataset(
+        {
+            "c_l": c.isel(eig=0, drop=True),
+            "c_p": c.isel(eig=1, drop=True),
+            "c_s": c.isel(eig=2, drop=True),
+        }
+    )

@@ -1,0 +1,194 @@
+import numpy as np
+import pytest
+import xarray as xr
+
+import hyperseed_nb as hs
+from hyperseed_nb.errors import FieldError, FieldTypeError, HyperseedWarning
+
+
+def _q(ny=6, nx=5, S=0.5):
+    n = np.zeros((ny, nx, 3))
+    n[..., 0] = 1.0
+    return S * (n[..., :, None] * n[..., None, :] - np.eye(3) / 3)
+
+
+def _xy(ny=6, nx=5):
+    return np.linspace(0, 1, nx), np.linspace(0, 2, ny)
+
+
+def test_from_arrays_roundtrip_and_copy():
+    Q = _q()
+    x, y = _xy()
+    ds = hs.from_arrays(Q, x=x, y=y, l_n=0.1)
+    assert ds["Q"].dims == ("y", "x", "i", "j")
+    assert ds.attrs["l_n"] == 0.1
+    np.testing.assert_array_equal(ds["Q"].values, Q)
+    ds["Q"].values[0, 0, 0, 0] = 99.0
+    assert Q[0, 0, 0, 0] != 99.0  # caller's array is not shared
+
+
+def test_from_arrays_time_axis():
+    Q = np.stack([_q(), _q(S=0.3)])
+    x, y = _xy()
+    ds = hs.from_arrays(Q, x=x, y=y, t=[0.0, 1.0])
+    assert ds["Q"].dims == ("t", "y", "x", "i", "j")
+    with pytest.raises(FieldError, match="no t was given"):
+        hs.from_arrays(Q, x=x, y=y)
+
+
+def test_from_director_uniaxial_and_biaxial():
+    x, y = _xy()
+    n = np.zeros((6, 5, 2))
+    n[..., 1] = 2.0  # normalised inside
+    ds = hs.from_director(n, 0.6, x=x, y=y)
+    np.testing.assert_allclose(ds["Q"].values[0, 0], 0.6 * (np.diag([0, 1, 0]) - np.eye(3) / 3))
+    m = np.zeros((6, 5, 3))
+    m[..., 0] = 1.0
+    ds = hs.from_director(n, 0.6, P=0.1, m=m, x=x, y=y)
+    lam = np.linalg.eigvalsh(ds["Q"].values[0, 0])
+    np.testing.assert_allclose(sorted(lam), sorted([0.4, -0.2 + 0.1, -0.2 - 0.1]), atol=1e-12)
+
+
+def test_from_director_zero_vector():
+    x, y = _xy()
+    n = np.zeros((6, 5, 2))
+    with pytest.raises(FieldError, match="zero-length"):
+        hs.from_director(n, 0.6, x=x, y=y)
+
+
+def test_from_components_matches_full():
+    Q = _q()
+    Q[..., 0, 1] = Q[..., 1, 0] = 0.05
+    Q[..., 1, 2] = Q[..., 2, 1] = -0.02
+    x, y = _xy()
+    ds = hs.from_components(
+        Q[..., 0, 0], Q[..., 0, 1], Q[..., 0, 2], Q[..., 1, 1], Q[..., 1, 2], x=x, y=y
+    )
+    np.testing.assert_allclose(ds["Q"].values, Q)
+    with pytest.raises(FieldError, match="same shape"):
+        hs.from_components(
+            Q[..., 0, 0], Q[:-1, :, 0, 1], 0 * Q[..., 0, 0], Q[..., 1, 1], Q[..., 1, 2], x=x, y=y
+        )
+
+
+def test_wrong_shape():
+    x, y = _xy()
+    with pytest.raises(FieldError, match=r"\(ny, nx, 3, 3\)"):
+        hs.from_arrays(np.zeros((6, 5, 9)), x=x, y=y)
+
+
+def test_wrong_dims_message_names_fix():
+    ds = hs.from_arrays(_q(), x=_xy()[0], y=_xy()[1])
+    bad = ds.transpose("x", "y", "i", "j")
+    with pytest.raises(FieldError, match="transpose"):
+        hs.validate_field(bad)
+
+
+def test_non_square_trailing_dims():
+    x, y = _xy()
+    ds = xr.Dataset({"Q": (("y", "x", "i", "j"), np.zeros((6, 5, 2, 2)))}, coords={"x": x, "y": y})
+    with pytest.raises(FieldError, match="3 x 3"):
+        hs.validate_field(ds)
+
+
+def test_dataarray_and_other_types():
+    with pytest.raises(FieldTypeError, match="to_dataset"):
+        hs.validate_field(xr.DataArray(np.zeros(3)))
+    with pytest.raises(FieldTypeError):
+        hs.validate_field(np.zeros(3))
+
+
+def test_missing_q_variable():
+    with pytest.raises(FieldError, match="no variable 'Q'"):
+        hs.validate_field(xr.Dataset({"P": ("x", np.zeros(3))}))
+
+
+def test_nonfinite_inside_mask_but_allowed_outside():
+    Q = _q()
+    Q[0, 0] = np.nan
+    x, y = _xy()
+    Q0 = Q.copy()
+    with pytest.raises(FieldError, match="non-finite"):
+        hs.from_arrays(Q, x=x, y=y)
+    mask = np.ones((6, 5), bool)
+    mask[0, 0] = False
+    ds = hs.from_arrays(Q, x=x, y=y, mask=mask)
+    assert ds["mask"].dtype == bool
+    np.testing.assert_array_equal(Q, Q0)
+
+
+def test_asymmetric_and_trace_and_projection():
+    Q = _q()
+    Q[..., 0, 1] = 0.1
+    x, y = _xy()
+    Q0 = Q.copy()
+    with pytest.raises(FieldError, match="asymmetry"):
+        hs.from_arrays(Q, x=x, y=y)
+    Q2 = _q() + 0.1 * np.eye(3)
+    with pytest.raises(FieldError, match="trace"):
+        hs.from_arrays(Q2, x=x, y=y)
+    with pytest.warns(HyperseedWarning, match="projected"):
+        ds = hs.from_arrays(Q, x=x, y=y, project=True)
+    q = ds["Q"].values
+    np.testing.assert_allclose(q, np.swapaxes(q, -1, -2))
+    np.testing.assert_allclose(np.trace(q, axis1=-2, axis2=-1), 0, atol=1e-15)
+    np.testing.assert_array_equal(Q, Q0)
+
+
+def test_projection_does_not_modify_dataset():
+    x, y = _xy()
+    Q = _q() + 0.1 * np.eye(3)
+    ds = xr.Dataset({"Q": (("y", "x", "i", "j"), Q)}, coords={"x": x, "y": y})
+    before = ds["Q"].values.copy()
+    with pytest.warns(HyperseedWarning):
+        out = hs.validate_field(ds, project=True)
+    np.testing.assert_array_equal(ds["Q"].values, before)
+    assert out is not ds
+
+
+@pytest.mark.parametrize(
+    "x, match",
+    [
+        (np.array([0, 0.2, 0.1, 0.6, 0.8]), "strictly increasing"),
+        (np.array([0.8, 0.6, 0.4, 0.2, 0.0]), "sortby"),
+        (np.array([0, 0.1, 0.2, 0.5, 0.9]), "uniformly spaced"),
+    ],
+)
+def test_bad_coordinates(x, match):
+    with pytest.raises(FieldError, match=match):
+        hs.from_arrays(_q(), x=x, y=_xy()[1])
+
+
+def test_coordinate_length_mismatch():
+    with pytest.raises(FieldError, match="5 values"):
+        hs.from_arrays(_q(), x=np.linspace(0, 1, 4), y=_xy()[1])
+
+
+def test_mask_wrong_shape_and_dtype_and_empty():
+    x, y = _xy()
+    with pytest.raises((FieldError, ValueError)):
+        hs.from_arrays(_q(), x=x, y=y, mask=np.ones((5, 6), bool))
+    with pytest.raises(FieldError, match="boolean"):
+        hs.from_arrays(_q(), x=x, y=y, mask=np.ones((6, 5), int))
+    with pytest.raises(FieldError, match="empty"):
+        hs.from_arrays(_q(), x=x, y=y, mask=np.zeros((6, 5), bool))
+
+
+def test_mask_wrong_dims_message():
+    x, y = _xy()
+    ds = hs.from_arrays(_q(), x=x, y=y)
+    ds = ds.assign(mask=(("x", "y"), np.ones((5, 6), bool)))
+    with pytest.raises(FieldError, match="mask must have dims"):
+        hs.validate_field(ds)
+
+
+def test_empty_domain_single_point():
+    Q = _q(ny=1, nx=5)
+    with pytest.raises(FieldError, match="empty along 'y'"):
+        hs.from_arrays(Q, x=np.linspace(0, 1, 5), y=[0.0])
+
+
+def test_bad_l_n():
+    x, y = _xy()
+    with pytest.raises(ValueError, match="l_n"):
+        hs.from_arrays(_q(), x=x, y=y, l_n=-1)
