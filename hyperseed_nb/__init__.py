@@ -7,6 +7,8 @@ rendering layer (pyvista, vtk, trame) is imported lazily, only when used.
 from __future__ import annotations
 
 from . import accessor as _accessor  # noqa: F401  (registers ds.hyperseed)
+from . import datasets
+from .simulate import simulate
 from .eigen import biaxiality_of, eigen, eigh3, westin, westin_from_eigenvalues
 from .errors import (
     FieldError,
@@ -29,6 +31,8 @@ __all__ = [
     "ParameterError",
     "__version__",
     "biaxiality_of",
+    "datasets",
+    "simulate",
     "eigen",
     "eigh3",
     "from_arrays",

@@ -144,3 +144,125 @@ def uniform_field(
     return analytic_defects(
         np.zeros((0, 2)), [], n=n, S0=S0, l_n=l_n, phase=angle, disk=disk, extent=extent
     )
+
+
+# ---------------------------------------------------------------- the paper's three cases
+
+
+def _cache_dir(cache: Any):
+    import os
+    from pathlib import Path
+
+    if cache is True:
+        root = os.environ.get("HYPERSEED_NB_CACHE") or Path.home() / ".cache" / "hyperseed_nb"
+        return Path(root)
+    return Path(cache)
+
+
+def _cached(name: str, cache: Any, make) -> xr.Dataset:
+    """Run ``make()`` or load its result from ``<cache>/<name>.npz``."""
+    if not cache:
+        return make()
+    path = _cache_dir(cache) / f"{name}.npz"
+    if path.exists():
+        with np.load(path, allow_pickle=False) as z:
+            attrs = {k[5:]: z[k][()] for k in z.files if k.startswith("attr_")}
+            attrs = {k: (v.item() if np.ndim(v) == 0 else v) for k, v in attrs.items()}
+            mask = z["mask"] if "mask" in z.files else None
+            ds = from_arrays(z["Q"], x=z["x"], y=z["y"], t=z["t"], mask=mask, attrs=attrs)
+            ds["free_energy"] = ("t", z["free_energy"])
+            return ds
+    ds = make()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {k: ds[k].values for k in ("Q", "x", "y", "t", "free_energy")}
+    if "mask" in ds:
+        arrays["mask"] = ds["mask"].values
+    arrays.update({f"attr_{k}": np.asarray(v) for k, v in ds.attrs.items()})
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, **arrays)
+    tmp.replace(path)
+    return ds
+
+
+def uniform_disk(*, n: int = 121, angle: float = 0.0, cache: Any = False) -> xr.Dataset:
+    """The paper's first case: uniform, defect-free alignment in a disk of diameter 1.
+
+    ``l_n = 0.02``; uniform anchoring along ``angle`` at the rim; two snapshots.
+
+    Parameters
+    ----------
+    n : int
+        Grid points per side (default 121: h ~ l_n / 2.2).
+    angle : float
+        Director angle in radians.
+    cache : bool or path
+        Store/load the result as ``.npz`` (True: ``$HYPERSEED_NB_CACHE`` or
+        ``~/.cache/hyperseed_nb``).
+    """
+    from .simulate import simulate
+
+    def make():
+        return simulate(
+            n=n,
+            domain="disk",
+            anchoring="uniform",
+            initial="uniform",
+            angle=angle,
+            l_n=0.02,
+            times=(1.0, 5.0),
+            margin=5,
+        )
+
+    return _cached(f"uniform_disk_{n}_{angle:.6f}", cache, make)
+
+
+def two_defect_disk(*, n: int = 121, cache: Any = False) -> xr.Dataset:
+    """The paper's second case: a disk of diameter 1 (l_n = 0.02) with two +1/2 defects.
+
+    Homeotropic (radial) anchoring imposes total charge +1, which splits into
+    two +1/2 defects; they start at x = +-0.15 and relax to t = 50 (three snapshots).
+    """
+    from .simulate import simulate
+
+    def make():
+        return simulate(
+            n=n,
+            domain="disk",
+            anchoring="homeotropic",
+            initial="defects",
+            defects=([(-0.15, 0.0), (0.15, 0.0)], [0.5, 0.5]),
+            l_n=0.02,
+            times=(5.0, 20.0, 50.0),
+            margin=5,
+        )
+
+    return _cached(f"two_defect_disk_{n}", cache, make)
+
+
+def many_defect_square(
+    *, n: int = 256, times: Any = (10.0, 20.0, 40.0, 80.0), rng: Any = 0, cache: Any = False
+) -> xr.Dataset:
+    """The paper's third case: a unit square (periodic) with many defects, l_n = 0.008.
+
+    An in-plane isotropic quench (seeded by ``rng``) coarsening; the default
+    snapshots t = 10, 20, 40, 80 hold 74, 36, 24 and 20 defects (half of each sign).
+    """
+    from .simulate import simulate
+
+    times = tuple(float(t) for t in np.atleast_1d(times))
+
+    def make():
+        return simulate(
+            n=n,
+            domain="square",
+            boundary="periodic",
+            initial="random",
+            l_n=0.008,
+            times=times,
+            rng=rng,
+        )
+
+    key = "_".join(f"{t:g}" for t in times)
+    if cache and not isinstance(rng, (int, np.integer)):
+        raise ParameterError("cache=True needs an integer rng seed (the cache key).")
+    return _cached(f"many_defect_square_{n}_{key}_{rng}", cache, make)
