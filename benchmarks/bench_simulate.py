@@ -9,11 +9,13 @@ steps/s, wall time, final free energy, and the ratios. Run by hand:
 
 from __future__ import annotations
 
+import importlib
 import time
 
 import numpy as np
 
-from hyperseed_nb import simulate as sim
+sim = importlib.import_module("hyperseed_nb.simulate")  # the module (hs.simulate is the function)
+
 
 N, LN, T_END, SEED, REPEAT = 256, 0.008, 10.0, 0, 3
 

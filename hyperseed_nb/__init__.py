@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from . import accessor as _accessor  # noqa: F401  (registers ds.hyperseed)
 from . import datasets
-from .simulate import simulate
 from .eigen import biaxiality_of, eigen, eigh3, westin, westin_from_eigenvalues
 from .errors import (
     FieldError,
@@ -19,6 +18,7 @@ from .errors import (
     ParameterError,
 )
 from .field import from_arrays, from_components, from_director, validate_field
+from .simulate import simulate
 
 __version__ = "0.1.0"
 

@@ -1,10 +1,13 @@
+import importlib
+
 import numpy as np
 import pytest
 
-from hyperseed_nb import simulate as sim
 from hyperseed_nb.errors import HyperseedWarning, ParameterError
 
 from .winding import count_defects
+
+sim = importlib.import_module("hyperseed_nb.simulate")  # the module (hs.simulate is the function)
 
 
 def test_parameters_closed_form():
