@@ -6,8 +6,10 @@ from typing import Any
 
 import xarray as xr
 
+from . import defects as _defects
 from . import eigen as _eigen
 from . import field as _field
+from . import template as _template
 
 
 @xr.register_dataset_accessor("hyperseed")
@@ -39,6 +41,28 @@ class HyperseedAccessor:
     def westin(self) -> xr.Dataset:
         """Westin metrics c_l, c_p, c_s of D."""
         return _eigen.westin(self.validate())
+
+    # -- topology --------------------------------------------------------------
+    def defects(self, **options: Any):
+        """Detect defects; see :func:`hyperseed_nb.defects.defects`."""
+        return _defects.defects(self.validate(), **options)
+
+    def template(
+        self,
+        defects: Any = None,
+        *,
+        vertex_radius: float | None = None,
+        include_boundary: bool = False,
+        **defect_options: Any,
+    ):
+        """The topological template; see :func:`hyperseed_nb.template.template`."""
+        return _template.template(
+            self.validate(),
+            defects,
+            vertex_radius=vertex_radius,
+            include_boundary=include_boundary,
+            **defect_options,
+        )
 
     def summary(self) -> dict[str, Any]:
         """A dict of headline numbers of the field (grid, l_n, means of S and Westin metrics)."""

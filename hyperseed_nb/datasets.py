@@ -32,6 +32,7 @@ def analytic_defects(
     l_n: float = 0.02,
     core: str = "melted",
     core_radius: float | None = None,
+    core_floor: float = 0.0,
     phase: float = 0.0,
     disk: bool = False,
     noise: float = 0.0,
@@ -63,6 +64,9 @@ def analytic_defects(
         Core structure.
     core_radius : float, optional
         r_c of the core profile; defaults to ``l_n``.
+    core_floor : float
+        The order left at a core centre, as a fraction of S0 (``f`` runs from
+        ``core_floor`` to 1): 0.2 mimics simulators whose cores only partly melt.
     phase : float
         Global rotation of the director (radians).
     disk : bool
@@ -105,6 +109,10 @@ def analytic_defects(
     for (px, py), qk in zip(pos, q):
         theta += qk * np.arctan2(Y - py, X - px)
         f *= np.tanh(np.hypot(X - px, Y - py) / rc)
+    floor = check_nonnegative(core_floor, name="core_floor")
+    if floor >= 1:
+        raise ParameterError(f"core_floor must be < 1; got {floor}.")
+    f = floor + (1.0 - floor) * f
     director = np.stack([np.cos(theta), np.sin(theta), np.zeros_like(theta)], axis=-1)
     if core == "none":
         f = np.ones_like(X)

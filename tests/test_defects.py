@@ -1,0 +1,124 @@
+import numpy as np
+import pytest
+
+import hyperseed_nb as hs
+from hyperseed_nb import datasets
+from hyperseed_nb.defects import Defects, defects, find_defects
+
+from .winding import count_defects
+
+POS = [(0.3, 0.5), (0.7, 0.52), (0.5, 0.21), (0.45, 0.8)]
+CH = [0.5, -0.5, 0.5, -0.5]
+LN = 0.02
+
+
+def _match(found: Defects, pos, ch, tol):
+    pos = np.asarray(pos)
+    assert len(found) == len(pos), found
+    for p, q in zip(pos, ch):
+        d = np.linalg.norm(found.positions - p, axis=1)
+        k = int(np.argmin(d))
+        assert d[k] < tol, (p, found.positions[k], d[k])
+        assert found.charges[k] == q
+
+
+@pytest.mark.parametrize("core", ["melted", "biaxial", "none"])
+def test_analytic_cores(core):
+    ds = datasets.analytic_defects(POS, CH, n=128, l_n=LN, core=core)
+    _match(defects(ds), POS, CH, 0.5 * LN)
+
+
+def test_partly_melted_core():
+    ds = datasets.analytic_defects(POS, CH, n=128, l_n=LN, core_floor=0.2)
+    found = defects(ds)
+    _match(found, POS, CH, 0.5 * LN)
+    assert np.all(found.strength > 0.5)  # c_l at the nearest nodes: 0.2 .. 0.4 of bulk
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_noise_three_percent(seed):
+    ds = datasets.analytic_defects(POS, CH, n=128, l_n=LN, noise=0.03, rng=seed)
+    _match(defects(ds), POS, CH, 0.5 * LN)
+
+
+def test_biaxial_core_metrics():
+    ds = datasets.analytic_defects(POS, CH, n=128, l_n=LN, core="biaxial")
+    found = defects(ds)
+    assert np.all(found.c_p_max > 0.4)  # oblate (planar) centres
+    assert np.all((found.core_radius > 0.2 * LN) & (found.core_radius < 2 * LN))
+    x = found.to_xarray()
+    assert x.sizes["defect"] == 4 and set(x.data_vars) >= {"x", "y", "charge", "core_radius"}
+
+
+def test_integer_charge():
+    ds = datasets.analytic_defects([(0.503, 0.497)], [1.0], n=96, l_n=LN)
+    found = defects(ds)
+    assert len(found) == 1 and found.charges[0] == 1.0
+
+
+def test_uniform_field_has_none():
+    assert len(defects(datasets.uniform_field(0.3, n=48))) == 0
+    iso = hs.from_arrays(np.zeros((16, 16, 3, 3)), x=np.arange(16.0), y=np.arange(16.0))
+    assert len(defects(iso)) == 0
+
+
+def test_disk_homeotropic_no_rim_defects():
+    ds = datasets.two_defect_disk().isel(t=-1)
+    found = defects(ds)
+    assert len(found) == 2 and np.all(found.charges == 0.5)
+    # a weakly anchored rim: order melted in a layer of 2 cells -> still 2 defects
+    mask = ds["mask"].values
+    from scipy import ndimage
+
+    rim = mask & ~ndimage.binary_erosion(mask, iterations=2)
+    Q = ds["Q"].values.copy()
+    Q[rim] *= 0.1
+    melted = ds.copy()
+    melted["Q"] = (ds["Q"].dims, Q)
+    found = defects(melted)
+    assert len(found) == 2 and np.all(found.charges == 0.5)
+    r = np.linalg.norm(found.positions, axis=1)
+    assert np.all(r < 0.4)
+
+
+def test_periodic_wrap():
+    # a defect pair straddling the periodic edge: the field is made periodic by symmetry
+    n = 96
+    x = (np.arange(n) + 0.5) / n
+    X, Y = np.meshgrid(x, x)
+    theta = np.zeros_like(X)
+    for px, py, q in [(0.0, 0.5, 0.5), (0.5, 0.5, -0.5)]:
+        for sx in (-1, 0, 1):  # periodic images
+            for sy in (-1, 0, 1):
+                theta += q * np.arctan2(Y - py - sy, X - px - sx)
+    nvec = np.stack([np.cos(theta), np.sin(theta)], -1)
+    ds = hs.from_director(nvec, 0.6, x=x, y=x, l_n=0.02, attrs={"periodic": 1})
+    found = defects(ds)
+    assert sorted(found.charges.tolist()) == [-0.5, 0.5]
+    by_charge = dict(zip(found.charges.tolist(), found.positions.tolist()))
+    edge_x = by_charge[0.5][0]
+    assert min(edge_x, 1.0 - edge_x) < 0.02  # found across the wrap, not split in two
+    np.testing.assert_allclose(by_charge[-0.5], (0.5, 0.5), atol=0.02)
+
+
+@pytest.mark.parametrize("maker", ["uniform_disk", "two_defect_disk", "many_defect_square"])
+def test_datasets_match_independent_count(maker):
+    ds = getattr(datasets, maker)()
+    mask = ds["mask"].values if "mask" in ds else None
+    periodic = bool(ds.attrs.get("periodic", 0))
+    for k, found in enumerate(defects(ds)):
+        plus, minus = count_defects(ds["Q"].values[k], periodic=periodic, mask=mask)
+        assert int(np.sum(found.charges > 0)) == plus
+        assert int(np.sum(found.charges < 0)) == minus
+        assert found.time == float(ds["t"].values[k])
+
+
+def test_find_defects_bad_threshold():
+    ds = datasets.analytic_defects(n=32)
+    with pytest.raises(ValueError, match="threshold"):
+        find_defects(ds["Q"].values, ds.x.values, ds.y.values, threshold=1.5)
+
+
+def test_defects_dataclass_validation():
+    with pytest.raises(ValueError, match="one charge per position"):
+        Defects(np.zeros((2, 2)), [0.5])
