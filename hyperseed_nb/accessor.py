@@ -9,6 +9,7 @@ import xarray as xr
 from . import defects as _defects
 from . import eigen as _eigen
 from . import field as _field
+from . import seeding as _seeding
 from . import template as _template
 
 
@@ -60,6 +61,31 @@ class HyperseedAccessor:
             self.validate(),
             defects,
             vertex_radius=vertex_radius,
+            include_boundary=include_boundary,
+            **defect_options,
+        )
+
+    def seeds(
+        self,
+        spacing: float,
+        *,
+        method: str = "topological",
+        vertex_radius: float | None = None,
+        edge_ratio: float = 2.0,
+        rng: Any = None,
+        defects: Any = None,
+        include_boundary: bool = False,
+        **defect_options: Any,
+    ):
+        """Seed points; see :func:`hyperseed_nb.seeding.seeds`."""
+        return _seeding.seeds(
+            self.validate(),
+            spacing,
+            method=method,
+            vertex_radius=vertex_radius,
+            edge_ratio=edge_ratio,
+            rng=rng,
+            defects=defects,
             include_boundary=include_boundary,
             **defect_options,
         )

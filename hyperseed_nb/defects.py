@@ -108,8 +108,15 @@ class Defects:
 
 
 def _wrapped_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """b - a for director angles (mod pi), in [-pi/2, pi/2)."""
-    return (b - a + np.pi / 2) % np.pi - np.pi / 2
+    """b - a for director angles (mod pi), in [-pi/2, pi/2].
+
+    A difference of exactly pi/2 (e.g. next to a defect sitting on a grid node) is
+    given the sign of ``b - a`` so that ``d(a, b) = -d(b, a)`` always: then the
+    windings of adjacent plaquettes add up to the winding of their outer loop.
+    """
+    r = (b - a + np.pi / 2) % np.pi - np.pi / 2
+    tie = np.abs(r + np.pi / 2) < 1e-12
+    return np.where(tie, np.where(b > a, np.pi / 2, -np.pi / 2), r)
 
 
 def plaquette_winding(theta: np.ndarray, *, periodic: bool) -> np.ndarray:

@@ -1,0 +1,60 @@
+"""Smooth interpolation of the tensor field at arbitrary points (cubic B-splines).
+
+Used where a smooth n(s) matters (the seed weights w = 1 - |t.n| integrated
+along curves). The tensor is interpolated, then eigen-decomposed, so the sign
+ambiguity of n never enters the interpolation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from .eigen import eigh3
+
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2))
+
+
+class TensorInterpolator:
+    """Cubic B-spline interpolation of Q (ny, nx, 3, 3) on the grid (x, y).
+
+    Values outside the mask (or non-finite) are replaced by the nearest inside
+    value before the spline prefilter, so NaNs never spread.
+    """
+
+    def __init__(
+        self, Q: np.ndarray, x: np.ndarray, y: np.ndarray, mask: np.ndarray | None = None
+    ) -> None:
+        Q = np.asarray(Q, dtype=float)
+        ok = np.isfinite(Q).all(axis=(-1, -2))
+        if mask is not None:
+            ok &= np.asarray(mask, bool)
+        if not ok.all():
+            _, (iy, ix) = ndimage.distance_transform_edt(~ok, return_indices=True)
+            Q = Q[iy, ix]
+        self.x0, self.y0 = float(x[0]), float(y[0])
+        self.dx = float((x[-1] - x[0]) / (len(x) - 1))
+        self.dy = float((y[-1] - y[0]) / (len(y) - 1))
+        self.coef = [
+            ndimage.spline_filter(Q[..., i, j], order=3, mode="nearest") for i, j in _PAIRS
+        ]
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """Q at points (N, 2) -> (N, 3, 3), symmetric and traceless."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        coords = np.vstack([(p[:, 1] - self.y0) / self.dy, (p[:, 0] - self.x0) / self.dx])
+        v = [
+            ndimage.map_coordinates(c, coords, order=3, mode="nearest", prefilter=False)
+            for c in self.coef
+        ]
+        xx, xy, xz, yy, yz = v
+        out = np.empty((p.shape[0], 3, 3))
+        out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = xx, xy, xz
+        out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = xy, yy, yz
+        out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = xz, yz, -xx - yy
+        return out
+
+    def major(self, points: np.ndarray) -> np.ndarray:
+        """Major eigenvector n (N, 3) at points."""
+        _, vec = eigh3(self(points))
+        return vec[:, 0, :]
