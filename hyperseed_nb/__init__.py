@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from . import accessor as _accessor  # noqa: F401  (registers ds.hyperseed)
 from . import datasets
+from .defects import Defects
 from .eigen import biaxiality_of, eigen, eigh3, westin, westin_from_eigenvalues
 from .errors import (
     FieldError,
@@ -18,11 +19,20 @@ from .errors import (
     ParameterError,
 )
 from .field import from_arrays, from_components, from_director, validate_field
+from .seeding import Seeds
 from .simulate import simulate
+from .template import Curve, Template
+from .tracing import STOP_REASONS, Hyperstreamlines
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "STOP_REASONS",
+    "Curve",
+    "Defects",
+    "Hyperstreamlines",
+    "Seeds",
+    "Template",
     "FieldError",
     "FieldTypeError",
     "HyperseedError",

@@ -11,6 +11,7 @@ from . import eigen as _eigen
 from . import field as _field
 from . import seeding as _seeding
 from . import template as _template
+from . import tracing as _tracing
 
 
 @xr.register_dataset_accessor("hyperseed")
@@ -88,6 +89,29 @@ class HyperseedAccessor:
             defects=defects,
             include_boundary=include_boundary,
             **defect_options,
+        )
+
+    # -- lines -------------------------------------------------------------------
+    def hyperstreamlines(
+        self,
+        seeds: Any = None,
+        *,
+        spacing: float | None = None,
+        method: str = "topological",
+        step: float = 0.5,
+        max_length: float | None = None,
+        **options: Any,
+    ):
+        """Orientation-aware hyperstreamlines; see
+        :func:`hyperseed_nb.tracing.hyperstreamlines`."""
+        return _tracing.hyperstreamlines(
+            self.validate(),
+            seeds,
+            spacing=spacing,
+            method=method,
+            step=step,
+            max_length=max_length,
+            **options,
         )
 
     def summary(self) -> dict[str, Any]:

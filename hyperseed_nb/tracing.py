@@ -1,0 +1,709 @@
+"""Orientation-aware hyperstreamlines of the major-eigenvector field.
+
+The tensor is interpolated (bilinear in 2-D; the kernels take the five
+components so a trilinear 3-D version can follow), its major eigenvector is
+computed (compiled closed-form solver), and its sign is aligned with the
+previous step and, within a Runge-Kutta step, with the first stage: n and -n are
+the same direction. Heun's RK2 by default, RK4 as an option, fixed step in units
+of the grid spacing. Each end of every line records why it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import xarray as xr
+from scipy import ndimage
+
+from ._numba import njit, prange
+from ._validation import check_positive, require
+from .eigen import _eig3_fast, eigh3
+from .errors import FieldError, HyperseedWarning, ParameterError
+from .field import domain_mask, grid_of
+
+STOP_REASONS = (
+    "length",  # reached max_length
+    "steps",  # reached the maximum number of steps
+    "boundary",  # left the domain or the mask
+    "degenerate",  # c_l below the threshold (or n out of the plane)
+    "defect",  # entered a defect core
+    "angle",  # turned more than max_angle in one step
+    "loop",  # closed on itself
+    "proximity",  # came too close to another line (evenly-spaced placement)
+    "seed",  # a one-way seed: this end is the seed itself
+)
+_LENGTH, _STEPS, _BOUNDARY, _DEGENERATE, _DEFECT, _ANGLE, _LOOP, _PROXIMITY, _SEED = range(9)
+
+
+# ------------------------------------------------------------------ compiled kernels
+
+
+@njit(cache=True, inline="always")
+def _bilinear(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
+    """The five components at (px, py) (the caller checked it is in the rectangle)."""
+    ny, nx = q.shape[1], q.shape[2]
+    fx = (px - x0) * idx
+    fy = (py - y0) * idy
+    j = int(math.floor(fx))
+    i = int(math.floor(fy))
+    if j >= nx - 1:
+        j = nx - 2
+    if i >= ny - 1:
+        i = ny - 2
+    if j < 0:
+        j = 0
+    if i < 0:
+        i = 0
+    tx = fx - j
+    ty = fy - i
+    w00 = (1 - tx) * (1 - ty)
+    w01 = tx * (1 - ty)
+    w10 = (1 - tx) * ty
+    w11 = tx * ty
+    c0 = w00 * q[0, i, j] + w01 * q[0, i, j + 1] + w10 * q[0, i + 1, j] + w11 * q[0, i + 1, j + 1]
+    c1 = w00 * q[1, i, j] + w01 * q[1, i, j + 1] + w10 * q[1, i + 1, j] + w11 * q[1, i + 1, j + 1]
+    c2 = w00 * q[2, i, j] + w01 * q[2, i, j + 1] + w10 * q[2, i + 1, j] + w11 * q[2, i + 1, j + 1]
+    c3 = w00 * q[3, i, j] + w01 * q[3, i, j + 1] + w10 * q[3, i + 1, j] + w11 * q[3, i + 1, j + 1]
+    c4 = w00 * q[4, i, j] + w01 * q[4, i, j + 1] + w10 * q[4, i + 1, j] + w11 * q[4, i + 1, j + 1]
+    return c0, c1, c2, c3, c4
+
+
+@njit(cache=True, inline="always")
+def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - compiled
+    if not (px >= x0 and px <= x1 and py >= y0 and py <= y1):
+        return False
+    j = int(math.floor((px - x0) * idx + 0.5))
+    i = int(math.floor((py - y0) * idy + 0.5))
+    return inside[i, j]
+
+
+@njit(cache=True, inline="always")
+def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cover
+    """In-plane major direction at (px, py), sign-aligned with (rx, ry); code 0 when fine."""
+    xx, xy, yy, xz, yz = _bilinear(q, px, py, x0, y0, idx, idy)
+    l0, l1, _l2, n0, n1, _n2, _m0, _m1, _m2 = _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
+    if not (l0 - l1 >= cl_stop):
+        return 3, 0.0, 0.0
+    norm = math.sqrt(n0 * n0 + n1 * n1)
+    if norm < 0.1:  # n points out of the plane: no in-plane direction
+        return 3, 0.0, 0.0
+    n0 /= norm
+    n1 /= norm
+    if n0 * rx + n1 * ry < 0.0:
+        n0 = -n0
+        n1 = -n1
+    return 0, n0, n1
+
+
+@njit(cache=True)
+def _trace_one(
+    q,
+    inside,
+    geom,
+    px,
+    py,
+    vx,
+    vy,
+    h,
+    max_steps,
+    max_len,
+    cl_stop,
+    cos_max,
+    cores,
+    rk4,
+    out,
+    occ,
+    occ_geom,
+    own,
+    occ_radius,
+):  # pragma: no cover
+    """Trace from (px, py) starting along (vx, vy); points into out; (count, reason)."""
+    x0, y0, x1, y1, idx, idy = geom[0], geom[1], geom[2], geom[3], geom[4], geom[5]
+    sx, sy = px, py
+    out[0, 0] = px
+    out[0, 1] = py
+    npts = 1
+    length = 0.0
+    loop_tol = 0.75 * h
+    use_occ = occ.shape[0] > 1
+    ox0, oy0, oinv = occ_geom[0], occ_geom[1], occ_geom[2]
+    for _ in range(max_steps):
+        c1, k1x, k1y = _direction(q, px, py, x0, y0, idx, idy, vx, vy, cl_stop)
+        if c1 != 0:
+            return npts, c1
+        if rk4:
+            ax, ay = px + 0.5 * h * k1x, py + 0.5 * h * k1y
+            if not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+                return npts, 2
+            c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            ax, ay = px + 0.5 * h * k2x, py + 0.5 * h * k2y
+            if c2 != 0 or not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+                return npts, 2 if c2 == 0 else c2
+            c3, k3x, k3y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            ax, ay = px + h * k3x, py + h * k3y
+            if c3 != 0 or not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+                return npts, 2 if c3 == 0 else c3
+            c4, k4x, k4y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            if c4 != 0:
+                return npts, c4
+            dx = (k1x + 2 * k2x + 2 * k3x + k4x) / 6.0
+            dy = (k1y + 2 * k2y + 2 * k3y + k4y) / 6.0
+        else:
+            ax, ay = px + h * k1x, py + h * k1y
+            if not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+                return npts, 2
+            c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            if c2 != 0:
+                return npts, c2
+            dx = 0.5 * (k1x + k2x)
+            dy = 0.5 * (k1y + k2y)
+        dn = math.sqrt(dx * dx + dy * dy)
+        if dn < 1e-12:
+            return npts, 3
+        if npts > 1 and (dx * vx + dy * vy) / dn < cos_max:
+            return npts, 5
+        nx_, ny_ = px + h * dx, py + h * dy
+        if not _inside(inside, nx_, ny_, x0, y0, x1, y1, idx, idy):
+            return npts, 2
+        for c in range(cores.shape[0]):
+            ddx = nx_ - cores[c, 0]
+            ddy = ny_ - cores[c, 1]
+            if ddx * ddx + ddy * ddy < cores[c, 2] * cores[c, 2]:
+                return npts, 4
+        if use_occ:
+            ci = int((ny_ - oy0) * oinv)
+            cj = int((nx_ - ox0) * oinv)
+            for a in range(max(ci - occ_radius, 0), min(ci + occ_radius + 1, occ.shape[0])):
+                for b in range(max(cj - occ_radius, 0), min(cj + occ_radius + 1, occ.shape[1])):
+                    o = occ[a, b]
+                    if o != 0 and o != own:
+                        return npts, 7
+        step_len = h * dn
+        px, py = nx_, ny_
+        out[npts, 0] = px
+        out[npts, 1] = py
+        npts += 1
+        length += step_len
+        vx, vy = dx / dn, dy / dn
+        if length > 4 * loop_tol and (px - sx) ** 2 + (py - sy) ** 2 < loop_tol * loop_tol:
+            if npts < out.shape[0]:
+                out[npts, 0] = sx
+                out[npts, 1] = sy
+                npts += 1
+            return npts, 6
+        if length >= max_len:
+            return npts, 0
+        if npts >= out.shape[0]:
+            return npts, 1
+    return npts, 1
+
+
+@njit(cache=True, parallel=True)
+def _trace_batch(
+    q,
+    inside,
+    geom,
+    seeds,
+    starts,
+    dirs,
+    h,
+    max_steps,
+    max_len,
+    cl_stop,
+    cos_max,
+    cores,
+    rk4,
+    fwd,
+    bwd,
+    nf,
+    nb,
+    rf,
+    rb,
+):  # pragma: no cover
+    occ = np.zeros((1, 1), dtype=np.int32)
+    occ_geom = np.zeros(3)
+    for k in prange(seeds.shape[0]):
+        px, py = seeds[k, 0], seeds[k, 1]
+        vx, vy = starts[k, 0], starts[k, 1]
+        n1, r1 = _trace_one(
+            q,
+            inside,
+            geom,
+            px,
+            py,
+            vx,
+            vy,
+            h,
+            max_steps,
+            max_len,
+            cl_stop,
+            cos_max,
+            cores,
+            rk4,
+            fwd[k],
+            occ,
+            occ_geom,
+            0,
+            0,
+        )
+        nf[k] = n1
+        rf[k] = r1
+        if dirs[k] == 0 and r1 != 6:
+            n2, r2 = _trace_one(
+                q,
+                inside,
+                geom,
+                px,
+                py,
+                -vx,
+                -vy,
+                h,
+                max_steps,
+                max_len,
+                cl_stop,
+                cos_max,
+                cores,
+                rk4,
+                bwd[k],
+                occ,
+                occ_geom,
+                0,
+                0,
+            )
+            nb[k] = n2
+            rb[k] = r2
+        else:
+            nb[k] = 1
+            rb[k] = 8 if dirs[k] != 0 else 6
+
+
+@njit(cache=True, parallel=True)
+def _sample_points(q, geom, pts, out):  # pragma: no cover - compiled
+    for k in prange(pts.shape[0]):
+        c0, c1, c2, c3, c4 = _bilinear(q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5])
+        out[k, 0, 0] = c0
+        out[k, 0, 1] = c1
+        out[k, 0, 2] = c3
+        out[k, 1, 0] = c1
+        out[k, 1, 1] = c2
+        out[k, 1, 2] = c4
+        out[k, 2, 0] = c3
+        out[k, 2, 1] = c4
+        out[k, 2, 2] = -c0 - c2
+
+
+# ------------------------------------------------------------------ field preparation
+
+
+class TraceField:
+    """The arrays the kernels need: five components (xx, xy, yy, xz, yz), the inside
+    mask, the grid geometry and the bulk linear anisotropy."""
+
+    def __init__(
+        self, Q: np.ndarray, x: np.ndarray, y: np.ndarray, mask: np.ndarray | None = None
+    ) -> None:
+        Q = np.asarray(Q, dtype=float)
+        ok = np.isfinite(Q).all(axis=(-1, -2))
+        inside = ok if mask is None else (ok & np.asarray(mask, bool))
+        if not inside.any():
+            raise FieldError("The field has no finite value inside its domain.")
+        if not inside.all():  # fill outside with the nearest inside value (no NaN leaks)
+            _, (iy, ix) = ndimage.distance_transform_edt(~inside, return_indices=True)
+            Q = Q[iy, ix]
+        self.q = np.ascontiguousarray(
+            np.stack([Q[..., 0, 0], Q[..., 0, 1], Q[..., 1, 1], Q[..., 0, 2], Q[..., 1, 2]])
+        )
+        self.inside = np.ascontiguousarray(inside)
+        self.x, self.y = np.asarray(x, float), np.asarray(y, float)
+        dx = (self.x[-1] - self.x[0]) / (len(self.x) - 1)
+        dy = (self.y[-1] - self.y[0]) / (len(self.y) - 1)
+        self.h = float(min(dx, dy))
+        self.geom = np.array([self.x[0], self.y[0], self.x[-1], self.y[-1], 1 / dx, 1 / dy])
+        lam, _ = eigh3(Q[inside])
+        self.cl_bulk = float(np.median(lam[:, 0] - lam[:, 1]))
+
+    def tensor(self, points: np.ndarray) -> np.ndarray:
+        """Bilinearly interpolated Q (N, 3, 3) at points (N, 2)."""
+        p = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 2))
+        out = np.empty((p.shape[0], 3, 3))
+        _sample_points(self.q, self.geom, p, out)
+        return out
+
+    def inside_points(self, points: np.ndarray) -> np.ndarray:
+        p = np.asarray(points, float).reshape(-1, 2)
+        x0, y0, x1, y1, idx, idy = self.geom
+        ok = (p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1)
+        j = np.clip(np.floor((p[:, 0] - x0) * idx + 0.5).astype(int), 0, len(self.x) - 1)
+        i = np.clip(np.floor((p[:, 1] - y0) * idy + 0.5).astype(int), 0, len(self.y) - 1)
+        return ok & self.inside[i, j]
+
+
+# ------------------------------------------------------------------ result
+
+
+@dataclass(frozen=True, eq=False)
+class Hyperstreamlines:
+    """Polylines in CSR form with per-point tensor data. ``L`` lines, ``P`` points.
+
+    Attributes
+    ----------
+    points : ndarray (P, 3)
+        Positions (z = 0 for 2-D fields).
+    offsets : ndarray (L + 1,)
+        Line ``k`` is ``points[offsets[k]:offsets[k + 1]]``.
+    eigenvalues : ndarray (P, 3)
+        Eigenvalues of D = Q + I/3 (decreasing) at each point.
+    n, m, l : ndarray (P, 3)
+        Eigenvectors: n along the line's direction of travel, m continuous along
+        the line, l = n x m.
+    seed : ndarray (L,)
+        Index of the seed of each line.
+    stop_start, stop_end : ndarray (L,)
+        Why each end stopped (codes into :data:`STOP_REASONS`); a one-way line
+        starts at its seed (``"seed"``).
+    """
+
+    points: np.ndarray
+    offsets: np.ndarray
+    eigenvalues: np.ndarray
+    n: np.ndarray
+    m: np.ndarray
+    l: np.ndarray
+    seed: np.ndarray
+    stop_start: np.ndarray
+    stop_end: np.ndarray
+    step: float = 0.0
+    time: float | None = None
+
+    def __len__(self) -> int:
+        return int(self.offsets.size - 1)
+
+    @property
+    def n_points(self) -> int:
+        return int(self.points.shape[0])
+
+    def line(self, k: int) -> np.ndarray:
+        """Points (n_k, 3) of line k."""
+        return self.points[self.offsets[k] : self.offsets[k + 1]]
+
+    def lengths(self) -> np.ndarray:
+        """Arc length of every line."""
+        seg = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
+        cs = np.concatenate([[0.0], np.cumsum(seg)])
+        return cs[self.offsets[1:] - 1] - cs[self.offsets[:-1]]
+
+    def reasons(self) -> dict[str, int]:
+        """How many line ends stopped for each reason."""
+        codes = np.concatenate([self.stop_start, self.stop_end])
+        return {STOP_REASONS[c]: int(np.sum(codes == c)) for c in np.unique(codes)}
+
+    def __repr__(self) -> str:
+        return (
+            f"Hyperstreamlines(lines={len(self)}, points={self.n_points}, stops={self.reasons()})"
+        )
+
+    def to_pyvista(self):
+        """A pyvista PolyData of lines with point data (eigenvalues, n, m, l)."""
+        pv = require("pyvista", extra="viz", purpose="Hyperstreamlines.to_pyvista")
+        counts = np.diff(self.offsets)
+        cells = np.insert(np.arange(self.n_points), self.offsets[:-1], counts)
+        poly = pv.PolyData(self.points.copy(), lines=cells if len(self) else None)
+        poly.point_data["eigenvalues"] = self.eigenvalues
+        poly.point_data["lambda1"] = self.eigenvalues[:, 0]
+        for name in ("n", "m", "l"):
+            poly.point_data[name] = getattr(self, name)
+        poly.cell_data["seed"] = self.seed
+        poly.cell_data["stop_start"] = self.stop_start
+        poly.cell_data["stop_end"] = self.stop_end
+        return poly
+
+
+def _frames(field: TraceField, pts: np.ndarray, offsets: np.ndarray):
+    """Eigen-data at the points, n along the travel direction, m continuous."""
+    lam, vec = eigh3(field.tensor(pts[:, :2]))
+    n, m = vec[:, 0, :].copy(), vec[:, 1, :].copy()
+    # travel direction per point (forward difference, backward at the last point)
+    tang = np.zeros_like(pts)
+    if len(pts) > 1:
+        d = np.diff(pts, axis=0)
+        tang[:-1] = d
+        tang[1:] += d
+    last = offsets[1:] - 1
+    first = offsets[:-1]
+    # remove the differences across line boundaries
+    inner_end = last[:-1]
+    if inner_end.size:
+        tang[inner_end] -= pts[inner_end + 1] - pts[inner_end]
+        tang[inner_end + 1] -= pts[inner_end + 1] - pts[inner_end]
+    del first
+    flip = np.einsum("ij,ij->i", n, tang) < 0
+    n[flip] *= -1
+    # m: continuous along each line (a cumulative sign), then l = n x m
+    dots = np.einsum("ij,ij->i", m[1:], m[:-1])
+    step_sign = np.where(dots < 0, -1.0, 1.0)
+    boundary = np.zeros(len(pts), bool)
+    boundary[offsets[:-1]] = True
+    sign = np.ones(len(pts))
+    if len(pts) > 1:
+        s = np.where(boundary[1:], 1.0, step_sign)
+        sign[1:] = np.cumprod(s)
+        # restart at each line start
+        starts = offsets[:-1][offsets[:-1] < len(pts)]
+        seg_id = np.cumsum(boundary) - 1
+        sign = sign * sign[starts][seg_id]
+    m *= sign[:, None]
+    l = np.cross(n, m)
+    return lam + 1.0 / 3.0, n, m, l
+
+
+def trace_arrays(
+    field: TraceField,
+    seeds: np.ndarray,
+    starts: np.ndarray | None = None,
+    directions: np.ndarray | None = None,
+    *,
+    step: float = 0.5,
+    max_length: float | None = None,
+    max_steps: int | None = None,
+    integrator: str = "rk2",
+    cl_stop: float = 0.3,
+    max_angle: float = 45.0,
+    cores: np.ndarray | None = None,
+    time: float | None = None,
+) -> Hyperstreamlines:
+    """Trace lines from seed points on a prepared :class:`TraceField`.
+
+    Parameters
+    ----------
+    seeds : ndarray (N, 2)
+    starts : ndarray (N, 2), optional
+        Initial direction per seed (default: n at the seed).
+    directions : ndarray (N,), optional
+        1: along ``starts`` only; 0: both ways (default).
+    step : float
+        Step in grid cells.
+    max_length : float, optional
+        Per direction, in coordinate units; default the domain diagonal.
+    max_steps : int, optional
+        Per direction; default ``ceil(max_length / step) + 1``.
+    integrator : {"rk2", "rk4"}
+    cl_stop : float
+        Stop where ``c_l`` drops below ``cl_stop`` times its bulk (median) value.
+    max_angle : float
+        Stop when the direction turns by more than this (degrees) in one step.
+    cores : ndarray (K, 3), optional
+        (x, y, radius) of defect cores to stop in.
+    """
+    if integrator not in ("rk2", "rk4"):
+        raise ParameterError(f"Unknown integrator {integrator!r}; expected 'rk2' or 'rk4'.")
+    step = check_positive(step, name="step")
+    hlen = step * field.h
+    x0, y0, x1, y1 = field.geom[:4]
+    diag = float(np.hypot(x1 - x0, y1 - y0))
+    max_length = check_positive(max_length, name="max_length", allow_none=True) or diag
+    if max_steps is None:
+        max_steps = int(math.ceil(max_length / hlen)) + 1
+    seeds = np.ascontiguousarray(np.asarray(seeds, float).reshape(-1, 2))
+    N = seeds.shape[0]
+    if starts is None:
+        _, vec = eigh3(field.tensor(seeds))
+        starts = vec[:, 0, :2]
+    starts = np.ascontiguousarray(np.asarray(starts, float).reshape(-1, 2))
+    dirs = np.zeros(N, np.int64) if directions is None else np.asarray(directions, np.int64)
+    cores = np.zeros((0, 3)) if cores is None else np.ascontiguousarray(cores, dtype=float)
+    buf = max_steps + 2
+    fwd = np.empty((N, buf, 2))
+    bwd = np.empty((N, buf, 2))
+    nf = np.zeros(N, np.int64)
+    nb = np.zeros(N, np.int64)
+    rf = np.zeros(N, np.int64)
+    rb = np.zeros(N, np.int64)
+    cl_abs = cl_stop * field.cl_bulk
+    cos_max = math.cos(math.radians(max_angle))
+    if N:
+        _trace_batch(
+            field.q,
+            field.inside,
+            field.geom,
+            seeds,
+            starts,
+            dirs,
+            hlen,
+            max_steps,
+            max_length,
+            cl_abs,
+            cos_max,
+            cores,
+            integrator == "rk4",
+            fwd,
+            bwd,
+            nf,
+            nb,
+            rf,
+            rb,
+        )
+    # join: reversed backward part (without its seed point) + forward part
+    counts = nf + nb - 1
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    P = int(offsets[-1])
+    pts = np.zeros((P, 3))
+    for k in range(N):  # a plain copy per line; the tracing itself is compiled
+        o = offsets[k]
+        b = nb[k] - 1
+        if b > 0:
+            pts[o : o + b, :2] = bwd[k, 1 : nb[k]][::-1]
+        pts[o + b : o + b + nf[k], :2] = fwd[k, : nf[k]]
+    lam, n, m, l = _frames(field, pts, offsets) if P else (np.zeros((0, 3)),) * 4
+    return Hyperstreamlines(
+        pts, offsets, lam, n, m, l, np.arange(N), rb.copy(), rf.copy(), float(step), time
+    )
+
+
+def hyperstreamlines(
+    ds: xr.Dataset,
+    seeds: Any = None,
+    *,
+    spacing: float | None = None,
+    method: str = "topological",
+    step: float = 0.5,
+    max_length: float | None = None,
+    integrator: str = "rk2",
+    cl_stop: float = 0.3,
+    max_angle: float = 45.0,
+    stop_at_defects: bool = True,
+    on_outside: str = "warn",
+    **seed_options: Any,
+) -> Hyperstreamlines | list[Hyperstreamlines]:
+    """Hyperstreamlines of a validated field.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The field (a ``t`` dim gives a list, one per snapshot).
+    seeds : Seeds or array (N, 2), optional
+        Seed points; with ``spacing`` instead they are computed by ``method``.
+    spacing : float, optional
+        l_s for the seeding (see :func:`hyperseed_nb.seeding.seeds`); ``method="evenly"``
+        runs the Jobard-Lefer placement instead.
+    step : float
+        Integration step in grid cells (default 0.5).
+    max_length : float, optional
+        Maximum length per direction, in coordinate units (default: domain diagonal).
+    integrator : {"rk2", "rk4"}
+    cl_stop : float
+        Stop where c_l < cl_stop x bulk c_l.
+    max_angle : float
+        Maximum turn per step, degrees.
+    stop_at_defects : bool
+        Stop inside the cores of the detected defects (radius: max(core radius, l_n)).
+    on_outside : {"warn", "raise"}
+        Seeds outside the domain: skipped with a warning naming them, or an error.
+    **seed_options
+        Passed to the seeding (vertex_radius, edge_ratio, rng, ...).
+    """
+    from .defects import defects as detect
+    from .seeding import Seeds
+    from .seeding import seeds as make_seeds
+
+    if on_outside not in ("warn", "raise"):
+        raise ParameterError(f"on_outside must be 'warn' or 'raise'; got {on_outside!r}.")
+    step = check_positive(step, name="step")
+    check_positive(max_length, name="max_length", allow_none=True)
+    Q = ds["Q"]
+    lead = Q.dims[:-4]
+    if lead not in ((), ("t",)):
+        raise FieldError(
+            f"hyperstreamlines() expects dims (t, y, x, i, j) or (y, x, i, j); got {Q.dims}."
+        )
+    g = grid_of(ds)
+    mask = domain_mask(ds) if "mask" in ds.variables else None
+    arrays = [np.asarray(Q.values)] if not lead else list(np.asarray(Q.values))
+    times = [None] if not lead else [float(t) for t in ds["t"].values]
+    if seeds is None and spacing is None:
+        raise ParameterError("Give seeds (a Seeds result or an (N, 2) array) or spacing=l_s.")
+    if seeds is None and method == "evenly":
+        from .evenly import evenly_spaced
+
+        out = [
+            evenly_spaced(
+                TraceField(q, g.x, g.y, mask),
+                spacing,
+                step=step,
+                max_length=max_length,
+                integrator=integrator,
+                cl_stop=cl_stop,
+                max_angle=max_angle,
+                time=t,
+            )
+            for q, t in zip(arrays, times)
+        ]
+        return out if lead else out[0]
+    if seeds is None:
+        seeds = make_seeds(ds, spacing, method=method, **seed_options)
+    seed_list = seeds if isinstance(seeds, list) else [seeds] * len(arrays)
+    found = None
+    if stop_at_defects:
+        found = detect(ds)
+        found = found if isinstance(found, list) else [found]
+    ln = float(ds.attrs.get("l_n", 2 * g.h))
+    out = []
+    for k, (q, t) in enumerate(zip(arrays, times)):
+        field = TraceField(q, g.x, g.y, mask)
+        sd = seed_list[k]
+        if isinstance(sd, Seeds):
+            pts, starts, dirs = sd.points, sd.start_vector, sd.direction
+        else:
+            pts = np.asarray(sd, dtype=float)
+            if pts.ndim != 2 or pts.shape[1] != 2:
+                raise ParameterError(
+                    f"seeds must be a Seeds result or an (N, 2) array; got shape {pts.shape}."
+                )
+            starts, dirs = None, None
+        ok = field.inside_points(pts)
+        if not ok.all():
+            bad = np.nonzero(~ok)[0]
+            msg = (
+                f"{bad.size} of {len(pts)} seeds lie outside the domain (indices "
+                f"{bad[:10].tolist()}{'...' if bad.size > 10 else ''}); "
+            )
+            if on_outside == "raise":
+                raise ParameterError(msg + "move them inside or pass on_outside='warn'.")
+            warnings.warn(msg + "they are skipped.", HyperseedWarning, stacklevel=2)
+        idx = np.nonzero(ok)[0]
+        cores = None
+        if found is not None and len(found[k]):
+            r = np.maximum(np.nan_to_num(found[k].core_radius), ln)
+            cores = np.column_stack([found[k].positions, r])
+        lines = trace_arrays(
+            field,
+            pts[idx],
+            None if starts is None else starts[idx],
+            None if dirs is None else dirs[idx],
+            step=step,
+            max_length=max_length,
+            integrator=integrator,
+            cl_stop=cl_stop,
+            max_angle=max_angle,
+            cores=cores,
+            time=t,
+        )
+        out.append(
+            Hyperstreamlines(
+                lines.points,
+                lines.offsets,
+                lines.eigenvalues,
+                lines.n,
+                lines.m,
+                lines.l,
+                idx[lines.seed],
+                lines.stop_start,
+                lines.stop_end,
+                lines.step,
+                t,
+            )
+        )
+    return out if lead else out[0]
