@@ -48,8 +48,13 @@ class Domain:
         ok &= np.isfinite(p).all(axis=1)
         if self.mask is not None and ok.any():
             nx, ny = self.x.size, self.y.size
-            j = np.clip(np.rint((p[ok, 0] - x0) / (x1 - x0) * (nx - 1)), 0, nx - 1).astype(int)
-            i = np.clip(np.rint((p[ok, 1] - y0) / (y1 - y0) * (ny - 1)), 0, ny - 1).astype(int)
+            # nearest node, halves rounded up: the same rule as the compiled tracer
+            idx = 1.0 / ((x1 - x0) / (nx - 1))
+            idy = 1.0 / ((y1 - y0) / (ny - 1))
+            fj = np.floor((p[ok, 0] - x0) * idx + 0.5)
+            fi = np.floor((p[ok, 1] - y0) * idy + 0.5)
+            j = np.clip(fj, 0, nx - 1).astype(int)
+            i = np.clip(fi, 0, ny - 1).astype(int)
             sub = ok.copy()
             sub[ok] = self.mask[i, j]
             ok = sub

@@ -131,6 +131,9 @@ def _trace_one(
     loop_tol = 0.75 * h
     use_occ = occ.shape[0] > 1
     ox0, oy0, oinv = occ_geom[0], occ_geom[1], occ_geom[2]
+    for c in range(cores.shape[0]):  # a seed inside a core gives no line
+        if (px - cores[c, 0]) ** 2 + (py - cores[c, 1]) ** 2 < cores[c, 2] * cores[c, 2]:
+            return 1, 4
     for _ in range(max_steps):
         c1, k1x, k1y = _direction(q, px, py, x0, y0, idx, idy, vx, vy, cl_stop)
         if c1 != 0:
@@ -361,7 +364,8 @@ class Hyperstreamlines:
         Eigenvectors: n along the line's direction of travel, m continuous along
         the line, l = n x m.
     seed : ndarray (L,)
-        Index of the seed of each line.
+        Index of the seed of each line (seeds giving a single point, e.g. inside a
+        defect core, give no line).
     stop_start, stop_end : ndarray (L,)
         Why each end stopped (codes into :data:`STOP_REASONS`); a one-way line
         starts at its seed (``"seed"``).
@@ -546,6 +550,10 @@ def trace_arrays(
             rf,
             rb,
         )
+    # lines of a single point (seeds in a core or a degenerate spot) are dropped
+    kept = np.nonzero((nf + nb - 1) >= 2)[0]
+    nf, nb, rf, rb, fwd, bwd = nf[kept], nb[kept], rf[kept], rb[kept], fwd[kept], bwd[kept]
+    N = kept.size
     # join: reversed backward part (without its seed point) + forward part
     counts = nf + nb - 1
     offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
@@ -559,7 +567,7 @@ def trace_arrays(
         pts[o + b : o + b + nf[k], :2] = fwd[k, : nf[k]]
     lam, n, m, l = _frames(field, pts, offsets) if P else (np.zeros((0, 3)),) * 4
     return Hyperstreamlines(
-        pts, offsets, lam, n, m, l, np.arange(N), rb.copy(), rf.copy(), float(step), time
+        pts, offsets, lam, n, m, l, kept, rb.copy(), rf.copy(), float(step), time
     )
 
 

@@ -1,0 +1,226 @@
+import numpy as np
+import pytest
+
+import hyperseed_nb as hs
+from hyperseed_nb import datasets
+from hyperseed_nb.tracing import STOP_REASONS, Hyperstreamlines, TraceField, trace_arrays
+
+
+def _field(ds):
+    mask = ds["mask"].values if "mask" in ds else None
+    return TraceField(ds["Q"].values, ds.x.values, ds.y.values, mask)
+
+
+def _reversals(lines: Hyperstreamlines) -> int:
+    count = 0
+    for k in range(len(lines)):
+        d = np.diff(lines.line(k)[:, :2], axis=0)
+        count += int(np.sum(np.einsum("ij,ij->i", d[1:], d[:-1]) < 0))
+    return count
+
+
+def test_uniform_field_straight_parallel_lines():
+    ds = datasets.uniform_field(0.3, n=65)
+    f = _field(ds)
+    seeds = np.array([(0.5, 0.5), (0.3, 0.6), (0.7, 0.2)])
+    L = trace_arrays(f, seeds)
+    n = np.array([np.cos(0.3), np.sin(0.3)])
+    for k in range(len(L)):
+        d = np.diff(L.line(k)[:, :2], axis=0)
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        np.testing.assert_allclose(np.abs(d @ n), 1.0, atol=1e-12)
+    assert set(L.reasons()) == {"boundary"}
+    np.testing.assert_allclose(L.eigenvalues[:, 0], 1 / 3 + 2 * 0.6 / 3, atol=1e-12)
+
+
+def test_follows_analytic_half_defect():
+    ds = datasets.analytic_defects([(0.5, 0.5)], [0.5], n=201, l_n=0.02, phase=0.2)
+    f = _field(ds)
+    seeds = np.array([(0.8, 0.5), (0.5, 0.8), (0.3, 0.3), (0.7, 0.25)])
+    L = trace_arrays(f, seeds, step=0.25, max_length=0.3)
+    worst = 0.0
+    for k in range(len(L)):
+        p = L.line(k)[:, :2]
+        d = np.diff(p, axis=0)
+        t = d / np.linalg.norm(d, axis=1, keepdims=True)
+        mid = 0.5 * (p[1:] + p[:-1])
+        r = np.hypot(mid[:, 0] - 0.5, mid[:, 1] - 0.5)
+        far = r > 0.1  # outside the core, where the analytic director holds
+        theta = 0.5 * np.arctan2(mid[:, 1] - 0.5, mid[:, 0] - 0.5) + 0.2
+        n = np.column_stack([np.cos(theta), np.sin(theta)])
+        worst = max(worst, float(np.max(1 - np.abs(np.einsum("ij,ij->i", t, n))[far])))
+    assert worst < 1e-3
+
+
+@pytest.mark.parametrize("maker", ["uniform_disk", "two_defect_disk", "many_defect_square"])
+@pytest.mark.parametrize("method", ["topological", "uniform", "evenly"])
+def test_never_reverses_on_datasets(maker, method):
+    ds = getattr(datasets, maker)().isel(t=-1)
+    ls = 2 * ds.attrs["l_n"]
+    L = ds.hyperseed.hyperstreamlines(spacing=ls, method=method)
+    assert len(L) > 0
+    assert _reversals(L) == 0
+
+
+def test_stop_reasons_mask_and_defects():
+    ds = datasets.two_defect_disk().isel(t=-1)
+    L = ds.hyperseed.hyperstreamlines(spacing=0.05, method="uniform")
+    d = ds.hyperseed.defects()
+    ends = np.vstack([L.points[L.offsets[:-1], :2], L.points[L.offsets[1:] - 1, :2]])
+    codes = np.concatenate([L.stop_start, L.stop_end])
+    rim = np.linalg.norm(ends, axis=1)
+    at_boundary = codes == STOP_REASONS.index("boundary")
+    assert np.all(rim[at_boundary] > 0.45)
+    near_defect = np.isin(codes, [STOP_REASONS.index("defect"), STOP_REASONS.index("degenerate")])
+    assert near_defect.any()
+    dist = np.min(np.linalg.norm(ends[near_defect][:, None] - d.positions[None], axis=-1), axis=1)
+    assert np.all(dist < 3 * ds.attrs["l_n"])
+    # no end stops at the defect core itself: they stop outside it
+    assert np.all(dist > 0.5 * ds.attrs["l_n"])
+
+
+def test_director_sign_of_field_changes_nothing():
+    ds = datasets.analytic_defects([(0.3, 0.5), (0.7, 0.5)], [0.5, -0.5], n=96)
+    Q = ds["Q"].values
+    w, v = np.linalg.eigh(Q)
+    a = hs.from_director(v[..., :, -1], 1.5 * w[..., -1], x=ds.x, y=ds.y, l_n=0.02)
+    b = hs.from_director(-v[..., :, -1], 1.5 * w[..., -1], x=ds.x, y=ds.y, l_n=0.02)
+    La = a.hyperseed.hyperstreamlines(spacing=0.05, method="uniform")
+    Lb = b.hyperseed.hyperstreamlines(spacing=0.05, method="uniform")
+    np.testing.assert_allclose(La.points, Lb.points, atol=1e-12)
+    # reversing the start vector of a two-way seed gives the same line, reversed
+    f = _field(a)
+    s = np.array([(0.5, 0.8)])
+    n0 = f.tensor(s)
+    vec = np.linalg.eigh(n0)[1][0, :2, -1][None]
+    L1 = trace_arrays(f, s, vec)
+    L2 = trace_arrays(f, s, -vec)
+    np.testing.assert_allclose(L1.line(0), L2.line(0)[::-1], atol=1e-12)
+
+
+def test_circle_seeds_move_away_from_defect():
+    ds = datasets.two_defect_disk().isel(t=-1)
+    seeds = ds.hyperseed.seeds(0.04)
+    L = ds.hyperseed.hyperstreamlines(seeds)
+    circ = np.nonzero(seeds.kind == "circle")[0]
+    for k in range(len(L)):
+        s = L.seed[k]
+        if s not in circ:
+            continue
+        centre = seeds.template.vertices[seeds.defect[s]]
+        p = L.line(k)[:, :2]
+        assert L.stop_start[k] == STOP_REASONS.index("seed")
+        np.testing.assert_allclose(p[0], seeds.points[s])
+        r = np.linalg.norm(p - centre, axis=1)
+        assert r[1] > r[0] and r[-1] > 2 * r[0]
+
+
+def _linear_field(n=33):
+    x = np.linspace(0, 1, n)
+    X, Y = np.meshgrid(x, x)
+    Q = np.zeros((n, n, 3, 3))
+    Q[..., 0, 0] = 0.2 + 0.1 * X
+    Q[..., 1, 1] = -0.15 + 0.05 * Y
+    Q[..., 0, 1] = Q[..., 1, 0] = 0.05 + 0.15 * Y - 0.1 * X
+    Q[..., 2, 2] = -Q[..., 0, 0] - Q[..., 1, 1]
+    return hs.from_arrays(Q, x=x, y=x)  # components linear: bilinear interpolation is exact
+
+
+@pytest.mark.parametrize("integrator, order", [("rk4", 4), ("rk2", 2)])
+def test_convergence_order(integrator, order):
+    f = _field(_linear_field())
+    seed = np.array([(0.2, 0.3)])
+    ends = []
+    for k, st in enumerate([1.0, 0.5, 0.25, 0.125]):
+        n_steps = 12 * 2**k
+        L = trace_arrays(
+            f,
+            seed,
+            np.array([(1.0, 0.0)]),
+            np.array([1]),
+            step=st,
+            max_length=10.0,
+            max_steps=n_steps,
+            integrator=integrator,
+        )
+        ends.append(L.line(0)[-1, :2])
+    e = [np.linalg.norm(ends[i] - ends[-1]) for i in range(3)]
+    ratio = e[0] / e[1]
+    assert 2**order * 0.7 < ratio < 2**order * 1.4
+
+
+def test_loop_closes_and_stops():
+    n = 101
+    x = np.linspace(-1, 1, n)
+    X, Y = np.meshgrid(x, x)
+    theta = np.arctan2(Y, X) + np.pi / 2  # concentric circles
+    ds = hs.from_director(np.stack([np.cos(theta), np.sin(theta)], -1), 0.6, x=x, y=x)
+    L = trace_arrays(_field(ds), np.array([(0.5, 0.0)]), step=0.25, max_length=5.0)
+    assert L.stop_end[0] == STOP_REASONS.index("loop")
+    p = L.line(0)[:, :2]
+    np.testing.assert_allclose(p[0], p[-1])
+    np.testing.assert_allclose(np.linalg.norm(p, axis=1), 0.5, atol=2e-3)
+
+
+def test_max_angle_stop():
+    ds = datasets.analytic_defects([(0.5, 0.5)], [0.5], n=65, core="none")
+    L = trace_arrays(_field(ds), np.array([(0.52, 0.52)]), step=1.0, max_angle=2.0, cl_stop=0.0)
+    assert STOP_REASONS.index("angle") in np.concatenate([L.stop_start, L.stop_end])
+
+
+def test_result_layout_and_pyvista():
+    ds = datasets.two_defect_disk().isel(t=-1)
+    L = ds.hyperseed.hyperstreamlines(spacing=0.05)
+    P = L.n_points
+    assert L.points.shape == (P, 3) and L.offsets[-1] == P and L.offsets[0] == 0
+    for a in (L.eigenvalues, L.n, L.m, L.l):
+        assert a.shape == (P, 3) and np.all(np.isfinite(a))
+    assert np.all(np.diff(L.eigenvalues, axis=1) <= 1e-12)
+    np.testing.assert_allclose(np.cross(L.n, L.m), L.l, atol=1e-12)
+    # n follows the direction of travel
+    d = np.diff(L.line(0), axis=0)
+    assert np.all(np.einsum("ij,ij->i", d, L.n[L.offsets[0] : L.offsets[1] - 1]) > 0)
+    pv = pytest.importorskip("pyvista")
+    poly = L.to_pyvista()
+    assert isinstance(poly, pv.PolyData) and poly.n_lines == len(L)
+    assert poly.point_data["eigenvalues"].shape == (P, 3)
+
+
+def test_bad_inputs_and_outside_seeds():
+    ds = datasets.uniform_field(0.0, n=33)
+    with pytest.raises(hs.ParameterError, match="step"):
+        ds.hyperseed.hyperstreamlines(np.array([(0.5, 0.5)]), step=0.0)
+    with pytest.raises(hs.ParameterError, match="max_length"):
+        ds.hyperseed.hyperstreamlines(np.array([(0.5, 0.5)]), max_length=-1.0)
+    seeds = np.array([(0.5, 0.5), (1.5, 0.5), (0.2, -3.0)])
+    with pytest.warns(hs.HyperseedWarning, match=r"2 of 3 seeds .*\[1, 2\]"):
+        L = ds.hyperseed.hyperstreamlines(seeds)
+    assert len(L) == 1 and L.seed.tolist() == [0]
+    with pytest.raises(hs.ParameterError, match="outside the domain"):
+        ds.hyperseed.hyperstreamlines(seeds, on_outside="raise")
+    with pytest.raises(hs.ParameterError, match="Give seeds"):
+        ds.hyperseed.hyperstreamlines()
+    with pytest.raises(hs.ParameterError, match="integrator"):
+        ds.hyperseed.hyperstreamlines(seeds[:1], integrator="euler")
+
+
+def test_evenly_spacing_respected():
+    ds = datasets.two_defect_disk().isel(t=-1)
+    ls = 0.05
+    L = ds.hyperseed.hyperstreamlines(spacing=ls, method="evenly")
+    assert len(L) > 20
+    lines = [L.line(k)[:, :2] for k in range(len(L))]
+    allp = np.vstack(lines)
+    owner = np.repeat(np.arange(len(L)), np.diff(L.offsets))
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(allp)
+    pairs = tree.query_pairs(0.3 * ls, output_type="ndarray")
+    assert np.all(owner[pairs[:, 0]] == owner[pairs[:, 1]])  # only neighbours on the same line
+
+
+def test_time_series():
+    ds = datasets.two_defect_disk()
+    out = ds.hyperseed.hyperstreamlines(spacing=0.05)
+    assert isinstance(out, list) and len(out) == ds.sizes["t"]
+    assert [o.time for o in out] == list(ds["t"].values)
