@@ -5,10 +5,12 @@ Everything is built vectorised for all lines / glyphs at once.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
+from ._numba import njit, prange
 from ._validation import check_positive, require
 from .tracing import Hyperstreamlines
 
@@ -28,8 +30,77 @@ def tube_scale(lines: Hyperstreamlines, spacing: float, fill: float = 0.8) -> fl
     return 0.5 * fill * spacing / max(lam_max, 1e-12)
 
 
+@njit(cache=True, parallel=True)
+def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals):  # pragma: no cover
+    cos_t = np.cos(2.0 * np.pi * np.arange(sides) / sides)
+    sin_t = np.sin(2.0 * np.pi * np.arange(sides) / sides)
+    for li in prange(offsets.size - 1):
+        a, b = offsets[li], offsets[li + 1]
+        for k in range(a, b):
+            # tangent: central difference inside the line, one-sided at its ends
+            kp = k + 1 if k + 1 < b else k
+            km = k - 1 if k > a else k
+            t0 = pts[kp, 0] - pts[km, 0]
+            t1 = pts[kp, 1] - pts[km, 1]
+            t2 = pts[kp, 2] - pts[km, 2]
+            tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+            if tn == 0.0:
+                t0, t1, t2 = 1.0, 0.0, 0.0
+            else:
+                t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+            # section axis a: m normal to the tangent; z where m and l are degenerate
+            if lam[k, 1] - lam[k, 2] < 1e-3 * max(lam[k, 0], 1e-12):
+                a0, a1, a2 = 0.0, 0.0, 1.0
+            else:
+                a0, a1, a2 = mvec[k, 0], mvec[k, 1], mvec[k, 2]
+            d = a0 * t0 + a1 * t1 + a2 * t2
+            a0, a1, a2 = a0 - d * t0, a1 - d * t1, a2 - d * t2
+            an = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            if an < 1e-9:  # fall back to any normal of t
+                a0, a1, a2 = -t1, t0, 0.0
+                an = math.sqrt(a0 * a0 + a1 * a1)
+                if an < 1e-9:
+                    a0, a1, a2, an = 0.0, -t2, t1, math.sqrt(t1 * t1 + t2 * t2)
+            a0, a1, a2 = a0 / an, a1 / an, a2 / an
+            b0 = t1 * a2 - t2 * a1
+            b1 = t2 * a0 - t0 * a2
+            b2 = t0 * a1 - t1 * a0
+            A = scale * lam[k, 1]
+            B = scale * lam[k, 2]
+            for j in range(sides):
+                c, s = cos_t[j], sin_t[j]
+                v = k * sides + j
+                verts[v, 0] = pts[k, 0] + A * c * a0 + B * s * b0
+                verts[v, 1] = pts[k, 1] + A * c * a1 + B * s * b1
+                verts[v, 2] = pts[k, 2] + A * c * a2 + B * s * b2
+                n0 = B * c * a0 + A * s * b0
+                n1 = B * c * a1 + A * s * b1
+                n2 = B * c * a2 + A * s * b2
+                nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+                if nn > 0.0:
+                    n0, n1, n2 = n0 / nn, n1 / nn, n2 / nn
+                normals[v, 0] = n0
+                normals[v, 1] = n1
+                normals[v, 2] = n2
+
+
+@njit(cache=True, parallel=True)
+def _strip_kernel(offsets, sides, conn, strip_off):  # pragma: no cover - compiled
+    """One triangle strip per line and side: ring k vertex j, j+1 alternating."""
+    for li in prange(offsets.size - 1):
+        a, b = offsets[li], offsets[li + 1]
+        n = b - a
+        for j in range(sides):
+            cell = li * sides + j
+            o = strip_off[cell]
+            j1 = (j + 1) % sides
+            for k in range(n):
+                conn[o + 2 * k] = (a + k) * sides + j
+                conn[o + 2 * k + 1] = (a + k) * sides + j1
+
+
 def tube_arrays(lines: Hyperstreamlines, scale: float, sides: int = 12):
-    """Vertices, outward unit normals and triangles of elliptic tubes along all lines.
+    """Vertices, outward unit normals and triangle strips of elliptic tubes (all lines).
 
     The cross-section at each point is an ellipse in the plane normal to the line,
     with semi-axes ``scale * lambda_m`` along m and ``scale * lambda_l`` along l
@@ -38,56 +109,34 @@ def tube_arrays(lines: Hyperstreamlines, scale: float, sides: int = 12):
 
     Returns
     -------
-    vertices : (P * sides, 3)
-    normals : (P * sides, 3)
-    triangles : (T, 3) int
+    vertices, normals : (P * sides, 3) float32
+    strip_offsets : (L * sides + 1,) int32 (int64 for huge meshes)
+    strip_connectivity : (2 * sides * P,) int32 (int64 for huge meshes)
+        Line k, side j is the strip ``connectivity[offsets[k*sides+j]:offsets[k*sides+j+1]]``;
+        lines with a single point have empty strips.
     """
     P = lines.n_points
-    pts = lines.points
-    off = lines.offsets
-    # tangents: central differences inside each line, one-sided at its ends
-    tang = np.zeros((P, 3))
-    same_next = np.ones(P, bool)
-    same_next[off[1:] - 1] = False
-    d = np.zeros((P, 3))
-    d[:-1] = pts[1:] - pts[:-1]
-    fwd = np.where(same_next[:, None], d, 0.0)
-    bwd = np.zeros((P, 3))
-    bwd[1:] = fwd[:-1]
-    tang = fwd + bwd
-    nrm = np.linalg.norm(tang, axis=1, keepdims=True)
-    tang = np.where(nrm > 0, tang / np.where(nrm > 0, nrm, 1), lines.n)
-    lam = lines.eigenvalues
-    a = lines.m - np.einsum("ij,ij->i", lines.m, tang)[:, None] * tang
-    degenerate = (lam[:, 1] - lam[:, 2]) < 1e-3 * np.maximum(lam[:, 0], 1e-12)
-    ez = np.array([0.0, 0.0, 1.0])
-    a_z = ez - tang[:, 2:3] * tang
-    a = np.where(degenerate[:, None], a_z, a)
-    an = np.linalg.norm(a, axis=1, keepdims=True)
-    fallback = np.cross(tang, np.array([1.0, 0.0, 0.0]))
-    a = np.where(an > 1e-9, a / np.where(an > 1e-9, an, 1), fallback)
-    b = np.cross(tang, a)
-    A = scale * lam[:, 1]
-    B = scale * lam[:, 2]
-    th = 2 * np.pi * np.arange(sides) / sides
-    c, s = np.cos(th)[None, :, None], np.sin(th)[None, :, None]
-    verts = (
-        pts[:, None, :]
-        + A[:, None, None] * c * a[:, None, :]
-        + B[:, None, None] * s * b[:, None, :]
+    off = np.asarray(lines.offsets, np.int64)
+    verts = np.empty((P * sides, 3), np.float32)
+    normals = np.empty((P * sides, 3), np.float32)
+    _tube_kernel(
+        np.ascontiguousarray(lines.points),
+        off,
+        np.ascontiguousarray(lines.eigenvalues),
+        np.ascontiguousarray(lines.m),
+        float(scale),
+        int(sides),
+        verts,
+        normals,
     )
-    normals = B[:, None, None] * c * a[:, None, :] + A[:, None, None] * s * b[:, None, :]
-    normals /= np.maximum(np.linalg.norm(normals, axis=-1, keepdims=True), 1e-300)
-    # quads between rings k and k+1 of the same line, split into two triangles
-    k = np.nonzero(same_next)[0]
-    j = np.arange(sides)
-    j1 = (j + 1) % sides
-    v00 = (k[:, None] * sides + j[None, :]).ravel()
-    v01 = (k[:, None] * sides + j1[None, :]).ravel()
-    v10 = v00 + sides
-    v11 = v01 + sides
-    tris = np.concatenate([np.column_stack([v00, v10, v11]), np.column_stack([v00, v11, v01])])
-    return verts.reshape(-1, 3), normals.reshape(-1, 3), tris
+    per_line = 2 * np.diff(off)
+    strip_len = np.repeat(per_line, sides)
+    # 32-bit connectivity when it fits (VTK stores it as is: half the memory)
+    itype = np.int32 if P * sides < 2**31 - 1 else np.int64
+    strip_off = np.concatenate([[0], np.cumsum(strip_len)]).astype(itype)
+    conn = np.empty(int(strip_off[-1]), itype)
+    _strip_kernel(off, int(sides), conn, strip_off)
+    return verts, normals, strip_off, conn
 
 
 def elliptic_tubes(
@@ -120,11 +169,18 @@ def elliptic_tubes(
     sides = int(sides)
     if sides < 3:
         raise ValueError(f"sides must be >= 3; got {sides}")
-    verts, normals, tris = tube_arrays(lines, scale, sides)
-    if not len(tris):
+    verts, normals, strip_off, conn = tube_arrays(lines, scale, sides)
+    keep = np.diff(strip_off) >= 4  # a strip needs two rings
+    if not keep.any():
         return pv.PolyData()
-    faces = np.column_stack([np.full(len(tris), 3), tris]).ravel()
-    mesh = pv.PolyData(verts, faces)
+    if not keep.all():
+        starts = strip_off[:-1][keep]
+        lens = np.diff(strip_off)[keep]
+        conn = np.concatenate([conn[s : s + n] for s, n in zip(starts, lens)])
+        strip_off = np.concatenate([[0], np.cumsum(lens)])
+    mesh = pv.PolyData()  # (PolyData(points) would add a vertex cell per point)
+    mesh.points = verts
+    mesh.strips = pv.CellArray.from_arrays(strip_off, conn)
     mesh.point_data["Normals"] = normals
     mesh.point_data.active_normals_name = "Normals"
     if isinstance(scalars, str):

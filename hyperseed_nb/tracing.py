@@ -82,11 +82,36 @@ def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - com
 
 
 @njit(cache=True, inline="always")
+def _major(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
+    """(lambda1 - lambda2, n0, n1, n2) of Q; exact fast path for in-plane tensors."""
+    if xz == 0.0 and yz == 0.0:
+        # block diagonal: the 2x2 in-plane block and the z eigenvalue -(xx + yy)
+        half = 0.5 * (xx - yy)
+        r = math.sqrt(half * half + xy * xy)
+        mid = 0.5 * (xx + yy)
+        lp, lm, lz = mid + r, mid - r, -xx - yy
+        # eigenvector of lp: (xy, lp - xx) or (lp - yy, xy), the better conditioned one
+        if xx >= yy:
+            v0, v1 = lp - yy, xy
+        else:
+            v0, v1 = xy, lp - xx
+        nv = math.sqrt(v0 * v0 + v1 * v1)
+        if lz > lp:  # the major axis is out of the plane
+            return lz - lp, 0.0, 0.0, 1.0
+        second = lz if lz > lm else lm
+        if nv == 0.0:
+            return 0.0, 1.0, 0.0, 0.0
+        return lp - second, v0 / nv, v1 / nv, 0.0
+    l0, l1, _l2, n0, n1, n2, _m0, _m1, _m2 = _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
+    return l0 - l1, n0, n1, n2
+
+
+@njit(cache=True, inline="always")
 def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cover
     """In-plane major direction at (px, py), sign-aligned with (rx, ry); code 0 when fine."""
     xx, xy, yy, xz, yz = _bilinear(q, px, py, x0, y0, idx, idy)
-    l0, l1, _l2, n0, n1, _n2, _m0, _m1, _m2 = _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
-    if not (l0 - l1 >= cl_stop):
+    gap, n0, n1, _n2 = _major(xx, xy, yy, xz, yz)
+    if not (gap >= cl_stop):
         return 3, 0.0, 0.0
     norm = math.sqrt(n0 * n0 + n1 * n1)
     if norm < 0.1:  # n points out of the plane: no in-plane direction
@@ -284,6 +309,64 @@ def _trace_batch(
             rb[k] = 8 if dirs[k] != 0 else 6
 
 
+@njit(cache=True, inline="always")
+def _eig_any(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
+    """Sorted eigen-pairs (l0, l1, l2, n, m) of Q; exact fast path for in-plane tensors."""
+    if xz != 0.0 or yz != 0.0:
+        return _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
+    half = 0.5 * (xx - yy)
+    r = math.sqrt(half * half + xy * xy)
+    mid = 0.5 * (xx + yy)
+    lp, lm, lz = mid + r, mid - r, -xx - yy
+    if xx >= yy:
+        v0, v1 = lp - yy, xy
+    else:
+        v0, v1 = xy, lp - xx
+    nv = math.sqrt(v0 * v0 + v1 * v1)
+    if nv == 0.0:
+        v0, v1 = 1.0, 0.0
+    else:
+        v0, v1 = v0 / nv, v1 / nv
+    # (lp, v), (lm, v_perp), (lz, z): order them
+    if lz >= lp:
+        return lz, lp, lm, 0.0, 0.0, 1.0, v0, v1, 0.0
+    if lz >= lm:
+        return lp, lz, lm, v0, v1, 0.0, 0.0, 0.0, 1.0
+    return lp, lm, lz, v0, v1, 0.0, -v1, v0, 0.0
+
+
+@njit(cache=True, parallel=True)
+def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - compiled
+    """Eigen-data along each line: n along the travel direction, m continuous, l = n x m."""
+    for li in prange(offsets.size - 1):
+        a, b = offsets[li], offsets[li + 1]
+        pm0, pm1, pm2 = 0.0, 0.0, 0.0
+        for k in range(a, b):
+            c0, c1, c2, c3, c4 = _bilinear(
+                q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
+            )
+            l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig_any(c0, c1, c2, c3, c4)
+            if k + 1 < b:
+                t0, t1 = pts[k + 1, 0] - pts[k, 0], pts[k + 1, 1] - pts[k, 1]
+            elif k > a:
+                t0, t1 = pts[k, 0] - pts[k - 1, 0], pts[k, 1] - pts[k - 1, 1]
+            else:
+                t0, t1 = n0, n1
+            if n0 * t0 + n1 * t1 < 0.0:
+                n0, n1, n2 = -n0, -n1, -n2
+            if k > a and m0 * pm0 + m1 * pm1 + m2 * pm2 < 0.0:
+                m0, m1, m2 = -m0, -m1, -m2
+            pm0, pm1, pm2 = m0, m1, m2
+            lam[k, 0] = l0 + 1.0 / 3.0
+            lam[k, 1] = l1 + 1.0 / 3.0
+            lam[k, 2] = l2 + 1.0 / 3.0
+            n[k, 0], n[k, 1], n[k, 2] = n0, n1, n2
+            m[k, 0], m[k, 1], m[k, 2] = m0, m1, m2
+            l[k, 0] = n1 * m2 - n2 * m1
+            l[k, 1] = n2 * m0 - n0 * m2
+            l[k, 2] = n0 * m1 - n1 * m0
+
+
 @njit(cache=True, parallel=True)
 def _sample_points(q, geom, pts, out):  # pragma: no cover - compiled
     for k in prange(pts.shape[0]):
@@ -428,40 +511,12 @@ class Hyperstreamlines:
 
 def _frames(field: TraceField, pts: np.ndarray, offsets: np.ndarray):
     """Eigen-data at the points, n along the travel direction, m continuous."""
-    lam, vec = eigh3(field.tensor(pts[:, :2]))
-    n, m = vec[:, 0, :].copy(), vec[:, 1, :].copy()
-    # travel direction per point (forward difference, backward at the last point)
-    tang = np.zeros_like(pts)
-    if len(pts) > 1:
-        d = np.diff(pts, axis=0)
-        tang[:-1] = d
-        tang[1:] += d
-    last = offsets[1:] - 1
-    first = offsets[:-1]
-    # remove the differences across line boundaries
-    inner_end = last[:-1]
-    if inner_end.size:
-        tang[inner_end] -= pts[inner_end + 1] - pts[inner_end]
-        tang[inner_end + 1] -= pts[inner_end + 1] - pts[inner_end]
-    del first
-    flip = np.einsum("ij,ij->i", n, tang) < 0
-    n[flip] *= -1
-    # m: continuous along each line (a cumulative sign), then l = n x m
-    dots = np.einsum("ij,ij->i", m[1:], m[:-1])
-    step_sign = np.where(dots < 0, -1.0, 1.0)
-    boundary = np.zeros(len(pts), bool)
-    boundary[offsets[:-1]] = True
-    sign = np.ones(len(pts))
-    if len(pts) > 1:
-        s = np.where(boundary[1:], 1.0, step_sign)
-        sign[1:] = np.cumprod(s)
-        # restart at each line start
-        starts = offsets[:-1][offsets[:-1] < len(pts)]
-        seg_id = np.cumsum(boundary) - 1
-        sign = sign * sign[starts][seg_id]
-    m *= sign[:, None]
-    l = np.cross(n, m)
-    return lam + 1.0 / 3.0, n, m, l
+    P = len(pts)
+    lam, n, m, l = (np.empty((P, 3)) for _ in range(4))
+    _frames_kernel(
+        field.q, field.geom, np.ascontiguousarray(pts), np.asarray(offsets, np.int64), lam, n, m, l
+    )
+    return lam, n, m, l
 
 
 def trace_arrays(

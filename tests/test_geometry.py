@@ -43,7 +43,8 @@ def _straight(lam=(0.6, 0.3, 0.1), n_pts=11, lines=1):
 def test_cross_sections_are_ellipses_with_requested_axes():
     L = _straight()
     scale, sides = 0.2, 24
-    verts, normals, tris = tube_arrays(L, scale, sides)
+    verts, normals, strip_off, conn = tube_arrays(L, scale, sides)
+    assert len(strip_off) == sides + 1 and len(conn) == 2 * sides * L.n_points
     A, B = scale * 0.3, scale * 0.1
     for k in range(L.n_points):
         ring = verts[k * sides : (k + 1) * sides]
@@ -67,7 +68,8 @@ def test_mesh_size_linear_in_points_and_sides():
         L = _straight(n_pts=n_pts, lines=lines)
         mesh = elliptic_tubes(L, scale=0.1, sides=sides)
         assert mesh.n_points == lines * n_pts * sides
-        assert mesh.n_cells == 2 * sides * (n_pts - 1) * lines  # no faces across lines
+        assert mesh.n_cells == sides * lines  # one triangle strip per line and side
+        assert mesh.triangulate().n_cells == 2 * sides * (n_pts - 1) * lines  # none across lines
         assert np.all(np.isfinite(mesh.points))
 
 
@@ -79,7 +81,7 @@ def test_tubes_on_real_lines():
     assert "lambda1" in mesh.point_data and "Normals" in mesh.point_data
     # no tube wider than 0.8 l_s
     assert tube_scale(L, 0.05) * L.eigenvalues[:, 1].max() == pytest.approx(0.02)
-    np.testing.assert_allclose(np.linalg.norm(mesh.point_data["Normals"], axis=1), 1.0)
+    np.testing.assert_allclose(np.linalg.norm(mesh.point_data["Normals"], axis=1), 1.0, atol=1e-6)
 
 
 def test_box_glyph_orientation_and_size():

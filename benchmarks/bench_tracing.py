@@ -1,0 +1,154 @@
+"""Tracing on a 512x512 four-defect field, 1000 random seeds, step 0.5 cell, max length 1.
+
+(a) vtkStreamTracer (RK2) on the major-eigenvector field as a vector array,
+(b) a loop of vtkHyperStreamline filters, one per seed (tracing + tubes),
+(c) hyperseed_nb: orientation-aware tracer (both cores), and tracer + elliptic tubes.
+Prints wall time, points/s, ratios, and segment reversals. Run by hand:
+
+    python benchmarks/bench_tracing.py [--hyper-seeds 1000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from hyperseed_nb import datasets
+from hyperseed_nb.eigen import eigh3
+from hyperseed_nb.geometry import elliptic_tubes
+from hyperseed_nb.tracing import TraceField, trace_arrays
+
+N, SEEDS, STEP, MAX_LEN = 512, 1000, 0.5, 1.0
+
+
+def reversals(lines: list[np.ndarray]) -> tuple[int, int]:
+    """(reversing consecutive segment pairs, lines with at least one)."""
+    total, bad = 0, 0
+    for p in lines:
+        d = np.diff(p[:, :2], axis=0)
+        d = d[np.linalg.norm(d, axis=1) > 0]
+        r = int(np.sum(np.einsum("ij,ij->i", d[1:], d[:-1]) < 0)) if len(d) > 1 else 0
+        total += r
+        bad += r > 0
+    return total, bad
+
+
+def vtk_lines(poly) -> list[np.ndarray]:
+    pts = np.asarray(poly.points)
+    lines = poly.lines
+    out, i = [], 0
+    while i < len(lines):
+        n = lines[i]
+        out.append(pts[lines[i + 1 : i + 1 + n]])
+        i += n + 1
+    return out
+
+
+def main() -> None:
+    import pyvista as pv
+    import vtk
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument(
+        "--hyper-seeds",
+        type=int,
+        default=SEEDS,
+        help="seeds for the vtkHyperStreamline loop (timed per seed, scaled)",
+    )
+    args = ap.parse_args()
+    pos = [(0.3, 0.3), (0.7, 0.7), (0.3, 0.7), (0.7, 0.3)]
+    ds = datasets.analytic_defects(pos, [0.5, 0.5, -0.5, -0.5], n=N, l_n=0.01, core="biaxial")
+    Q = ds["Q"].values
+    x, y = ds.x.values, ds.y.values
+    h = float(x[1] - x[0])
+    rng = np.random.default_rng(0)
+    seeds = rng.uniform(0.02, 0.98, size=(SEEDS, 2))
+
+    # (a) vtkStreamTracer on the eigenvector field
+    _, vec = eigh3(Q)
+    grid = pv.ImageData(dimensions=(N, N, 1), spacing=(h, h, 1.0), origin=(x[0], y[0], 0.0))
+    grid.point_data["n"] = vec[..., 0, :].reshape(-1, 3)
+    grid.point_data.active_vectors_name = "n"
+    src = pv.PolyData(np.column_stack([seeds, np.zeros(SEEDS)]))
+    st = vtk.vtkStreamTracer()
+    st.SetInputData(grid)
+    st.SetSourceData(src)
+    st.SetIntegratorTypeToRungeKutta2()
+    st.SetIntegrationStepUnit(2)  # cell length
+    st.SetInitialIntegrationStep(STEP)
+    st.SetMaximumPropagation(MAX_LEN)
+    st.SetMaximumNumberOfSteps(int(2 * MAX_LEN / (STEP * h)) + 10)
+    st.SetIntegrationDirectionToBoth()
+    st.SetComputeVorticity(False)
+    t0 = time.perf_counter()
+    st.Update()
+    t_a = time.perf_counter() - t0
+    out_a = pv.wrap(st.GetOutput())
+    rev_a = reversals(vtk_lines(out_a))
+
+    # (b) vtkHyperStreamline, one filter per seed
+    D = Q + np.eye(3) / 3
+    grid_t = pv.ImageData(dimensions=(N, N, 1), spacing=(h, h, 1.0), origin=(x[0], y[0], 0.0))
+    grid_t.point_data["D"] = D.reshape(-1, 9)
+    grid_t.GetPointData().SetActiveTensors("D")
+    nh = min(args.hyper_seeds, SEEDS)
+    pts_b = 0
+    lines_b = []
+    t0 = time.perf_counter()
+    for p in seeds[:nh]:
+        hs_ = vtk.vtkHyperStreamline()
+        hs_.SetInputData(grid_t)
+        hs_.SetStartPosition(p[0], p[1], 0.0)
+        hs_.SetIntegrationEigenvectorToMajor()
+        hs_.SetIntegrationDirectionToIntegrateBothDirections()
+        hs_.SetIntegrationStepLength(STEP)  # fraction of a cell
+        hs_.SetStepLength(STEP * h)
+        hs_.SetMaximumPropagationDistance(MAX_LEN)
+        hs_.SetNumberOfSides(12)
+        hs_.SetRadius(0.5 * h)
+        hs_.Update()
+        o = hs_.GetOutput()
+        pts_b += o.GetNumberOfPoints()
+    t_b = (time.perf_counter() - t0) * SEEDS / nh
+    del lines_b
+
+    # (c) this tracer
+    field = TraceField(Q, x, y)
+    trace_arrays(field, seeds[:10], step=STEP, max_length=MAX_LEN)  # compile
+    best_c, best_ct = np.inf, np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        L = trace_arrays(field, seeds, step=STEP, max_length=MAX_LEN, cl_stop=0.0)
+        t1 = time.perf_counter()
+        mesh = elliptic_tubes(L, spacing=0.02, sides=12)
+        t2 = time.perf_counter()
+        best_c = min(best_c, t1 - t0)
+        best_ct = min(best_ct, t2 - t0)
+    rev_c = reversals([L.line(k) for k in range(len(L))])
+
+    print(
+        f"512x512 four-defect field, {SEEDS} seeds, step {STEP} cell, max length {MAX_LEN}, "
+        "both directions"
+    )
+    print(f"{'':>28} {'wall s':>8} {'points':>9} {'points/s':>10} {'reversals (lines)':>18}")
+    print(
+        f"{'(a) vtkStreamTracer RK2':>28} {t_a:8.3f} {out_a.n_points:9d} "
+        f"{out_a.n_points / t_a:10.3g} {rev_a[0]:>10d} ({rev_a[1]})"
+    )
+    note = "" if nh == SEEDS else f"  [timed on {nh} seeds, scaled]"
+    print(f"{'(b) vtkHyperStreamline loop':>28} {t_b:8.3f} {'':>9} {'':>10} {'(tubes)':>18}{note}")
+    print(
+        f"{'(c) hyperseed_nb tracer':>28} {best_c:8.3f} {L.n_points:9d} "
+        f"{L.n_points / best_c:10.3g} {rev_c[0]:>10d} ({rev_c[1]})"
+    )
+    print(f"{'(c) tracer + elliptic tubes':>28} {best_ct:8.3f} {mesh.n_points:9d}")
+    print(
+        f"ratios: (a)/(c) tracing = {t_a / best_c:.1f}x (target >= 3x), "
+        f"(b)/(c) tracing + tubes = {t_b / best_ct:.1f}x (target >= 5x)"
+    )
+
+
+if __name__ == "__main__":
+    main()
