@@ -24,6 +24,33 @@ from .simulate import simulate
 from .template import Curve, Template
 from .tracing import STOP_REASONS, Hyperstreamlines
 
+
+def plot(ds, method: str = "topological", spacing: float | None = None, **options):
+    """A static figure of a field; see :func:`hyperseed_nb.figures.plot` (needs pyvista)."""
+    from .figures import plot as _plot
+
+    return _plot(validate_field(ds), method, spacing, **options)
+
+
+def plot_comparison(
+    ds,
+    methods=("glyphs", "uniform", "boundary", "topological"),
+    spacing: float | None = None,
+    **options,
+):
+    """The paper-style comparison panels; see :func:`hyperseed_nb.figures.plot_comparison`."""
+    from .figures import plot_comparison as _pc
+
+    return _pc(validate_field(ds), tuple(methods), spacing, **options)
+
+
+def Explorer(ds, **options):  # noqa: N802 - a factory that reads like the class
+    """The interactive explorer of a field; see :class:`hyperseed_nb.widget.Explorer`."""
+    from .widget import Explorer as _Explorer
+
+    return _Explorer(validate_field(ds), **options)
+
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -33,6 +60,9 @@ __all__ = [
     "Hyperstreamlines",
     "Seeds",
     "Template",
+    "Explorer",
+    "plot",
+    "plot_comparison",
     "FieldError",
     "FieldTypeError",
     "HyperseedError",

@@ -114,6 +114,30 @@ class HyperseedAccessor:
             **options,
         )
 
+    # -- pictures ----------------------------------------------------------------
+    def plot(self, method: str = "topological", spacing: float | None = None, **options: Any):
+        """A static figure (offscreen screenshot); see :func:`hyperseed_nb.figures.plot`."""
+        from .figures import plot
+
+        return plot(self.validate(), method, spacing, **options)
+
+    def plot_comparison(
+        self,
+        methods: Any = ("glyphs", "uniform", "boundary", "topological"),
+        spacing: float | None = None,
+        **options: Any,
+    ):
+        """The paper-style panel figure; see :func:`hyperseed_nb.figures.plot_comparison`."""
+        from .figures import plot_comparison
+
+        return plot_comparison(self.validate(), tuple(methods), spacing, **options)
+
+    def explore(self, **options: Any):
+        """The interactive explorer widget; see :class:`hyperseed_nb.widget.Explorer`."""
+        from .widget import explore
+
+        return explore(self.validate(), **options)
+
     def summary(self) -> dict[str, Any]:
         """A dict of headline numbers of the field (grid, l_n, means of S and Westin metrics)."""
         ds = self.validate()

@@ -483,6 +483,31 @@ class Hyperstreamlines:
         cs = np.concatenate([[0.0], np.cumsum(seg)])
         return cs[self.offsets[1:] - 1] - cs[self.offsets[:-1]]
 
+    def decimated(self, every: int) -> Hyperstreamlines:
+        """Every ``every``-th point of each line (its last point always kept)."""
+        every = int(every)
+        if every <= 1 or not self.n_points:
+            return self
+        counts = np.diff(self.offsets)
+        line_of = np.repeat(np.arange(len(self)), counts)
+        local = np.arange(self.n_points) - self.offsets[line_of]
+        keep = (local % every == 0) | (local == counts[line_of] - 1)
+        new_counts = np.bincount(line_of[keep], minlength=len(self))
+        offsets = np.concatenate([[0], np.cumsum(new_counts)]).astype(np.int64)
+        return Hyperstreamlines(
+            self.points[keep],
+            offsets,
+            self.eigenvalues[keep],
+            self.n[keep],
+            self.m[keep],
+            self.l[keep],
+            self.seed,
+            self.stop_start,
+            self.stop_end,
+            self.step * every,
+            self.time,
+        )
+
     def reasons(self) -> dict[str, int]:
         """How many line ends stopped for each reason."""
         codes = np.concatenate([self.stop_start, self.stop_end])

@@ -1,0 +1,138 @@
+"""Static figures (pyvista offscreen screenshots) for scripts, papers and saved notebooks."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ._validation import require
+from .pipeline import Pipeline, ViewOptions
+
+
+def prepare_offscreen() -> None:
+    """Use EGL when there is no display (no X warning), and keep VTK.wasm offline."""
+    if not os.environ.get("DISPLAY"):
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+
+
+def _options(**kw: Any) -> ViewOptions:
+    names = {f.name for f in fields(ViewOptions)}
+    unknown = set(kw) - names
+    if unknown:
+        raise TypeError(f"unknown view option(s) {sorted(unknown)}; valid: {sorted(names)}")
+    return ViewOptions(**kw)
+
+
+def add_frame(plotter: Any, pipeline: Pipeline, k: int, opts: ViewOptions) -> Any:
+    """Compute frame k and add its meshes to ``plotter`` (named actors); returns the frame."""
+    frame = pipeline.frame(k, opts)
+    for name, (mesh, kw) in pipeline.meshes(frame, opts).items():
+        if mesh is None or mesh.n_points == 0:
+            # the current renderer only (Plotter.remove_actor would clear every subplot)
+            plotter.renderer.remove_actor(name, reset_camera=False, render=False)
+            continue
+        plotter.add_mesh(mesh, name=name, render=False, **kw)
+    return frame
+
+
+def _camera(plotter: Any, pipeline: Pipeline) -> None:
+    plotter.view_xy()
+    plotter.enable_parallel_projection()
+    x0, x1, y0, y1 = pipeline.grid.bounds
+    plotter.reset_camera()
+    plotter.camera.focal_point = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0)
+    plotter.camera.position = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 10.0 * max(x1 - x0, y1 - y0))
+    plotter.camera.parallel_scale = 0.52 * max(x1 - x0, y1 - y0)
+    plotter.reset_camera_clipping_range()
+
+
+def _time_index(pipeline: Pipeline, time: int) -> int:
+    k = int(time)
+    return k % pipeline.n_times
+
+
+def plot(
+    ds: xr.Dataset,
+    method: str = "topological",
+    spacing: float | None = None,
+    *,
+    time: int = -1,
+    filename: str | os.PathLike | None = None,
+    window_size: tuple[int, int] = (800, 800),
+    background: str = "white",
+    **view_options: Any,
+) -> np.ndarray:
+    """One static figure of the field: hyperstreamline tubes (or glyphs) and overlays.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The field.
+    method : str
+        "topological", "uniform", "boundary", "random", "evenly" or "glyphs".
+    spacing : float, optional
+        l_s (default 2 l_n).
+    time : int
+        Snapshot index for fields with a ``t`` dim (default: the last).
+    filename : path, optional
+        Also save a PNG there.
+    **view_options
+        Fields of :class:`hyperseed_nb.pipeline.ViewOptions` (color_by, show_template, ...).
+
+    Returns
+    -------
+    ndarray (H, W, 3)
+        The image.
+    """
+    prepare_offscreen()
+    pv = require("pyvista", extra="viz", purpose="hs.plot")
+    pipe = Pipeline(ds)
+    opts = _options(method=method, spacing=spacing, **view_options)
+    pl = pv.Plotter(off_screen=True, window_size=list(window_size))
+    try:
+        pl.set_background(background)
+        add_frame(pl, pipe, _time_index(pipe, time), opts)
+        _camera(pl, pipe)
+        img = pl.screenshot(filename, return_img=True)
+    finally:
+        pl.close()
+    return img
+
+
+def plot_comparison(
+    ds: xr.Dataset,
+    methods: tuple[str, ...] = ("glyphs", "uniform", "boundary", "topological"),
+    spacing: float | None = None,
+    *,
+    time: int = -1,
+    filename: str | os.PathLike | None = None,
+    panel_size: int = 400,
+    background: str = "white",
+    **view_options: Any,
+) -> np.ndarray:
+    """The paper-style panel figure: one panel per method, cameras linked."""
+    prepare_offscreen()
+    pv = require("pyvista", extra="viz", purpose="hs.plot_comparison")
+    pipe = Pipeline(ds)
+    k = _time_index(pipe, time)
+    pl = pv.Plotter(
+        off_screen=True,
+        shape=(1, len(methods)),
+        window_size=[panel_size * len(methods), panel_size],
+    )
+    try:
+        pl.set_background(background)
+        for i, m in enumerate(methods):
+            pl.subplot(0, i)
+            pl.add_text(m, font_size=10, color="black")
+            add_frame(pl, pipe, k, _options(method=m, spacing=spacing, **view_options))
+            _camera(pl, pipe)
+        pl.link_views()
+        img = pl.screenshot(filename, return_img=True)
+    finally:
+        pl.close()
+    return img

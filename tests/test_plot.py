@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+
+import hyperseed_nb as hs
+from hyperseed_nb import datasets
+
+pytest.importorskip("pyvista")
+pytestmark = pytest.mark.render
+
+
+def _ink(img, background=255):
+    """Fraction of pixels that differ from the white background."""
+    return float(np.mean(np.any(np.abs(img.astype(int) - background) > 30, axis=-1)))
+
+
+@pytest.fixture(scope="module")
+def disk():
+    return datasets.two_defect_disk().isel(t=-1)
+
+
+def test_plot_topological_image(disk, tmp_path):
+    path = tmp_path / "fig.png"
+    img = hs.plot(disk, filename=path, window_size=(400, 400))
+    assert img.shape == (400, 400, 3) and path.exists()
+    ink = _ink(img)
+    assert 0.02 < ink < 0.5  # tubes drawn, not a filled square
+    # the picture is mirror-symmetric about the vertical axis (two defects at +-x)
+    diff = np.mean(np.abs(img.astype(int) - img[:, ::-1].astype(int)) > 60)
+    assert diff < 0.08
+
+
+def test_methods_differ_and_uniform_is_cluttered(disk):
+    imgs = {m: hs.plot(disk, m, window_size=(300, 300)) for m in ("uniform", "topological")}
+    assert _ink(imgs["uniform"]) > 2 * _ink(imgs["topological"])
+
+
+def test_glyph_view_and_colour_by(disk):
+    g = hs.plot(disk, "glyphs", window_size=(300, 300))
+    assert _ink(g) > 0.02
+    a = disk.hyperseed.plot(window_size=(300, 300), color_by="lambda1")
+    b = disk.hyperseed.plot(window_size=(300, 300), color_by="c_p")
+    assert np.mean(np.abs(a.astype(int) - b.astype(int)) > 30) > 0.005
+
+
+def test_comparison_panels(disk, tmp_path):
+    img = hs.plot_comparison(disk, panel_size=250, filename=tmp_path / "cmp.png")
+    assert img.shape == (250, 1000, 3)
+    inks = [_ink(img[:, 250 * i : 250 * (i + 1)]) for i in range(4)]
+    assert all(i > 0.01 for i in inks)  # every panel drawn (glyphs included)
+
+
+def test_bad_view_option(disk):
+    with pytest.raises(TypeError, match="unknown view option"):
+        hs.plot(disk, colour="red")
+    with pytest.raises(hs.ParameterError, match="method"):
+        hs.plot(disk, "spiral")
