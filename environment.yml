@@ -16,6 +16,8 @@ dependencies:
   - trame
   - trame-vtk
   - trame-vuetify
+  - trame-pyvista
+  - pillow
   - ipywidgets
   - jupyterlab
   - jupyter-server-proxy

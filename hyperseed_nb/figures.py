@@ -27,16 +27,19 @@ def _options(**kw: Any) -> ViewOptions:
     return ViewOptions(**kw)
 
 
-def add_frame(plotter: Any, pipeline: Pipeline, k: int, opts: ViewOptions) -> Any:
-    """Compute frame k and add its meshes to ``plotter`` (named actors); returns the frame."""
+def add_frame(plotter: Any, pipeline: Pipeline, k: int, opts: ViewOptions):
+    """Compute frame k and add its meshes to ``plotter`` as named actors (replacing those
+    of the same name). Returns ``(frame, meshes)``, meshes: name -> mesh shown."""
     frame = pipeline.frame(k, opts)
+    shown = {}
     for name, (mesh, kw) in pipeline.meshes(frame, opts).items():
         if mesh is None or mesh.n_points == 0:
             # the current renderer only (Plotter.remove_actor would clear every subplot)
             plotter.renderer.remove_actor(name, reset_camera=False, render=False)
             continue
         plotter.add_mesh(mesh, name=name, render=False, **kw)
-    return frame
+        shown[name] = mesh
+    return frame, shown
 
 
 def _camera(plotter: Any, pipeline: Pipeline) -> None:

@@ -109,8 +109,7 @@ def _eval(curves, cid, s):
     t = np.empty((len(s), 2))
     for c in np.unique(cid):
         sel = cid == c
-        p[sel] = curves[c].point(s[sel])
-        t[sel] = curves[c].tangent(s[sel])
+        p[sel], t[sel] = curves[c].point_tangent(s[sel])
     return p, t
 
 
@@ -141,7 +140,7 @@ def _kinks(curves, interp, cid, edges):
     a, b = edges[br].copy(), edges[br + 1].copy()
     bc = cid[br]
     ga, na = g[br], n[br]
-    for _ in range(48):
+    for _ in range(26):  # brackets of half a cell -> 1e-8 cells: the O(delta^2) error vanishes
         m = 0.5 * (a + b)
         _, gm, nm = _weights(curves, interp, bc, m)
         gm = gm * np.where(np.einsum("ij,ij->i", nm, na) >= 0, 1.0, -1.0)

@@ -100,6 +100,12 @@ class Curve:
         d = self._spline(self._u(s), 1)
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
+    def point_tangent(self, s: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Points and unit tangents at arc lengths ``s`` (one parameter lookup)."""
+        u = self._u(s)
+        d = self._spline(u, 1)
+        return self._spline(u), d / np.linalg.norm(d, axis=-1, keepdims=True)
+
     def sample(self, step: float) -> tuple[np.ndarray, np.ndarray]:
         """Arc lengths and points every ``step`` (at least 2 samples)."""
         n = max(int(np.ceil(self.length / step)), 1)

@@ -1,0 +1,44 @@
+"""Explorer: time from a spacing change to the new picture (server-side rendering).
+
+256x256 field (the many-defect square at t = 80), offscreen rendering as the
+trame server does it. Prints the time per stage for a few spacing changes.
+Target: under 0.5 s per change. Run: python benchmarks/bench_explorer.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from hyperseed_nb import datasets
+from hyperseed_nb.widget import Explorer
+
+
+def main() -> None:
+    ds = datasets.many_defect_square()
+    ex = Explorer(ds, time=-1, window_size=(700, 700))
+    ex.screenshot()  # GL context, compilation
+    ex.set(spacing=0.018)
+    rows = []
+    for sp in (0.02, 0.024, 0.016, 0.012, 0.02):
+        t0 = time.perf_counter()
+        stages = ex.set(spacing=sp)
+        ex.screenshot()
+        total = time.perf_counter() - t0
+        rows.append((sp, total, stages, len(ex.frames[0].lines)))
+    keys = ["seeds", "lines", "meshes", "render"]
+    print("spacing change on a 256x256 field (20 defects), window 700x700, server-side render")
+    print(f"{'l_s':>6} {'lines':>6} " + " ".join(f"{k:>8}" for k in keys) + f" {'total s':>8}")
+    for sp, total, st, nl in rows:
+        print(
+            f"{sp:6.3f} {nl:6d} "
+            + " ".join(f"{st.get(k, 0):8.3f}" for k in keys)
+            + f" {total:8.3f}"
+        )
+    print(f"median {np.median([r[1] for r in rows]):.3f} s (target < 0.5 s)")
+    ex.close()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,426 @@
+"""Interactive explorer: a pyvista scene served by trame, ipywidgets controls beside it.
+
+Why ipywidgets for the controls: they live in the notebook's own widget manager,
+so they work unchanged in JupyterLab, behind jupyter-server-proxy and in
+Binder/JupyterHub (only the 3-D view is an iframe served by the kernel's trame
+server), they are scriptable from Python (``explorer.set(spacing=...)``), and the
+same code runs in a test without a browser.
+
+A control change recomputes only what it affects: per time step the field
+arrays, defects and templates are cached (:class:`~hyperseed_nb.pipeline.Pipeline`);
+seeds, lines and meshes are rebuilt; actors are replaced in place by name, the
+scene is never rebuilt.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+import tempfile
+import time as _time
+import warnings
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import xarray as xr
+
+from .._validation import require
+from ..errors import MissingDependencyError
+from ..pipeline import COLOR_BY, METHODS, Pipeline, ViewOptions
+
+_TOGGLES = {
+    "show_defects": "defects",
+    "show_template": "template graph",
+    "show_seeds": "seed points",
+    "show_outline": "domain outline",
+    "glyph_overlay": "glyph overlay",
+}
+
+
+def proxy_settings(server_proxy: bool | str | None = None) -> tuple[bool, str | None]:
+    """(enabled, prefix) for jupyter-server-proxy.
+
+    ``None``: detect JupyterHub/Binder from ``JUPYTERHUB_SERVICE_PREFIX`` (prefix
+    ``<service prefix>proxy/``) or honour ``PYVISTA_TRAME_SERVER_PROXY_PREFIX``;
+    ``True``: ``/proxy/`` (plain JupyterLab with jupyter-server-proxy); a string:
+    that prefix; ``False``: direct ``localhost`` URLs.
+    """
+    if server_proxy is False:
+        return False, None
+    if isinstance(server_proxy, str):
+        return True, server_proxy if server_proxy.endswith("/") else server_proxy + "/"
+    env = os.environ.get("PYVISTA_TRAME_SERVER_PROXY_PREFIX")
+    hub = os.environ.get("JUPYTERHUB_SERVICE_PREFIX")
+    if server_proxy is True:
+        return True, env or ((hub.rstrip("/") + "/proxy/") if hub else "/proxy/")
+    if env:
+        return True, env
+    if hub:
+        return True, hub.rstrip("/") + "/proxy/"
+    return False, None
+
+
+def _prepare_environment() -> None:
+    from ..figures import prepare_offscreen
+
+    prepare_offscreen()
+    # trame-vtklocal tries to download VTK.wasm at server start: point it at a folder
+    if not os.environ.get("VTK_WASM_DIR_OVERRIDE"):
+        os.environ["VTK_WASM_DIR_OVERRIDE"] = tempfile.mkdtemp(prefix="hyperseed_wasm_")
+
+
+class Explorer:
+    """Interactive view of a field: hyperstreamlines (or glyphs) with controls.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The field (with or without a ``t`` dim).
+    method : str
+        Seeding method: "topological", "uniform", "boundary", "random", "evenly",
+        or "glyphs" (the tensor-glyph view).
+    compare : str, optional
+        A second method shown side by side with a linked camera.
+    time : int
+        Initial snapshot index.
+    window_size : (int, int)
+        Render size of one panel in pixels.
+    server_proxy : bool, str or None
+        See :func:`proxy_settings`.
+    **options
+        Fields of :class:`~hyperseed_nb.pipeline.ViewOptions`: spacing (l_s, units
+        of x), vertex_radius, edge_ratio, tube_scale, color_by, show_defects,
+        show_template, show_seeds, show_outline, glyph_overlay.
+    """
+
+    def __init__(
+        self,
+        ds: xr.Dataset,
+        *,
+        method: str = "topological",
+        compare: str | None = None,
+        time: int = 0,
+        window_size: tuple[int, int] = (640, 640),
+        server_proxy: bool | str | None = None,
+        **options: Any,
+    ) -> None:
+        _prepare_environment()
+        self._pv = require("pyvista", extra="viz", purpose="The explorer")
+        self.pipeline = Pipeline(ds)
+        self.options = ViewOptions(method=method, **options).checked()
+        self.compare = compare
+        if compare is not None and compare not in METHODS:
+            raise ValueError(f"compare must be one of {METHODS}; got {compare!r}")
+        self.time_index = int(time) % self.pipeline.n_times
+        self.window_size = tuple(window_size)
+        self.server_proxy = proxy_settings(server_proxy)
+        self.timings: dict[str, float] = {}
+        self.frames: list = []
+        self._viewer = None
+        self._widget = None
+        self._controls: dict[str, Any] = {}
+        self._make_plotter()
+        self.update()
+        self._reset_camera()
+
+    # ---------------------------------------------------------------- scene
+    def _make_plotter(self) -> None:
+        pv = self._pv
+        cols = 2 if self.compare else 1
+        self.plotter = pv.Plotter(
+            notebook=True,
+            off_screen=True,
+            shape=(1, cols),
+            window_size=[self.window_size[0] * cols, self.window_size[1]],
+        )
+        self.plotter.set_background("white")
+        # server-side rendering on a CPU: no MSAA (measured: 6x faster renders)
+        self.plotter.disable_anti_aliasing()
+        if cols == 2:
+            self.plotter.link_views()
+
+    def _reset_camera(self) -> None:
+        from ..figures import _camera
+
+        for i in range(len(self.plotter.renderers)):
+            self.plotter.subplot(0, i)
+            _camera(self.plotter, self.pipeline)
+
+    def update(self) -> dict[str, float]:
+        """Recompute the stages of the current options/time and replace the actors."""
+        from ..figures import add_frame
+
+        t0 = _time.perf_counter()
+        methods = [self.options.method] + ([self.compare] if self.compare else [])
+        self.frames = []
+        self.meshes = []
+        timings: dict[str, float] = {}
+        for i, m in enumerate(methods):
+            self.plotter.subplot(0, i)
+            frame, shown = add_frame(
+                self.plotter, self.pipeline, self.time_index, replace(self.options, method=m)
+            )
+            self.frames.append(frame)
+            self.meshes.append(shown)
+            for k, v in frame.timings.items():
+                timings[k] = timings.get(k, 0.0) + v
+        t1 = _time.perf_counter()
+        self.plotter.render()
+        timings["render"] = _time.perf_counter() - t1
+        timings["total"] = _time.perf_counter() - t0
+        self.timings = timings
+        if self._viewer is not None:
+            try:
+                self._viewer.viewer.update()
+            except Exception:  # pragma: no cover - the browser view is gone
+                pass
+        if "status" in self._controls:
+            self._controls["status"].value = self.status
+        return timings
+
+    def set(self, **changes: Any) -> dict[str, float]:
+        """Change options (and/or ``time``, ``compare``) and update; returns stage timings."""
+        time = changes.pop("time", None)
+        compare = changes.pop("compare", self.compare)
+        if compare != self.compare:
+            self.compare = compare
+            self._make_plotter()
+            self._viewer = None
+        if time is not None:
+            self.time_index = int(time) % self.pipeline.n_times
+        if changes:
+            self.options = replace(self.options, **changes).checked()
+        out = self.update()
+        if self._viewer is None and self._widget is not None:
+            self._attach_viewer()
+        return out
+
+    @property
+    def status(self) -> str:
+        """One line: lines, defects, time per stage."""
+        f = self.frames[0]
+        nl = len(f.lines) if f.lines is not None else 0
+        ng = 0 if f.glyph_points is None else len(f.glyph_points)
+        t = self.pipeline.times[self.time_index]
+        when = "" if t is None else f"t = {t:g}, "
+        what = f"{ng} glyphs" if self.options.method == "glyphs" else f"{nl} lines"
+        stages = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in self.timings.items())
+        return f"{when}{what}, {len(f.defects)} defects | {stages}"
+
+    # ---------------------------------------------------------------- export
+    def screenshot(self, filename: str | os.PathLike | None = None):
+        """The current view as an image array (and a PNG file when given)."""
+        return self.plotter.screenshot(filename, return_img=True)
+
+    def export_html(self, filename: str | os.PathLike) -> Path:
+        """A standalone HTML page of the current scene (vtk.js, works offline)."""
+        path = Path(filename)
+        trame = getattr(self.plotter, "trame", None)
+        if trame is not None and hasattr(trame, "export_html"):
+            trame.export_html(str(path))
+        else:  # pragma: no cover - older pyvista
+            self.plotter.export_html(str(path))
+        return path
+
+    def export_vtk(self, folder: str | os.PathLike) -> list[Path]:
+        """The current meshes as .vtp files (tubes, glyphs, defects, ...)."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        out = []
+        for i, shown in enumerate(self.meshes):
+            for name, mesh in shown.items():
+                p = folder / f"{name}{'' if i == 0 else '_compare'}.vtp"
+                mesh.save(str(p))
+                out.append(p)
+        return out
+
+    # ---------------------------------------------------------------- widgets
+    def _attach_viewer(self) -> None:
+        enabled, prefix = self.server_proxy
+        kw: dict[str, Any] = {"server_proxy_enabled": enabled}
+        if enabled:
+            kw["server_proxy_prefix"] = prefix
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            from trame_pyvista.jupyter import show_trame
+
+            self._viewer = show_trame(self.plotter, mode="server", collapse_menu=True, **kw)
+        self._viewer.layout.width = f"{self.window_size[0] * (2 if self.compare else 1) + 20}px"
+        self._viewer.layout.height = f"{self.window_size[1] + 20}px"
+        if self._widget is not None:
+            self._widget.children = (self._viewer,) + tuple(self._widget.children[1:])
+
+    def widget(self):
+        """The ipywidgets layout: the 3-D view and the controls."""
+        if self._widget is not None:
+            return self._widget
+        w = require("ipywidgets", extra="widget", purpose="The explorer widget")
+        require("trame", extra="widget", purpose="The explorer widget")
+        require("trame_pyvista", extra="widget", purpose="The explorer widget")
+        ln = self.pipeline.l_n or self.pipeline.default_spacing() / 2
+        o = self.pipeline.resolve(self.options)
+        c = self._controls
+        c["method"] = w.Dropdown(options=list(METHODS), value=o.method, description="method")
+        c["compare"] = w.Dropdown(
+            options=["none"] + list(METHODS), value=self.compare or "none", description="compare"
+        )
+        c["spacing"] = w.FloatSlider(
+            value=o.spacing / ln,
+            min=0.5,
+            max=10.0,
+            step=0.25,
+            description="l_s / l_n",
+            continuous_update=False,
+        )
+        c["vertex_radius"] = w.FloatSlider(
+            value=o.vertex_radius / ln,
+            min=0.5,
+            max=8.0,
+            step=0.25,
+            description="r_v / l_n",
+            continuous_update=False,
+        )
+        c["edge_ratio"] = w.FloatSlider(
+            value=o.edge_ratio,
+            min=0.5,
+            max=5.0,
+            step=0.25,
+            description="edge ratio",
+            continuous_update=False,
+        )
+        c["tube_scale"] = w.FloatSlider(
+            value=o.tube_scale,
+            min=0.2,
+            max=2.0,
+            step=0.1,
+            description="tube scale",
+            continuous_update=False,
+        )
+        c["color_by"] = w.Dropdown(
+            options=list(COLOR_BY), value=o.color_by, description="colour by"
+        )
+        for key, label in _TOGGLES.items():
+            c[key] = w.Checkbox(value=getattr(o, key), description=label, indent=False)
+        rows = [
+            c["method"],
+            c["compare"],
+            c["spacing"],
+            c["vertex_radius"],
+            c["edge_ratio"],
+            c["tube_scale"],
+            c["color_by"],
+        ]
+        if self.pipeline.n_times > 1:
+            n = self.pipeline.n_times - 1
+            c["time"] = w.IntSlider(
+                value=self.time_index, min=0, max=n, description="time", continuous_update=False
+            )
+            c["play"] = w.Play(value=self.time_index, min=0, max=n, interval=1500)
+            w.jslink((c["play"], "value"), (c["time"], "value"))
+            rows.append(w.HBox([c["play"], c["time"]]))
+        rows += [c[k] for k in _TOGGLES]
+        c["prefix"] = w.Text(value="hyperseed_view", description="export as")
+        buttons = []
+        for kind in ("png", "html", "vtk"):
+            b = w.Button(description=kind.upper(), layout=w.Layout(width="60px"))
+            b.on_click(lambda _b, kind=kind: self._export(kind))
+            buttons.append(b)
+        rows += [c["prefix"], w.HBox(buttons)]
+        c["status"] = w.HTML(value=self.status)
+
+        def on(name, convert=lambda v: v):
+            def handler(change):
+                try:
+                    self.set(**{name: convert(change["new"])})
+                except Exception as exc:  # show it in the status line, keep the widget alive
+                    c["status"].value = f"<b>error:</b> {exc}"
+
+            return handler
+
+        c["method"].observe(on("method"), "value")
+        c["compare"].observe(on("compare", lambda v: None if v == "none" else v), "value")
+        c["spacing"].observe(on("spacing", lambda v: v * ln), "value")
+        c["vertex_radius"].observe(on("vertex_radius", lambda v: v * ln), "value")
+        c["edge_ratio"].observe(on("edge_ratio"), "value")
+        c["tube_scale"].observe(on("tube_scale"), "value")
+        c["color_by"].observe(on("color_by"), "value")
+        for key in _TOGGLES:
+            c[key].observe(on(key), "value")
+        if "time" in c:
+            c["time"].observe(on("time"), "value")
+        panel = w.VBox(rows, layout=w.Layout(width="330px"))
+        self._widget = w.VBox([w.HTML(), panel, c["status"]])
+        self._attach_viewer()
+        self._widget.children = (w.HBox([self._viewer, panel]), c["status"])
+        return self._widget
+
+    def _export(self, kind: str) -> None:
+        prefix = self._controls["prefix"].value or "hyperseed_view"
+        if kind == "png":
+            self.screenshot(prefix + ".png")
+            msg = prefix + ".png"
+        elif kind == "html":
+            msg = str(self.export_html(prefix + ".html"))
+        else:
+            msg = f"{len(self.export_vtk(prefix + '_vtk'))} files in {prefix}_vtk/"
+        self._controls["status"].value = f"saved {msg} | {self.status}"
+
+    def png(self) -> bytes:
+        """The current view as PNG bytes (the static fallback)."""
+        from io import BytesIO
+
+        from PIL import Image
+
+        buf = BytesIO()
+        Image.fromarray(self.screenshot()).save(buf, format="PNG")
+        return buf.getvalue()
+
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        """The live widget, with a PNG of the view as the fallback for static renderers
+        (nbconvert, nbviewer, CI logs) that cannot run the widget."""
+        bundle = {
+            "image/png": base64.b64encode(self.png()).decode("ascii"),
+            "text/plain": f"<hyperseed_nb Explorer: {self.status}>",
+        }
+        try:
+            bundle.update(self.widget()._repr_mimebundle_(include=include, exclude=exclude))
+        except MissingDependencyError:
+            pass
+        return bundle
+
+    def close(self) -> None:
+        """Release the plotter (the trame server lives and dies with the kernel)."""
+        try:
+            self.plotter.close()
+        finally:
+            self._viewer = None
+
+
+def explore(ds: xr.Dataset, *, static: bool = False, **options: Any):
+    """Open the explorer; with ``static=True`` (or without the widget extras) a PNG.
+
+    Returns
+    -------
+    Explorer or IPython.display.Image
+        Display it (the last expression of a cell) to see it.
+    """
+    try:
+        require("pyvista", extra="viz", purpose="The explorer")
+    except MissingDependencyError as exc:
+        print(f"hyperseed_nb explorer unavailable: {exc}")
+        return None
+    ex = Explorer(ds, **options)
+    if static:
+        from IPython.display import Image
+
+        return Image(data=ex.png())
+    try:
+        for mod in ("ipywidgets", "trame", "trame_pyvista"):
+            require(mod, extra="widget", purpose="The interactive explorer")
+    except MissingDependencyError as exc:
+        print(f"hyperseed_nb: showing a static picture; {exc}")
+        from IPython.display import Image
+
+        return Image(data=ex.png())
+    return ex

@@ -1,0 +1,162 @@
+import os
+import re
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+import hyperseed_nb as hs
+from hyperseed_nb import datasets
+
+pytest.importorskip("pyvista")
+pytest.importorskip("ipywidgets")
+pytest.importorskip("trame_pyvista")
+from hyperseed_nb.widget import Explorer, explore, proxy_settings  # noqa: E402
+
+pytestmark = pytest.mark.render
+
+
+@pytest.fixture(scope="module")
+def square():
+    return datasets.many_defect_square(times=(10.0, 80.0))
+
+
+def _mesh(ex, name, panel=0):
+    """The mesh shown under ``name`` (None when that actor is absent from the renderer)."""
+    if name not in ex.plotter.renderers[panel].actors:
+        assert name not in ex.meshes[panel]
+        return None
+    return ex.meshes[panel][name]
+
+
+def test_spacing_change_replaces_the_lines_actor(square):
+    ex = Explorer(square, time=-1, window_size=(300, 300))
+    before = _mesh(ex, "tubes")
+    n_before = len(ex.frames[0].lines)
+    ex.set(spacing=0.5 * ex.pipeline.default_spacing())
+    after = _mesh(ex, "tubes")
+    assert after is not before and after.n_points != before.n_points
+    assert len(ex.frames[0].lines) > n_before
+    # the scene is updated in place: the same plotter, still one tubes actor
+    assert list(ex.plotter.renderers[0].actors).count("tubes") == 1
+    assert "lines" in ex.status and "ms" in ex.status
+    ex.close()
+
+
+def test_time_change_updates_defects(square):
+    ex = Explorer(square, time=0, window_size=(300, 300))
+    n0 = len(ex.frames[0].defects)
+    m0 = _mesh(ex, "defects")
+    ex.set(time=1)
+    n1 = len(ex.frames[0].defects)
+    assert n1 < n0  # coarsening
+    assert _mesh(ex, "defects").n_points < m0.n_points
+    assert "t = 80" in ex.status
+    ex.close()
+
+
+def test_methods_toggles_and_compare(square):
+    ex = Explorer(square, time=-1, window_size=(300, 300))
+    ex.set(method="glyphs")
+    assert _mesh(ex, "tubes") is None and _mesh(ex, "glyphs") is not None
+    ex.set(method="boundary", show_template=True, show_seeds=True, show_outline=False)
+    assert _mesh(ex, "template") is not None and _mesh(ex, "seeds") is not None
+    assert _mesh(ex, "outline") is None
+    ex.set(color_by="c_p")
+    assert "c_p" in _mesh(ex, "tubes").point_data
+    ex.set(compare="topological")
+    assert len(ex.plotter.renderers) == 2
+    assert _mesh(ex, "tubes", 1) is not None
+    img = ex.screenshot()
+    assert img.shape[1] == 600
+    with pytest.raises(hs.ParameterError):
+        ex.set(method="spiral")
+    ex.close()
+
+
+def test_exports_and_static_fallback(square, tmp_path):
+    ex = Explorer(square, time=-1, window_size=(300, 300))
+    img = ex.screenshot(tmp_path / "v.png")
+    assert (tmp_path / "v.png").exists() and img.std() > 10  # not blank
+    html = ex.export_html(tmp_path / "v.html")
+    assert html.stat().st_size > 10_000 and "vtk" in html.read_text()[:200000].lower()
+    files = ex.export_vtk(tmp_path / "vtk")
+    assert any(f.name == "tubes.vtp" for f in files)
+    bundle = ex._repr_mimebundle_()
+    assert "image/png" in bundle and "application/vnd.jupyter.widget-view+json" in bundle
+    static = explore(square, static=True, time=-1, window_size=(200, 200))
+    assert static.data[:8] == b"\x89PNG\r\n\x1a\n"
+    ex.close()
+
+
+def test_widget_controls_drive_the_scene(square):
+    ex = Explorer(square, time=-1, window_size=(300, 300))
+    w = ex.widget()
+    c = ex._controls
+    assert {"method", "spacing", "time", "play", "color_by", "status"} <= set(c)
+    n = len(ex.frames[0].lines)
+    c["spacing"].value = c["spacing"].value / 2
+    assert len(ex.frames[0].lines) > n
+    c["method"].value = "glyphs"
+    assert ex.options.method == "glyphs"
+    assert re.search(r"glyphs", c["status"].value)
+    assert w.children and ex._viewer is not None
+    assert ex._viewer.src.startswith("http")
+    ex.close()
+
+
+def test_proxy_settings(monkeypatch):
+    monkeypatch.delenv("JUPYTERHUB_SERVICE_PREFIX", raising=False)
+    monkeypatch.delenv("PYVISTA_TRAME_SERVER_PROXY_PREFIX", raising=False)
+    assert proxy_settings() == (False, None)
+    assert proxy_settings(True) == (True, "/proxy/")
+    assert proxy_settings("/x/proxy") == (True, "/x/proxy/")
+    monkeypatch.setenv("JUPYTERHUB_SERVICE_PREFIX", "/user/ada/")
+    assert proxy_settings() == (True, "/user/ada/proxy/")
+    assert proxy_settings(False) == (False, None)
+
+
+def _listening(port):
+    with socket.socket() as s:
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+@pytest.mark.slow
+def test_no_server_left_after_kernel_shutdown(tmp_path):
+    jc = pytest.importorskip("jupyter_client")
+    km = jc.KernelManager()
+    km.start_kernel(cwd=str(tmp_path), env={**os.environ, "PYTHONPATH": os.getcwd()})
+    kc = km.client()
+    kc.start_channels()
+    kc.wait_for_ready(timeout=60)
+    code = textwrap.dedent("""
+        import re
+        from hyperseed_nb import datasets
+        from hyperseed_nb.widget import Explorer
+        ex = Explorer(datasets.two_defect_disk(), window_size=(200, 200))
+        w = ex.widget()
+        print("PORT", re.search(r":(\\d+)/", ex._viewer.src).group(1))
+    """)
+    kc.execute(code)
+    port = None
+    deadline = time.time() + 240
+    while time.time() < deadline and port is None:
+        msg = kc.get_iopub_msg(timeout=240)
+        if msg["msg_type"] == "stream":
+            m = re.search(r"PORT (\d+)", msg["content"]["text"])
+            if m:
+                port = int(m.group(1))
+        if msg["msg_type"] == "error":
+            pytest.fail("\n".join(msg["content"]["traceback"]))
+    assert port is not None and _listening(port)
+    pid = km.provisioner.process.pid
+    kc.stop_channels()
+    km.shutdown_kernel(now=False)
+    time.sleep(1.0)
+    assert not _listening(port)
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True)
+    assert out.stdout.strip() == ""
+    assert sys.platform != "win32"
