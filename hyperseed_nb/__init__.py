@@ -19,6 +19,7 @@ from .errors import (
     ParameterError,
 )
 from .field import from_arrays, from_components, from_director, validate_field
+from .io import open_field
 from .seeding import Seeds
 from .simulate import simulate
 from .template import Curve, Template
@@ -78,6 +79,7 @@ __all__ = [
     "from_arrays",
     "from_components",
     "from_director",
+    "open_field",
     "validate_field",
     "westin",
     "westin_from_eigenvalues",

@@ -277,7 +277,7 @@ class Pipeline:
         else:
             out["glyphs"] = (None, {})
         d = frame.defects
-        r_mark = 0.35 * (self.l_n or opts.spacing / 2)
+        r_mark = 0.6 * (self.l_n or opts.spacing / 2)
         if opts.show_defects and len(d):
             mk = defect_markers(d, radius=r_mark)
             out["defects"] = (

@@ -34,7 +34,13 @@ def test_accessor_delegates_and_validates():
         bad.hyperseed.eigen()
 
 
-def test_cli_demo_runs():
+def test_cli_demo_runs(tmp_path, capsys):
+    pytest.importorskip("pyvista")
     from hyperseed_nb.cli import main
 
-    assert main(["demo", "--n", "32"]) == 0
+    assert main(["demo", "--out", str(tmp_path), "--panel", "150"]) == 0
+    text = capsys.readouterr().out
+    assert "two_defect_disk" in text and "2 defects (total charge +1)" in text
+    assert "0 defects" in text  # the uniform disk
+    for name in ("uniform_disk", "two_defect_disk", "many_defect_square"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 5000
