@@ -97,37 +97,16 @@ def evenly_spaced(
         if nv < 0.1:
             return None
         v = v / nv
-        nf, rf = _trace_one(
-            field.q,
-            field.inside,
-            field.geom,
-            p[0],
-            p[1],
-            v[0],
-            v[1],
-            hlen,
-            max_steps,
-            max_length,
-            cl_abs,
-            cos_max,
-            cores,
-            rk4,
-            buf_f,
-            occ,
-            geom,
-            line_id,
-            r_test,
-        )
-        nb, rb = 1, 6
-        if rf != 6:
-            nb, rb = _trace_one(
+
+        def one_way(vx, vy, buf):
+            return _trace_one(
                 field.q,
                 field.inside,
                 field.geom,
                 p[0],
                 p[1],
-                -v[0],
-                -v[1],
+                vx,
+                vy,
                 hlen,
                 max_steps,
                 max_length,
@@ -135,12 +114,15 @@ def evenly_spaced(
                 cos_max,
                 cores,
                 rk4,
-                buf_b,
+                buf,
                 occ,
                 geom,
                 line_id,
                 r_test,
             )
+
+        nf, rf = one_way(v[0], v[1], buf_f)
+        nb, rb = one_way(-v[0], -v[1], buf_b) if rf != 6 else (1, 6)
         pts = np.vstack([buf_b[1:nb][::-1], buf_f[:nf]])
         return pts, rb, rf
 

@@ -82,27 +82,35 @@ def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - com
 
 
 @njit(cache=True, inline="always")
+def _eig_any(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
+    """Sorted eigen-pairs (l0, l1, l2, n, m) of Q; exact fast path for in-plane tensors."""
+    if xz != 0.0 or yz != 0.0:
+        return _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
+    half = 0.5 * (xx - yy)
+    r = math.sqrt(half * half + xy * xy)
+    mid = 0.5 * (xx + yy)
+    lp, lm, lz = mid + r, mid - r, -xx - yy
+    if xx >= yy:
+        v0, v1 = lp - yy, xy
+    else:
+        v0, v1 = xy, lp - xx
+    nv = math.sqrt(v0 * v0 + v1 * v1)
+    if nv == 0.0:
+        v0, v1 = 1.0, 0.0
+    else:
+        v0, v1 = v0 / nv, v1 / nv
+    # (lp, v), (lm, v_perp), (lz, z): order them
+    if lz >= lp:
+        return lz, lp, lm, 0.0, 0.0, 1.0, v0, v1, 0.0
+    if lz >= lm:
+        return lp, lz, lm, v0, v1, 0.0, 0.0, 0.0, 1.0
+    return lp, lm, lz, v0, v1, 0.0, -v1, v0, 0.0
+
+
+@njit(cache=True, inline="always")
 def _major(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
-    """(lambda1 - lambda2, n0, n1, n2) of Q; exact fast path for in-plane tensors."""
-    if xz == 0.0 and yz == 0.0:
-        # block diagonal: the 2x2 in-plane block and the z eigenvalue -(xx + yy)
-        half = 0.5 * (xx - yy)
-        r = math.sqrt(half * half + xy * xy)
-        mid = 0.5 * (xx + yy)
-        lp, lm, lz = mid + r, mid - r, -xx - yy
-        # eigenvector of lp: (xy, lp - xx) or (lp - yy, xy), the better conditioned one
-        if xx >= yy:
-            v0, v1 = lp - yy, xy
-        else:
-            v0, v1 = xy, lp - xx
-        nv = math.sqrt(v0 * v0 + v1 * v1)
-        if lz > lp:  # the major axis is out of the plane
-            return lz - lp, 0.0, 0.0, 1.0
-        second = lz if lz > lm else lm
-        if nv == 0.0:
-            return 0.0, 1.0, 0.0, 0.0
-        return lp - second, v0 / nv, v1 / nv, 0.0
-    l0, l1, _l2, n0, n1, n2, _m0, _m1, _m2 = _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
+    """(lambda1 - lambda2, n0, n1, n2) of Q (the unused eigen-data compile away)."""
+    l0, l1, _l2, n0, n1, n2, _m0, _m1, _m2 = _eig_any(xx, xy, yy, xz, yz)
     return l0 - l1, n0, n1, n2
 
 
@@ -307,32 +315,6 @@ def _trace_batch(
         else:
             nb[k] = 1
             rb[k] = 8 if dirs[k] != 0 else 6
-
-
-@njit(cache=True, inline="always")
-def _eig_any(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
-    """Sorted eigen-pairs (l0, l1, l2, n, m) of Q; exact fast path for in-plane tensors."""
-    if xz != 0.0 or yz != 0.0:
-        return _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
-    half = 0.5 * (xx - yy)
-    r = math.sqrt(half * half + xy * xy)
-    mid = 0.5 * (xx + yy)
-    lp, lm, lz = mid + r, mid - r, -xx - yy
-    if xx >= yy:
-        v0, v1 = lp - yy, xy
-    else:
-        v0, v1 = xy, lp - xx
-    nv = math.sqrt(v0 * v0 + v1 * v1)
-    if nv == 0.0:
-        v0, v1 = 1.0, 0.0
-    else:
-        v0, v1 = v0 / nv, v1 / nv
-    # (lp, v), (lm, v_perp), (lz, z): order them
-    if lz >= lp:
-        return lz, lp, lm, 0.0, 0.0, 1.0, v0, v1, 0.0
-    if lz >= lm:
-        return lp, lz, lm, v0, v1, 0.0, 0.0, 0.0, 1.0
-    return lp, lm, lz, v0, v1, 0.0, -v1, v0, 0.0
 
 
 @njit(cache=True, parallel=True)
