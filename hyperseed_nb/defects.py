@@ -30,7 +30,7 @@ from scipy import ndimage
 from ._validation import check_positive
 from .eigen import eigh3, westin_from_eigenvalues
 from .errors import FieldError, ParameterError
-from .field import domain_mask, grid_of
+from .field import domain_mask, grid_of, is_periodic
 
 
 @dataclass(frozen=True)
@@ -374,7 +374,7 @@ def defects(ds: xr.Dataset, **options: Any) -> Defects | list[Defects]:
     lead = Q.dims[:-4]
     g = grid_of(ds)
     mask = domain_mask(ds) if "mask" in ds.variables else None
-    options.setdefault("periodic", bool(ds.attrs.get("periodic", False)))
+    options.setdefault("periodic", is_periodic(ds))
     if options["periodic"] and mask is not None:
         raise FieldError("A periodic field cannot have a mask; drop one of the two.")
     if not lead:

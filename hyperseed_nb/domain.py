@@ -8,7 +8,7 @@ import numpy as np
 import xarray as xr
 from scipy import ndimage
 
-from .field import domain_mask, grid_of
+from .field import domain_mask, grid_of, is_periodic
 
 
 @dataclass(frozen=True)
@@ -25,7 +25,7 @@ class Domain:
         """The domain of a validated field."""
         g = grid_of(ds)
         mask = domain_mask(ds) if "mask" in ds.variables else None
-        return cls(g.x, g.y, mask, bool(ds.attrs.get("periodic", False)))
+        return cls(g.x, g.y, mask, is_periodic(ds))
 
     @property
     def h(self) -> float:

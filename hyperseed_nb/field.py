@@ -425,6 +425,14 @@ def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) 
     return ds
 
 
+def is_periodic(ds: xr.Dataset) -> bool:
+    """``attrs["periodic"]`` read leniently (1, True, "true", "yes"; files store ints)."""
+    v = ds.attrs.get("periodic", False)
+    if isinstance(v, str):
+        return v.strip().lower() in ("1", "true", "yes", "y", "on")
+    return bool(np.asarray(v).any())
+
+
 def domain_mask(ds: xr.Dataset) -> np.ndarray:
     """Boolean (ny, nx) array: the mask, or all True."""
     if "mask" in ds.variables:

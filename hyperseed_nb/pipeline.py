@@ -18,7 +18,7 @@ import xarray as xr
 from ._validation import check_choice, check_positive
 from .defects import Defects, find_defects
 from .domain import Domain
-from .field import domain_mask, grid_of, validate_field
+from .field import domain_mask, grid_of, is_periodic, validate_field
 from .interpolate import TensorInterpolator
 from .seeding import Seeds, seeds_for
 from .template import Template, build_template
@@ -101,7 +101,7 @@ class Pipeline:
         self.grid = grid_of(ds)
         self.mask = domain_mask(ds) if "mask" in ds.variables else None
         self.domain = Domain.from_dataset(ds)
-        self.periodic = bool(ds.attrs.get("periodic", False))
+        self.periodic = is_periodic(ds)
         self.l_n = float(ds.attrs["l_n"]) if "l_n" in ds.attrs else None
         self._arrays = [np.asarray(Q.values)] if not lead else list(np.asarray(Q.values))
         self.times = [None] if not lead else [float(t) for t in ds["t"].values]

@@ -92,7 +92,7 @@ def test_periodic_wrap():
             for sy in (-1, 0, 1):
                 theta += q * np.arctan2(Y - py - sy, X - px - sx)
     nvec = np.stack([np.cos(theta), np.sin(theta)], -1)
-    ds = hs.from_director(nvec, 0.6, x=x, y=x, l_n=0.02, attrs={"periodic": 1})
+    ds = hs.from_director(nvec, 0.6, x=x, y=x, l_n=0.02, attrs={"periodic": "true"})
     found = defects(ds)
     assert sorted(found.charges.tolist()) == [-0.5, 0.5]
     by_charge = dict(zip(found.charges.tolist(), found.positions.tolist()))

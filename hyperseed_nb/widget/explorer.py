@@ -259,6 +259,7 @@ class Explorer:
         require("trame", extra="widget", purpose="The explorer widget")
         require("trame_pyvista", extra="widget", purpose="The explorer widget")
         ln = self.pipeline.l_n or self.pipeline.default_spacing() / 2
+        unit = "l_n" if self.pipeline.l_n else "L/100"  # without l_n: 1/100 of the domain
         o = self.pipeline.resolve(self.options)
         c = self._controls
         c["method"] = w.Dropdown(options=list(METHODS), value=o.method, description="method")
@@ -270,7 +271,7 @@ class Explorer:
             min=0.5,
             max=10.0,
             step=0.25,
-            description="l_s / l_n",
+            description=f"l_s / {unit}",
             continuous_update=False,
         )
         c["vertex_radius"] = w.FloatSlider(
@@ -278,7 +279,7 @@ class Explorer:
             min=0.5,
             max=8.0,
             step=0.25,
-            description="r_v / l_n",
+            description=f"r_v / {unit}",
             continuous_update=False,
         )
         c["edge_ratio"] = w.FloatSlider(
