@@ -24,4 +24,4 @@ dependencies:
   - tqdm
   - pip
   - pip:
-      - -e .
+      - -e .[all]   # the trame-pyvista / trame-vtklocal bridges come from PyPI
