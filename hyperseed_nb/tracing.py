@@ -350,6 +350,21 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
 
 
 @njit(cache=True, parallel=True)
+def _join(fwd, bwd, nf, nb, kept, offsets, pts):  # pragma: no cover - compiled
+    """Line k = reversed backward trace (without the seed) + forward trace."""
+    for j in prange(kept.size):
+        k = kept[j]
+        o = offsets[j]
+        b = nb[k] - 1
+        for i in range(b):
+            pts[o + i, 0] = bwd[k, b - i, 0]
+            pts[o + i, 1] = bwd[k, b - i, 1]
+        for i in range(nf[k]):
+            pts[o + b + i, 0] = fwd[k, i, 0]
+            pts[o + b + i, 1] = fwd[k, i, 1]
+
+
+@njit(cache=True, parallel=True)
 def _sample_points(q, geom, pts, out):  # pragma: no cover - compiled
     for k in prange(pts.shape[0]):
         c0, c1, c2, c3, c4 = _bilinear(q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5])
@@ -614,19 +629,13 @@ def trace_arrays(
         )
     # lines of a single point (seeds in a core or a degenerate spot) are dropped
     kept = np.nonzero((nf + nb - 1) >= 2)[0]
-    nf, nb, rf, rb, fwd, bwd = nf[kept], nb[kept], rf[kept], rb[kept], fwd[kept], bwd[kept]
-    N = kept.size
-    # join: reversed backward part (without its seed point) + forward part
-    counts = nf + nb - 1
+    counts = (nf + nb - 1)[kept]
     offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     P = int(offsets[-1])
     pts = np.zeros((P, 3))
-    for k in range(N):  # a plain copy per line; the tracing itself is compiled
-        o = offsets[k]
-        b = nb[k] - 1
-        if b > 0:
-            pts[o : o + b, :2] = bwd[k, 1 : nb[k]][::-1]
-        pts[o + b : o + b + nf[k], :2] = fwd[k, : nf[k]]
+    # join: reversed backward part (without its seed point) + forward part
+    _join(fwd, bwd, nf, nb, kept, offsets, pts)
+    rf, rb = rf[kept], rb[kept]
     lam, n, m, l = _frames(field, pts, offsets) if P else (np.zeros((0, 3)),) * 4
     return Hyperstreamlines(
         pts, offsets, lam, n, m, l, kept, rb.copy(), rf.copy(), float(step), time
