@@ -30,7 +30,7 @@ from scipy import ndimage
 from ._validation import check_positive
 from .eigen import eigh3, westin_from_eigenvalues
 from .errors import FieldError, ParameterError
-from .field import domain_mask, grid_of, is_periodic
+from .field import check_time_dims, domain_mask, grid_of, is_periodic
 
 
 @dataclass(frozen=True)
@@ -380,11 +380,7 @@ def defects(ds: xr.Dataset, **options: Any) -> Defects | list[Defects]:
     if not lead:
         t = float(ds["t"]) if "t" in ds.coords and ds["t"].ndim == 0 else None
         return find_defects(np.asarray(Q.values), g.x, g.y, mask=mask, time=t, **options)
-    if lead != ("t",):
-        raise FieldError(
-            f"defects() handles fields with dims (t, y, x, i, j) or (y, x, i, j); got leading "
-            f"dims {lead}. Select one with ds.isel({lead[0]}=0)."
-        )
+    check_time_dims(Q, "defects()")
     return [
         find_defects(
             np.asarray(Q.values[k]), g.x, g.y, mask=mask, time=float(ds["t"].values[k]), **options

@@ -425,6 +425,22 @@ def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) 
     return ds
 
 
+def check_time_dims(Q: xr.DataArray, what: str) -> tuple[str, ...]:
+    """The leading dims of Q, which must be () or ("t",); otherwise a FieldError with the fix."""
+    lead = tuple(Q.dims[:-4])
+    if lead in ((), ("t",)):
+        return lead
+    fix = (
+        f"rename it: ds.rename({{{lead[0]!r}: 't'}})"
+        if len(lead) == 1
+        else f"select one value of the others, e.g. ds.isel({lead[0]}=0)"
+    )
+    raise FieldError(
+        f"{what} handles Q with dims (t, y, x, i, j) or (y, x, i, j); got leading dims {lead}. "
+        f"Time must be called 't': {fix}."
+    )
+
+
 def is_periodic(ds: xr.Dataset) -> bool:
     """``attrs["periodic"]`` read leniently (1, True, "true", "yes"; files store ints)."""
     v = ds.attrs.get("periodic", False)

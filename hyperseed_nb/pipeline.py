@@ -18,7 +18,7 @@ import xarray as xr
 from ._validation import check_choice, check_positive
 from .defects import Defects, find_defects
 from .domain import Domain
-from .field import domain_mask, grid_of, is_periodic, validate_field
+from .field import check_time_dims, domain_mask, grid_of, is_periodic, validate_field
 from .interpolate import TensorInterpolator
 from .seeding import Seeds, seeds_for
 from .template import Template, build_template
@@ -95,8 +95,7 @@ class Pipeline:
         ds = validate_field(ds)
         Q = ds["Q"]
         lead = Q.dims[:-4]
-        if lead not in ((), ("t",)):
-            raise ValueError(f"expected dims (t, y, x, i, j) or (y, x, i, j); got {Q.dims}")
+        check_time_dims(Q, "The explorer and the figures")
         self.ds = ds
         self.grid = grid_of(ds)
         self.mask = domain_mask(ds) if "mask" in ds.variables else None

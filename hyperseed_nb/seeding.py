@@ -32,8 +32,8 @@ import xarray as xr
 
 from ._validation import check_choice, check_positive
 from .domain import Domain
-from .errors import FieldError, ParameterError
-from .field import domain_mask, grid_of
+from .errors import ParameterError
+from .field import check_time_dims, domain_mask, grid_of
 from .interpolate import TensorInterpolator
 from .template import Curve, Template, build_template
 
@@ -448,8 +448,7 @@ def seeds(
     domain = Domain.from_dataset(ds)
     Q = ds["Q"]
     lead = Q.dims[:-4]
-    if lead not in ((), ("t",)):
-        raise FieldError(f"seeds() expects dims (t, y, x, i, j) or (y, x, i, j); got {Q.dims}.")
+    check_time_dims(Q, "seeds()")
     mask = domain_mask(ds) if "mask" in ds.variables else None
     needs_template = method in ("topological", "random")
     if needs_template and defects is None:

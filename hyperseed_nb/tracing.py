@@ -23,7 +23,7 @@ from ._numba import njit, prange
 from ._validation import check_positive, require
 from .eigen import _eig3_fast, eigh3
 from .errors import FieldError, HyperseedWarning, ParameterError
-from .field import domain_mask, grid_of
+from .field import check_time_dims, domain_mask, grid_of
 
 STOP_REASONS = (
     "length",  # reached max_length
@@ -694,10 +694,7 @@ def hyperstreamlines(
     check_positive(max_length, name="max_length", allow_none=True)
     Q = ds["Q"]
     lead = Q.dims[:-4]
-    if lead not in ((), ("t",)):
-        raise FieldError(
-            f"hyperstreamlines() expects dims (t, y, x, i, j) or (y, x, i, j); got {Q.dims}."
-        )
+    check_time_dims(Q, "hyperstreamlines()")
     g = grid_of(ds)
     mask = domain_mask(ds) if "mask" in ds.variables else None
     arrays = [np.asarray(Q.values)] if not lead else list(np.asarray(Q.values))

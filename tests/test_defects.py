@@ -122,3 +122,13 @@ def test_find_defects_bad_threshold():
 def test_defects_dataclass_validation():
     with pytest.raises(ValueError, match="one charge per position"):
         Defects(np.zeros((2, 2)), [0.5])
+
+
+def test_time_dim_must_be_called_t():
+    ds = datasets.analytic_defects(n=32)
+    Qt = np.stack([ds["Q"].values] * 2)
+    bad = hs.from_arrays(Qt, x=ds.x, y=ds.y, t=[0, 1]).rename(t="time")
+    with pytest.raises(hs.FieldError, match=r"rename\(\{'time': 't'\}\)"):
+        defects(bad)
+    with pytest.raises(hs.FieldError, match="rename"):
+        bad.hyperseed.seeds(0.1)
