@@ -67,21 +67,22 @@ def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals):  # prag
             b2 = t0 * a1 - t1 * a0
             A = scale * lam[k, 1]
             B = scale * lam[k, 2]
+            p0, p1, p2 = pts[k, 0], pts[k, 1], pts[k, 2]
             for j in range(sides):
                 c, s = cos_t[j], sin_t[j]
                 v = k * sides + j
-                verts[v, 0] = pts[k, 0] + A * c * a0 + B * s * b0
-                verts[v, 1] = pts[k, 1] + A * c * a1 + B * s * b1
-                verts[v, 2] = pts[k, 2] + A * c * a2 + B * s * b2
-                n0 = B * c * a0 + A * s * b0
-                n1 = B * c * a1 + A * s * b1
-                n2 = B * c * a2 + A * s * b2
-                nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-                if nn > 0.0:
-                    n0, n1, n2 = n0 / nn, n1 / nn, n2 / nn
-                normals[v, 0] = n0
-                normals[v, 1] = n1
-                normals[v, 2] = n2
+                verts[v, 0] = p0 + A * c * a0 + B * s * b0
+                verts[v, 1] = p1 + A * c * a1 + B * s * b1
+                verts[v, 2] = p2 + A * c * a2 + B * s * b2
+                # a and b are orthonormal: |B c a + A s b| = sqrt((B c)^2 + (A s)^2)
+                bc, as_ = B * c, A * s
+                nn = math.sqrt(bc * bc + as_ * as_)
+                inv = 1.0 / nn if nn > 0.0 else 0.0
+                bc *= inv
+                as_ *= inv
+                normals[v, 0] = bc * a0 + as_ * b0
+                normals[v, 1] = bc * a1 + as_ * b1
+                normals[v, 2] = bc * a2 + as_ * b2
 
 
 @njit(cache=True, parallel=True)
