@@ -21,6 +21,8 @@ _COMPONENT_NAMES = (
     ("Qxx", "Qxy", "Qxz", "Qyy", "Qyz"),
     ("Q_xx", "Q_xy", "Q_xz", "Q_yy", "Q_yz"),
     ("qxx", "qxy", "qxz", "qyy", "qyz"),
+    ("Q11", "Q12", "Q13", "Q22", "Q23"),
+    ("Q00", "Q01", "Q02", "Q11", "Q12"),
 )
 
 
@@ -31,6 +33,9 @@ def _from_xarray(ds: xr.Dataset, *, l_n: float | None, mask: str | None) -> xr.D
         attrs["l_n"] = float(l_n)
     if "Q" in ds.data_vars:
         out = ds.assign_attrs(attrs)
+        tail = ("y", "x", "i", "j")
+        if set(tail) <= set(out["Q"].dims) and out["Q"].dims[-4:] != tail:
+            out["Q"] = out["Q"].transpose(..., *tail)  # files often store (x, y, ...)
         if "mask" in out and out["mask"].dtype != bool:
             out["mask"] = out["mask"] != 0
         return validate_field(out)
