@@ -39,8 +39,9 @@ def test_netcdf_roundtrip_with_Q_and_components(field, tmp_path):
     back = open_field(tmp_path / "c.nc", l_n=0.02)
     np.testing.assert_allclose(back["Q"].values, Q, atol=1e-15)
     # Q stored as (x, y, i, j) is put in the convention's order
-    f2 = xr.Dataset({"Q": (("x", "y", "i", "j"), np.swapaxes(Q, 0, 1))},
-                    coords={"x": field.x, "y": field.y})
+    f2 = xr.Dataset(
+        {"Q": (("x", "y", "i", "j"), np.swapaxes(Q, 0, 1))}, coords={"x": field.x, "y": field.y}
+    )
     f2.to_netcdf(tmp_path / "xy.nc")
     np.testing.assert_allclose(open_field(tmp_path / "xy.nc")["Q"].values, Q)
 

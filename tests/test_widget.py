@@ -160,3 +160,22 @@ def test_no_server_left_after_kernel_shutdown(tmp_path):
     out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True)
     assert out.stdout.strip() == ""
     assert sys.platform != "win32"
+
+
+def test_missing_widget_extras_give_a_message_and_a_picture(monkeypatch, capsys):
+    import hyperseed_nb.widget.explorer as mod
+    from hyperseed_nb._validation import require as real_require
+    from hyperseed_nb.errors import MissingDependencyError
+
+    def fake_require(module, *, extra, purpose):
+        if module.startswith("trame"):
+            raise MissingDependencyError(
+                f"{purpose} needs {module}: pip install 'hyperseed-nb[{extra}]'"
+            )
+        return real_require(module, extra=extra, purpose=purpose)
+
+    monkeypatch.setattr(mod, "require", fake_require)
+    out = explore(datasets.two_defect_disk(), window_size=(200, 200))
+    text = capsys.readouterr().out
+    assert "static picture" in text and "hyperseed-nb[widget]" in text
+    assert out.data[:4] == b"\x89PNG"
