@@ -195,7 +195,7 @@ def elliptic_tubes(
         if values.size != lines.n_points:
             raise ValueError(f"scalars must have one value per line point ({lines.n_points})")
         name = "scalars"
-    mesh.point_data[name] = np.repeat(values, sides)
+    mesh.point_data[name] = np.repeat(values.astype(np.float32), sides)  # colours: float32
     mesh.point_data.active_scalars_name = name
     return mesh
 
