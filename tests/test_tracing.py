@@ -224,3 +224,26 @@ def test_time_series():
     out = ds.hyperseed.hyperstreamlines(spacing=0.05)
     assert isinstance(out, list) and len(out) == ds.sizes["t"]
     assert [o.time for o in out] == list(ds["t"].values)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=8, deadline=None)
+@given(alpha=st.floats(0.0, 2 * np.pi))
+def test_property_rotating_field_and_seed_rotates_the_line(alpha):
+    # a +1/2 defect at the centre, rotated by alpha (director phase + alpha/2), and the seed
+    # rotated with it: the traced line rotates too (up to grid interpolation)
+    a = datasets.analytic_defects([(0.5, 0.5)], [0.5], n=129, l_n=0.02, phase=0.1)
+    b = datasets.analytic_defects([(0.5, 0.5)], [0.5], n=129, l_n=0.02, phase=0.1 + alpha / 2)
+    R = np.array([[np.cos(alpha), -np.sin(alpha)], [np.sin(alpha), np.cos(alpha)]])
+    seed = np.array([[0.5 + 0.18, 0.5 + 0.05]])
+    seed_b = (seed - 0.5) @ R.T + 0.5
+    La = trace_arrays(_field(a), seed, max_length=0.15)
+    Lb = trace_arrays(_field(b), seed_b, max_length=0.15)
+    pa = (La.line(0)[:, :2] - 0.5) @ R.T + 0.5
+    pb = Lb.line(0)[:, :2]
+    d = np.min(np.linalg.norm(pa[:, None] - pb[None], axis=-1), axis=1)
+    assert np.max(d) < 3e-3
+    assert _reversals(La) == 0 and _reversals(Lb) == 0
