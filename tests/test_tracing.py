@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import hyperseed_nb as hs
 from hyperseed_nb import datasets
@@ -131,14 +133,14 @@ def test_convergence_order(integrator, order):
     f = _field(_linear_field())
     seed = np.array([(0.2, 0.3)])
     ends = []
-    for k, st in enumerate([1.0, 0.5, 0.25, 0.125]):
+    for k, step in enumerate([1.0, 0.5, 0.25, 0.125]):
         n_steps = 12 * 2**k
         L = trace_arrays(
             f,
             seed,
             np.array([(1.0, 0.0)]),
             np.array([1]),
-            step=st,
+            step=step,
             max_length=10.0,
             max_steps=n_steps,
             integrator=integrator,
@@ -224,10 +226,6 @@ def test_time_series():
     out = ds.hyperseed.hyperstreamlines(spacing=0.05)
     assert isinstance(out, list) and len(out) == ds.sizes["t"]
     assert [o.time for o in out] == list(ds["t"].values)
-
-
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
 
 
 @settings(max_examples=8, deadline=None)
