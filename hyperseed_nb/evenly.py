@@ -56,6 +56,7 @@ def evenly_spaced(
     max_angle: float = 45.0,
     min_length: float | None = None,
     max_lines: int = 20000,
+    cores: np.ndarray | None = None,
     time: float | None = None,
 ) -> Hyperstreamlines:
     """Jobard-Lefer evenly-spaced placement on a prepared field.
@@ -68,6 +69,8 @@ def evenly_spaced(
         d_test / d_sep: lines stop when closer than this fraction of l_s to another.
     min_length : float, optional
         Shorter lines are discarded (default l_s).
+    cores : ndarray (K, 3), optional
+        (x, y, radius) of defect cores lines stop in (see :func:`tracing.core_stops`).
     """
     spacing = check_positive(spacing, name="spacing")
     x0, y0, x1, y1 = field.geom[:4]
@@ -85,7 +88,7 @@ def evenly_spaced(
     min_length = spacing if min_length is None else min_length
     cos_max = math.cos(math.radians(max_angle))
     cl_abs = cl_stop * field.cl_bulk
-    cores = np.zeros((0, 3))
+    cores = np.zeros((0, 3)) if cores is None else np.ascontiguousarray(cores, dtype=float)
     buf_f = np.empty((max_steps + 2, 2))
     buf_b = np.empty((max_steps + 2, 2))
     rk4 = integrator == "rk4"

@@ -310,10 +310,3 @@ def seed_markers(seeds: Any, *, radius: float) -> Any:
         scale=False,
         orient=False,
     )
-
-
-def glyph_points(domain: Any, count: int, *, rng: Any = 0) -> np.ndarray:
-    """Random points inside the domain for glyphs (the paper used a random distribution)."""
-    from .seeding import _random_points
-
-    return _random_points(domain, int(count), rng)

@@ -18,11 +18,12 @@ import xarray as xr
 from ._validation import check_choice, check_positive
 from .defects import Defects, find_defects
 from .domain import Domain
+from .eigen import eigh3
 from .field import check_time_dims, domain_mask, grid_of, is_periodic, validate_field
 from .interpolate import TensorInterpolator
 from .seeding import Seeds, seeds_for
 from .template import Template, build_template
-from .tracing import Hyperstreamlines, TraceField, trace_arrays
+from .tracing import Hyperstreamlines, TraceField, core_stops, trace_arrays
 
 METHODS = ("topological", "uniform", "boundary", "random", "evenly", "glyphs")
 COLOR_BY = ("lambda1", "S", "c_l", "c_p", "biaxiality")
@@ -152,6 +153,9 @@ class Pipeline:
             )
         return self._template[key]
 
+    def _cores(self, d: Defects):
+        return core_stops(d, self.l_n or 2 * self.grid.h)
+
     def resolve(self, opts: ViewOptions) -> ViewOptions:
         """Fill the defaults (spacing, circle radius) of the options."""
         opts = opts.checked()
@@ -185,7 +189,7 @@ class Pipeline:
 
             t["seeds"] = 0.0
             t0 = _time.perf_counter()
-            lines = evenly_spaced(f, opts.spacing, time=self.times[k])
+            lines = evenly_spaced(f, opts.spacing, cores=self._cores(d), time=self.times[k])
             t["lines"] = _time.perf_counter() - t0
         else:
             seeds = seeds_for(
@@ -201,16 +205,12 @@ class Pipeline:
             )
             t["seeds"] = _time.perf_counter() - t0
             t0 = _time.perf_counter()
-            cores = None
-            if len(d):
-                r = np.maximum(np.nan_to_num(d.core_radius), self.l_n or 2 * self.grid.h)
-                cores = np.column_stack([d.positions, r])
             lines = trace_arrays(
                 f,
                 seeds.points,
                 seeds.start_vector,
                 seeds.direction,
-                cores=cores,
+                cores=self._cores(d),
                 time=self.times[k],
             )
             t["lines"] = _time.perf_counter() - t0
@@ -258,11 +258,11 @@ class Pipeline:
             k_glyph = _lattice(self.domain, 2 * opts.spacing)
         if k_glyph is not None and len(k_glyph):
             Qp = self.trace_field(frame.index).tensor(k_glyph)
-            lam_max = 1.0 / 3.0 + float(np.max(np.linalg.eigvalsh(Qp)[:, -1]))
-            g = box_glyphs(k_glyph, Qp, scale=0.4 * opts.spacing * opts.tube_scale / lam_max)
-            vals = scalars_of(
-                np.repeat(np.linalg.eigvalsh(Qp)[:, ::-1] + 1 / 3, 24, axis=0), opts.color_by
+            lam_d = eigh3(Qp)[0] + 1.0 / 3.0
+            g = box_glyphs(
+                k_glyph, Qp, scale=0.4 * opts.spacing * opts.tube_scale / float(lam_d[:, 0].max())
             )
+            vals = np.repeat(scalars_of(lam_d, opts.color_by), 24)  # 24 vertices per box
             g.point_data[label] = vals
             out["glyphs"] = (
                 g,

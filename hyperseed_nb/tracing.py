@@ -21,6 +21,7 @@ from scipy import ndimage
 
 from ._numba import njit, prange
 from ._validation import check_positive, require
+from .domain import Domain
 from .eigen import _eig3_fast, eigh3
 from .errors import FieldError, HyperseedWarning, ParameterError
 from .field import check_time_dims, domain_mask, grid_of
@@ -417,12 +418,16 @@ class TraceField:
         return out
 
     def inside_points(self, points: np.ndarray) -> np.ndarray:
-        p = np.asarray(points, float).reshape(-1, 2)
-        x0, y0, x1, y1, idx, idy = self.geom
-        ok = (p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1)
-        j = np.clip(np.floor((p[:, 0] - x0) * idx + 0.5).astype(int), 0, len(self.x) - 1)
-        i = np.clip(np.floor((p[:, 1] - y0) * idy + 0.5).astype(int), 0, len(self.y) - 1)
-        return ok & self.inside[i, j]
+        """The domain's nearest-node rule (the kernels' rule) on the finite, masked nodes."""
+        return Domain(self.x, self.y, self.inside).inside(points)
+
+
+def core_stops(defects: Any, l_n: float) -> np.ndarray | None:
+    """(K, 3) rows (x, y, radius) of the defect cores lines stop in: radius max(core, l_n)."""
+    if defects is None or not len(defects):
+        return None
+    r = np.maximum(np.nan_to_num(defects.core_radius), l_n)
+    return np.column_stack([defects.positions, r])
 
 
 # ------------------------------------------------------------------ result
@@ -701,6 +706,17 @@ def hyperstreamlines(
     times = [None] if not lead else [float(t) for t in ds["t"].values]
     if seeds is None and spacing is None:
         raise ParameterError("Give seeds (a Seeds result or an (N, 2) array) or spacing=l_s.")
+    needs_defects = stop_at_defects or (seeds is None and method in ("topological", "random"))
+    found = None
+    if needs_defects:
+        found = seed_options.pop("defects", None)
+        if found is None:  # (an empty Defects is falsy: test for None)
+            found = detect(ds)
+        found = found if isinstance(found, list) else [found] * len(arrays)
+    ln = float(ds.attrs.get("l_n", 2 * g.h))
+    stops = [
+        core_stops(d, ln) if stop_at_defects else None for d in (found or [None] * len(arrays))
+    ]
     if seeds is None and method == "evenly":
         from .evenly import evenly_spaced
 
@@ -713,19 +729,15 @@ def hyperstreamlines(
                 integrator=integrator,
                 cl_stop=cl_stop,
                 max_angle=max_angle,
+                cores=c,
                 time=t,
             )
-            for q, t in zip(arrays, times)
+            for q, t, c in zip(arrays, times, stops)
         ]
         return out if lead else out[0]
     if seeds is None:
-        seeds = make_seeds(ds, spacing, method=method, **seed_options)
+        seeds = make_seeds(ds, spacing, method=method, defects=found, **seed_options)
     seed_list = seeds if isinstance(seeds, list) else [seeds] * len(arrays)
-    found = None
-    if stop_at_defects:
-        found = detect(ds)
-        found = found if isinstance(found, list) else [found]
-    ln = float(ds.attrs.get("l_n", 2 * g.h))
     out = []
     for k, (q, t) in enumerate(zip(arrays, times)):
         field = TraceField(q, g.x, g.y, mask)
@@ -750,10 +762,6 @@ def hyperstreamlines(
                 raise ParameterError(msg + "move them inside or pass on_outside='warn'.")
             warnings.warn(msg + "they are skipped.", HyperseedWarning, stacklevel=2)
         idx = np.nonzero(ok)[0]
-        cores = None
-        if found is not None and len(found[k]):
-            r = np.maximum(np.nan_to_num(found[k].core_radius), ln)
-            cores = np.column_stack([found[k].positions, r])
         lines = trace_arrays(
             field,
             pts[idx],
@@ -764,7 +772,7 @@ def hyperstreamlines(
             integrator=integrator,
             cl_stop=cl_stop,
             max_angle=max_angle,
-            cores=cores,
+            cores=stops[k],
             time=t,
         )
         out.append(

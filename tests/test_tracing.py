@@ -245,3 +245,16 @@ def test_property_rotating_field_and_seed_rotates_the_line(alpha):
     d = np.min(np.linalg.norm(pa[:, None] - pb[None], axis=-1), axis=1)
     assert np.max(d) < 3e-3
     assert _reversals(La) == 0 and _reversals(Lb) == 0
+
+
+def test_defects_detected_once_and_evenly_stops_at_cores(monkeypatch):
+    import hyperseed_nb.defects as dmod
+
+    calls = []
+    real = dmod.defects
+    monkeypatch.setattr(dmod, "defects", lambda ds, **kw: calls.append(1) or real(ds, **kw))
+    ds = datasets.two_defect_disk().isel(t=-1)
+    ds.hyperseed.hyperstreamlines(spacing=0.04)
+    assert len(calls) == 1  # seeding and the core stops share one detection
+    L = ds.hyperseed.hyperstreamlines(spacing=0.04, method="evenly")
+    assert "defect" in L.reasons()
