@@ -2,7 +2,8 @@
 
 (a) vtkStreamTracer (RK2) on the major-eigenvector field as a vector array,
 (b) a loop of vtkHyperStreamline filters, one per seed (tracing + tubes),
-(c) hyperseed_nb: orientation-aware tracer (both cores), and tracer + elliptic tubes.
+(c) hyperseed_nb: orientation-aware tracer (both cores), and tracer + elliptic tubes
+    (adaptive rings, the default; also timed with a ring at every traced point).
 Prints wall time, points/s, ratios, and segment reversals. Run by hand:
 
     python benchmarks/bench_tracing.py [--hyper-seeds 1000]
@@ -17,7 +18,7 @@ import numpy as np
 
 from hyperseed_nb import datasets
 from hyperseed_nb.eigen import eigh3
-from hyperseed_nb.geometry import elliptic_tubes
+from hyperseed_nb.geometry import elliptic_tubes, tube_scale
 from hyperseed_nb.tracing import TraceField, trace_arrays
 
 N, SEEDS, STEP, MAX_LEN = 512, 1000, 0.5, 1.0
@@ -33,6 +34,21 @@ def reversals(lines: list[np.ndarray]) -> tuple[int, int]:
         total += r
         bad += r > 0
     return total, bad
+
+
+def centre_line_deviation(points: np.ndarray, offsets: np.ndarray, keep: np.ndarray) -> float:
+    """Largest distance of a dropped point from the segment between its kept neighbours."""
+    idx = np.flatnonzero(keep)
+    line_of = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    nxt = np.searchsorted(idx, np.arange(len(points)))  # next kept index (or itself)
+    drop = ~keep
+    b = idx[nxt[drop]]
+    a = idx[nxt[drop] - 1]
+    assert np.all(line_of[a] == line_of[b])
+    p, q, x = points[a], points[b], points[drop]
+    d = q - p
+    u = np.clip(np.einsum("ij,ij->i", x - p, d) / np.einsum("ij,ij->i", d, d), 0, 1)
+    return float(np.max(np.linalg.norm(x - p - u[:, None] * d, axis=1), initial=0.0))
 
 
 def vtk_lines(poly) -> list[np.ndarray]:
@@ -127,6 +143,18 @@ def main() -> None:
         best_c = min(best_c, t1 - t0)
         best_ct = min(best_ct, t2 - t0)
     rev_c = reversals([L.line(k) for k in range(len(L))])
+    # the same tubes with a ring at every traced point (what vtkHyperStreamline does)
+    best_full = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        full = elliptic_tubes(L, spacing=0.02, sides=12, tolerance=0)
+        best_full = min(best_full, time.perf_counter() - t0)
+    # fidelity of the adaptive rings: distance of every dropped point from the
+    # simplified centre line, in grid cells
+    scale = tube_scale(L, 0.02)
+    tol = 0.02 * scale * float(L.eigenvalues[:, 1].max())
+    keep, _ = L._simplify_mask(tol, None, 5.0, 32)
+    dev = centre_line_deviation(L.points, L.offsets, keep)
 
     print(
         f"512x512 four-defect field, {SEEDS} seeds, step {STEP} cell, max length {MAX_LEN}, "
@@ -143,10 +171,19 @@ def main() -> None:
         f"{'(c) hyperseed_nb tracer':>28} {best_c:8.3f} {L.n_points:9d} "
         f"{L.n_points / best_c:10.3g} {rev_c[0]:>10d} ({rev_c[1]})"
     )
-    print(f"{'(c) tracer + elliptic tubes':>28} {best_ct:8.3f} {mesh.n_points:9d}")
+    print(
+        f"{'(c) tracer + elliptic tubes':>28} {best_ct:8.3f} {mesh.n_points:9d} vertices "
+        f"(adaptive rings: {keep.mean():.1%} of the points; dropped points lie at most "
+        f"{dev / h:.3f} cells = {dev / tol:.2f} x tolerance from the centre line)"
+    )
+    print(
+        f"{'(c) tubes, ring every point':>28} {best_c + best_full:8.3f} {full.n_points:9d} vertices"
+        f"  (vtkHyperStreamline: {pts_b * SEEDS // nh} vertices)"
+    )
     print(
         f"ratios: (a)/(c) tracing = {t_a / best_c:.1f}x (target >= 3x), "
-        f"(b)/(c) tracing + tubes = {t_b / best_ct:.1f}x (target >= 5x)"
+        f"(b)/(c) tracing + tubes = {t_b / best_ct:.1f}x (target >= 5x); "
+        f"with a ring at every point {t_b / (best_c + best_full):.1f}x"
     )
 
 

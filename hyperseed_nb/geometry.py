@@ -147,8 +147,15 @@ def elliptic_tubes(
     scale: float | None = None,
     sides: int = 12,
     scalars: str | np.ndarray = "lambda1",
+    tolerance: float | None = None,
 ) -> Any:
     """Elliptic tubes of all lines as one pyvista PolyData, coloured by ``scalars``.
+
+    Rings are placed adaptively: a traced point gets no ring where the tube
+    through its neighbours' rings stays within ``tolerance`` of it (same centre
+    line within the tolerance, semi-axes within 1 % of the widest, m turning by
+    less than 5 degrees; see :meth:`Hyperstreamlines.simplified`). Straight,
+    uniform stretches need few rings, bends and defect neighbourhoods keep all.
 
     Parameters
     ----------
@@ -161,6 +168,10 @@ def elliptic_tubes(
     scalars : str or array (P,)
         "lambda1" (major eigenvalue, the paper's choice), "lambda2", "lambda3",
         or a per-point array of the lines.
+    tolerance : float, optional
+        Largest distance of the centre line from the traced line; default 2 %
+        of the widest semi-axis (far below a pixel at any zoom that shows the
+        tube); 0 puts a ring at every traced point.
     """
     pv = _pv()
     if scale is None:
@@ -170,6 +181,17 @@ def elliptic_tubes(
     sides = int(sides)
     if sides < 3:
         raise ValueError(f"sides must be >= 3; got {sides}")
+    values = None
+    if not isinstance(scalars, str):
+        values = np.asarray(scalars, dtype=float).reshape(-1)
+        if values.size != lines.n_points:
+            raise ValueError(f"scalars must have one value per line point ({lines.n_points})")
+    if tolerance is None:
+        tolerance = 0.02 * scale * float(np.max(lines.eigenvalues[:, 1], initial=0.0))
+    kept = lines._simplify_mask(float(tolerance), None, 5.0, 32)
+    if kept is not None:
+        lines = lines._subset(*kept, lines.step)
+        values = None if values is None else values[kept[0]]
     verts, normals, strip_off, conn = tube_arrays(lines, scale, sides)
     keep = np.diff(strip_off) >= 4  # a strip needs two rings
     if not keep.any():
@@ -191,9 +213,6 @@ def elliptic_tubes(
         values = lines.eigenvalues[:, names[scalars]]
         name = scalars
     else:
-        values = np.asarray(scalars, dtype=float).reshape(-1)
-        if values.size != lines.n_points:
-            raise ValueError(f"scalars must have one value per line point ({lines.n_points})")
         name = "scalars"
     mesh.point_data[name] = np.repeat(values.astype(np.float32), sides)  # colours: float32
     mesh.point_data.active_scalars_name = name

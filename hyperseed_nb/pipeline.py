@@ -236,11 +236,9 @@ class Pipeline:
         L = frame.lines
         if L is not None and len(L):
             scale = opts.tube_scale * tube_scale(L, opts.spacing)
-            # rings every ~l_s/2 along the lines are plenty for smooth tubes
-            every = max(1, int(round(0.5 * opts.spacing / (L.step * self.grid.h))))
-            Ld = L.decimated(every)
+            # rings are placed adaptively (dense at bends and cores, sparse where straight)
             tubes = elliptic_tubes(
-                Ld, scale=scale, sides=opts.sides, scalars=scalars_of(Ld.eigenvalues, opts.color_by)
+                L, scale=scale, sides=opts.sides, scalars=scalars_of(L.eigenvalues, opts.color_by)
             )
             tubes.point_data[label] = tubes.point_data.pop("scalars")
             out["tubes"] = (

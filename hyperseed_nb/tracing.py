@@ -351,6 +351,77 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
 
 
 @njit(cache=True, parallel=True)
+def _simplify_kernel(
+    pts, offsets, lam, mvec, tol, lam_tol, cos_ang, max_gap, keep, counts
+):  # pragma: no cover - compiled
+    """Greedy ring selection in one pass per line.
+
+    From the last kept point, points are dropped while the stretch up to the
+    candidate has arc length S and total turning T with S * T / 4 <= tol (a bound
+    on the distance of every dropped point from the chord), T below the angle,
+    lambda_m and lambda_l varying by at most ``lam_tol`` and m turning by less
+    than the angle (``cos_ang``) from the last kept point.
+    """
+    ang = math.acos(cos_ang)
+    for li in prange(offsets.size - 1):
+        a, b = offsets[li], offsets[li + 1]
+        if b - a <= 2:
+            for k in range(a, b):
+                keep[k] = True
+            counts[li] = b - a
+            continue
+        keep[a] = True
+        n_keep = 1
+        last = a
+        S = 0.0
+        T = 0.0
+        lo1, hi1, lo2, hi2 = lam[a, 1], lam[a, 1], lam[a, 2], lam[a, 2]
+        p0, p1, p2 = 0.0, 0.0, 0.0  # previous segment direction
+        k = a + 1
+        while k < b:
+            d0 = pts[k, 0] - pts[k - 1, 0]
+            d1 = pts[k, 1] - pts[k - 1, 1]
+            d2 = pts[k, 2] - pts[k - 1, 2]
+            dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if dn > 0.0:
+                d0, d1, d2 = d0 / dn, d1 / dn, d2 / dn
+            turn = 0.0
+            if k - 1 > last:  # the turn at k - 1 lies inside the stretch
+                e0, e1, e2 = d0 - p0, d1 - p1, d2 - p2
+                c = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)  # 2 sin(angle / 2)
+                turn = c * (1.0 + c * c / 16.0)  # >= the angle for angles below 1 rad
+            S2 = S + dn
+            T2 = T + turn
+            lo1, hi1 = min(lo1, lam[k, 1]), max(hi1, lam[k, 1])
+            lo2, hi2 = min(lo2, lam[k, 2]), max(hi2, lam[k, 2])
+            mm = mvec[k, 0] * mvec[last, 0] + mvec[k, 1] * mvec[last, 1]
+            mm += mvec[k, 2] * mvec[last, 2]
+            ok = (
+                k - last <= max_gap
+                and 0.25 * S2 * T2 <= tol
+                and T2 <= ang
+                and hi1 - lo1 <= lam_tol
+                and hi2 - lo2 <= lam_tol
+                and abs(mm) >= cos_ang
+            )
+            if ok or k - 1 == last:
+                S, T = S2, T2
+            else:  # keep k - 1 and restart the stretch there
+                last = k - 1
+                keep[last] = True
+                n_keep += 1
+                S, T = dn, 0.0
+                lo1, hi1 = min(lam[last, 1], lam[k, 1]), max(lam[last, 1], lam[k, 1])
+                lo2, hi2 = min(lam[last, 2], lam[k, 2]), max(lam[last, 2], lam[k, 2])
+            p0, p1, p2 = d0, d1, d2
+            k += 1
+        if not keep[b - 1]:
+            keep[b - 1] = True
+            n_keep += 1
+        counts[li] = n_keep
+
+
+@njit(cache=True, parallel=True)
 def _join(fwd, bwd, nf, nb, kept, offsets, pts):  # pragma: no cover - compiled
     """Line k = reversed backward trace (without the seed) + forward trace."""
     for j in prange(kept.size):
@@ -494,21 +565,98 @@ class Hyperstreamlines:
         line_of = np.repeat(np.arange(len(self)), counts)
         local = np.arange(self.n_points) - self.offsets[line_of]
         keep = (local % every == 0) | (local == counts[line_of] - 1)
-        new_counts = np.bincount(line_of[keep], minlength=len(self))
+        counts = np.bincount(line_of[keep], minlength=len(self))
+        return self._subset(keep, counts, self.step * every)
+
+    def _subset(self, keep: np.ndarray, new_counts: np.ndarray, step: float) -> Hyperstreamlines:
+        idx = np.flatnonzero(keep)
         offsets = np.concatenate([[0], np.cumsum(new_counts)]).astype(np.int64)
+
+        def take(a: np.ndarray) -> np.ndarray:
+            return np.take(a, idx, axis=0)  # (several times faster than a[idx] for rows)
+
         return Hyperstreamlines(
-            self.points[keep],
+            take(self.points),
             offsets,
-            self.eigenvalues[keep],
-            self.n[keep],
-            self.m[keep],
-            self.l[keep],
+            take(self.eigenvalues),
+            take(self.n),
+            take(self.m),
+            take(self.l),
             self.seed,
             self.stop_start,
             self.stop_end,
-            self.step * every,
+            step,
             self.time,
         )
+
+    def simplified(
+        self,
+        tolerance: float,
+        *,
+        eigen_tolerance: float | None = None,
+        angle: float = 5.0,
+        max_gap: int = 32,
+    ) -> Hyperstreamlines:
+        """Fewer points, every line within ``tolerance`` of its trace (for meshes).
+
+        From each kept point, points are dropped while the stretch has arc length
+        S and total turning T (radians) with S * T / 4 <= ``tolerance`` (which
+        bounds the distance of every dropped point from the chord), T below
+        ``angle``, lambda_m and lambda_l varying by at most ``eigen_tolerance``
+        (default: 1 % of the largest lambda_m), m turning by less than ``angle``
+        and at most ``max_gap - 1`` points dropped in a row. Both ends of each
+        line are kept. Straight, uniform stretches collapse to a few points;
+        bends, twists and defect neighbourhoods keep their resolution. The tube
+        builder uses this.
+
+        Parameters
+        ----------
+        tolerance : float
+            Largest distance of a dropped point from the simplified line
+            (coordinate units); 0 keeps every point.
+        eigen_tolerance : float, optional
+            Largest change of lambda_m and lambda_l between kept points.
+        angle : float
+            Largest turn (degrees) of the line and of m between kept points.
+        max_gap : int
+            Largest index distance between kept points.
+        """
+        kept = self._simplify_mask(tolerance, eigen_tolerance, angle, max_gap)
+        return self if kept is None else self._subset(*kept, self.step)
+
+    def _simplify_mask(
+        self, tolerance: float, eigen_tolerance: float | None, angle: float, max_gap: int
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Mask of the points :meth:`simplified` keeps and the new count per line
+        (None: all of them)."""
+        tolerance = float(tolerance)
+        if not np.isfinite(tolerance) or tolerance < 0:
+            raise ParameterError(f"tolerance must be a finite number >= 0; got {tolerance!r}.")
+        angle = float(angle)
+        if not 0 < angle < 90:
+            raise ParameterError(f"angle must be in (0, 90) degrees; got {angle!r}.")
+        max_gap = int(max_gap)
+        if max_gap < 1:
+            raise ParameterError(f"max_gap must be >= 1; got {max_gap}.")
+        if tolerance == 0 or max_gap == 1 or not self.n_points:
+            return None
+        if eigen_tolerance is None:
+            eigen_tolerance = 0.01 * float(np.max(self.eigenvalues[:, 1]))
+        keep = np.zeros(self.n_points, bool)
+        counts = np.zeros(len(self), np.int64)
+        _simplify_kernel(
+            np.ascontiguousarray(self.points),
+            np.asarray(self.offsets, np.int64),
+            np.ascontiguousarray(self.eigenvalues),
+            np.ascontiguousarray(self.m),
+            tolerance,
+            float(eigen_tolerance),
+            math.cos(math.radians(angle)),
+            max_gap,
+            keep,
+            counts,
+        )
+        return keep, counts
 
     def reasons(self) -> dict[str, int]:
         """How many line ends stopped for each reason."""
