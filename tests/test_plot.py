@@ -54,3 +54,27 @@ def test_bad_view_option(disk):
         hs.plot(disk, colour="red")
     with pytest.raises(hs.ParameterError, match="method"):
         hs.plot(disk, "spiral")
+
+
+def test_adaptive_rings_draw_the_same_picture(disk):
+    """Tubes with adaptive rings look like tubes with a ring at every traced point."""
+    import pyvista as pv
+
+    from hyperseed_nb.figures import prepare_offscreen
+    from hyperseed_nb.geometry import elliptic_tubes
+
+    prepare_offscreen()
+    lines = disk.hyperseed.hyperstreamlines(spacing=0.06)
+    imgs, sizes = [], []
+    for tol in (0.0, None):
+        mesh = elliptic_tubes(lines, spacing=0.06, tolerance=tol)
+        p = pv.Plotter(off_screen=True, window_size=(500, 500))
+        p.add_mesh(mesh, scalars="lambda1", cmap="viridis", clim=(0.3, 0.8), show_scalar_bar=False)
+        p.view_xy()
+        imgs.append(p.screenshot(return_img=True))
+        sizes.append(mesh.n_points)
+        p.close()
+    assert sizes[1] < 0.5 * sizes[0]
+    assert _ink(imgs[0]) > 0.05
+    differ = np.mean(np.any(np.abs(imgs[0].astype(int) - imgs[1].astype(int)) > 40, axis=-1))
+    assert differ < 0.005  # under half a percent of the pixels change visibly
