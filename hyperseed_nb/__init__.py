@@ -7,7 +7,7 @@ rendering layer (pyvista, vtk, trame) is imported lazily, only when used.
 from __future__ import annotations
 
 from . import accessor as _accessor  # noqa: F401  (registers ds.hyperseed)
-from . import datasets
+from . import datasets, io
 from .defects import Defects
 from .eigen import biaxiality_of, eigen, eigh3, westin, westin_from_eigenvalues
 from .errors import (
@@ -19,7 +19,7 @@ from .errors import (
     ParameterError,
 )
 from .field import from_arrays, from_components, from_director, validate_field
-from .io import open_field
+from .io import open, open_field, write_field  # noqa: A004 (hs.open reads a field file)
 from .seeding import Seeds
 from .simulate import simulate
 from .template import Curve, Template
@@ -79,7 +79,10 @@ __all__ = [
     "from_arrays",
     "from_components",
     "from_director",
+    "io",
+    "open",
     "open_field",
+    "write_field",
     "validate_field",
     "westin",
     "westin_from_eigenvalues",

@@ -430,6 +430,11 @@ def check_time_dims(Q: xr.DataArray, what: str) -> tuple[str, ...]:
     lead = tuple(Q.dims[:-4])
     if lead in ((), ("t",)):
         return lead
+    if "z" in lead:
+        raise FieldError(
+            f"{what} works on 2-D fields; this one is 3-D (Q dims {Q.dims}). Take a plane "
+            "with hs.io.zslice(ds) (the middle one), hs.io.zslice(ds, z=value) or ds.isel(z=k)."
+        )
     fix = (
         f"rename it: ds.rename({{{lead[0]!r}: 't'}})"
         if len(lead) == 1

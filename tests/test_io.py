@@ -81,12 +81,225 @@ def test_bad_files(tmp_path):
     with pytest.raises(FileNotFoundError):
         open_field(tmp_path / "missing.nc")
     (tmp_path / "x.xyz").write_text("1 2 3")
-    with pytest.raises(hs.FieldError, match="Unknown field file type"):
+    with pytest.raises(hs.FieldError, match="unknown field file type.*Supported formats"):
         open_field(tmp_path / "x.xyz")
     (tmp_path / "short.txt").write_text("0 0 0 1 2\n")
-    with pytest.raises(hs.FieldError, match="at least 8 columns"):
+    with pytest.raises(hs.FieldError, match=r"short.txt, line 1: 5 columns; expected 10"):
         open_field(tmp_path / "short.txt")
     pytest.importorskip("netCDF4")
     xr.Dataset({"P": ("x", np.zeros(3))}).to_netcdf(tmp_path / "p.nc")
     with pytest.raises(hs.FieldError, match="Qxx, Qxy"):
         open_field(tmp_path / "p.nc")
+
+
+# ---------------------------------------------------------------- open-Qmin sets
+
+
+def _cube(field, nz=3):
+    h = float(field.x[1] - field.x[0])
+    Q = np.stack([field["Q"].values] * nz)
+    inside = np.broadcast_to(field["mask"].values, Q.shape[:3]).copy()
+    inside[0, 18:22, 18:22] = False  # an object in the bottom plane only
+    return xr.Dataset(
+        {"Q": (("z", "y", "x", "i", "j"), Q), "inside": (("z", "y", "x"), inside)},
+        coords={"x": field.x, "y": field.y, "z": h * np.arange(nz)},
+    )
+
+
+def test_openqmin_multirank_snapshots(field, tmp_path):
+    h = float(field.x[1] - field.x[0])
+    for it in (100, 250):
+        files = hs.io.write_openqmin(field, tmp_path / f"run_t{it}", ranks=(2, 3, 1))
+        assert len(files) == 6
+    # one rank file: that snapshot, every rank stitched together
+    one = hs.open(tmp_path / "run_t100_x1y2z0.txt", spacing=h, l_n=0.02)
+    assert one["Q"].dims == ("t", "y", "x", "i", "j") and one.t.values.tolist() == [100]
+    m = field["mask"].values
+    np.testing.assert_array_equal(one["mask"].values, m)
+    np.testing.assert_allclose(one["Q"].values[0][m], field["Q"].values[m], atol=1e-8)
+    np.testing.assert_allclose(one.x.values, field.x.values, atol=1e-12)
+    # the prefix: every snapshot, in order
+    both = hs.open(tmp_path / "run", spacing=h, l_n=0.02)
+    assert both.t.values.tolist() == [100, 250] and both.attrs["t_units"] == "iteration"
+    assert len(both.isel(t=1).hyperseed.defects()) == 2
+    # one rank file with snapshots=True: the whole series
+    assert hs.open(tmp_path / "run_t250_x0y0z0.txt", snapshots=True).sizes["t"] == 2
+
+
+def test_openqmin_3d_lattice_and_zslice(field, tmp_path):
+    h = float(field.x[1] - field.x[0])
+    cube = _cube(field)
+    hs.io.write_openqmin(cube, tmp_path / "cube", ranks=(1, 1, 3))
+    ds = hs.open(tmp_path / "cube_x0y0z2.txt", spacing=h, l_n=0.02)
+    assert ds["Q"].dims == ("z", "y", "x", "i", "j") and ds.sizes["z"] == 3
+    np.testing.assert_array_equal(ds["inside"].values, cube["inside"].values)
+    assert ds["site_type"].values.min() == -1
+    with pytest.raises(hs.FieldError, match="zslice"):
+        ds.hyperseed.defects()
+    mid = hs.io.zslice(ds)
+    assert mid["Q"].dims == ("y", "x", "i", "j") and mid.attrs["z_slice"] == pytest.approx(h)
+    assert len(mid.hyperseed.defects()) == 2
+    bottom = hs.io.zslice(ds, z=0.0)
+    assert not bottom["mask"].values[18:22, 18:22].any()
+    assert mid["mask"].values[18:22, 18:22].all()
+    with pytest.raises(hs.ParameterError, match="index"):
+        hs.io.zslice(ds, index=7)
+    assert "inside" in ds and ds.sizes["z"] == 3  # the user's Dataset is unchanged
+
+
+def test_openqmin_lattice_skip_and_plain_file(field, tmp_path):
+    Q = field["Q"].values
+    rows = [
+        [2 * j, 2 * i, 0, *Q[i, j][[0, 0, 0, 1, 1], [0, 1, 2, 1, 2]], 0, 0.5]
+        for i in range(Q.shape[0])
+        for j in range(Q.shape[1])
+    ]
+    np.savetxt(tmp_path / "skip.dat", np.array(rows))
+    ds = hs.open(tmp_path / "skip.dat", spacing=0.5)
+    assert ds.attrs["lattice_stride"] == 2
+    np.testing.assert_allclose(ds.x.values, np.arange(Q.shape[1]))  # 0.5 * 2 * j
+    np.testing.assert_allclose(ds["Q"].values, Q, atol=1e-12)
+
+
+def test_openqmin_malformed(field, tmp_path):
+    files = hs.io.write_openqmin(field, tmp_path / "bad", ranks=(2, 2, 1))
+    lines = files[1].read_text().splitlines()
+    # a truncated line
+    broken = lines[:6] + ["\t".join(lines[6].split("\t")[:7])] + lines[7:]
+    files[1].write_text("\n".join(broken) + "\n")
+    with pytest.raises(hs.FieldError, match=r"bad_x0y1z0.txt, line 7: 7 columns where"):
+        hs.open(files[0])
+    # words in a number column
+    files[1].write_text("\n".join(lines[:3] + ["0 1 2 a b c d e 0 0"] + lines[4:]) + "\n")
+    with pytest.raises(hs.FieldError, match=r"bad_x0y1z0.txt, line 4: not numbers"):
+        hs.open(files[0])
+    # a missing rank file
+    files[1].unlink()
+    with pytest.raises(hs.FieldError, match=r"missing: bad_x0y1z0.txt"):
+        hs.open(files[0])
+    # a hole in the lattice (lines missing): not uniform, named by axis
+    full = tmp_path / "hole.txt"
+    keep = [r for r in files[0].read_text().splitlines() if r.split("\t")[0] != "3"]
+    full.write_text("\n".join(keep) + "\n")
+    with pytest.raises(hs.FieldError, match=r"hole.txt: the lattice is not uniform along x"):
+        hs.open(full)
+    # sites missing from a block
+    part = tmp_path / "part.txt"
+    part.write_text("\n".join(files[0].read_text().splitlines()[:-5]) + "\n")
+    with pytest.raises(hs.FieldError, match=r"part.txt: 5 of .* lattice sites are missing"):
+        hs.open(part)
+    # the same site twice
+    dup = tmp_path / "dup.txt"
+    dup.write_text(files[0].read_text() + files[0].read_text().splitlines()[0] + "\n")
+    with pytest.raises(hs.FieldError, match="more than once"):
+        hs.open(dup)
+    # non-integer sites
+    frac = tmp_path / "frac.txt"
+    frac.write_text("0.5 0 0 0.1 0 0 -0.05 0 0 0.1\n1 0 0 0.1 0 0 -0.05 0 0 0.1\n")
+    with pytest.raises(hs.FieldError, match="not a lattice position"):
+        hs.open(frac)
+    with pytest.raises(FileNotFoundError, match="rank files"):
+        hs.open(tmp_path / "nothing_here")
+
+
+# ---------------------------------------------------------------- round trips
+
+
+def test_netcdf_zarr_roundtrip_keeps_attrs(tmp_path):
+    ds = datasets.two_defect_disk()
+    ds.attrs["notes"] = {"run": 3, "ok": True}  # not storable in netCDF as is
+    ds.attrs["flag"] = True
+    before = ds.copy(deep=True)
+    paths = [tmp_path / "f.nc"]
+    if pytest.importorskip("zarr"):
+        paths.append(tmp_path / "f.zarr")
+    for p in paths:
+        hs.write_field(ds, p)
+        back = hs.open(p)
+        xr.testing.assert_allclose(back["Q"], ds["Q"])
+        np.testing.assert_array_equal(back["mask"].values, ds["mask"].values)
+        assert back["mask"].dtype == bool
+        for k, v in ds.attrs.items():
+            if k == "flag":
+                assert back.attrs[k] == 1
+            elif isinstance(v, np.ndarray):
+                np.testing.assert_array_equal(back.attrs[k], v)
+            else:
+                assert back.attrs[k] == v, k
+    xr.testing.assert_identical(ds, before)  # nothing changed in place
+
+
+def test_vti_roundtrip_field_and_meshes(tmp_path):
+    pytest.importorskip("pyvista")
+    ds = datasets.two_defect_disk()
+    paths = hs.write_field(ds, tmp_path / "f.vti")
+    assert [p.name for p in paths] == [f"f_{k:04d}.vti" for k in range(ds.sizes["t"])]
+    back = hs.open(paths[-1])
+    np.testing.assert_allclose(back["Q"].values, ds["Q"].values[-1], atol=1e-12)
+    np.testing.assert_array_equal(back["mask"].values, ds["mask"].values)
+    assert back.attrs["l_n"] == ds.attrs["l_n"] and back.attrs["domain"] == "disk"
+    snap = ds.isel(t=-1)
+    lines = snap.hyperseed.hyperstreamlines(spacing=0.05)
+    from hyperseed_nb.geometry import box_glyphs, elliptic_tubes
+
+    tubes = elliptic_tubes(lines, spacing=0.05)
+    glyphs = box_glyphs(np.array([[0.0, 0.0], [0.1, 0.2]]), snap["Q"].values[:2, 0], scale=0.02)
+    written = hs.io.write_vtk(
+        {
+            "lines": lines,
+            "tubes": tubes,
+            "glyphs": glyphs,
+            "defects": snap.hyperseed.defects(),
+            "template": snap.hyperseed.template(),
+            "field": snap,
+        },
+        tmp_path / "out",
+    )
+    import pyvista as pv
+
+    names = sorted(p.name for p in written)
+    assert names == sorted(
+        ["lines.vtp", "tubes.vtp", "glyphs.vtp", "defects.vtp", "template.vtp", "field.vti"]
+    )
+    L = pv.read(tmp_path / "out" / "lines.vtp")
+    assert L.n_points == lines.n_points and L.n_lines == len(lines)
+    np.testing.assert_allclose(L.point_data["lambda1"], lines.eigenvalues[:, 0])
+    T = pv.read(tmp_path / "out" / "tubes.vtp")
+    assert T.n_points == tubes.n_points and "lambda1" in T.point_data
+    D = pv.read(tmp_path / "out" / "defects.vtp")
+    np.testing.assert_allclose(D.point_data["charge"], [0.5, 0.5])
+    with pytest.raises(hs.FieldError, match=".vtp"):
+        hs.io.write_vtp(lines, tmp_path / "lines.obj")
+    with pytest.raises(hs.FieldError, match="write_vtp takes"):
+        hs.io.write_vtp(42, tmp_path / "x.vtp")
+
+
+def test_vtk_six_components_rectilinear_and_3d(field, tmp_path):
+    pv = pytest.importorskip("pyvista")
+    Q = field["Q"].values
+    ny, nx = Q.shape[:2]
+    six = np.stack(
+        [Q[..., 0, 0], Q[..., 1, 1], Q[..., 2, 2], Q[..., 0, 1], Q[..., 1, 2], Q[..., 0, 2]], -1
+    )
+    g = pv.RectilinearGrid(field.x.values, field.y.values, np.zeros(1))
+    g.point_data["tensor"] = six.reshape(-1, 6)
+    g.save(tmp_path / "q.vtr")
+    back = hs.open(tmp_path / "q.vtr", l_n=0.02)
+    np.testing.assert_allclose(back["Q"].values, Q, atol=1e-12)
+    # a legacy .vtk with three z planes keeps z
+    h = float(field.x[1] - field.x[0])
+    img = pv.ImageData(dimensions=(nx, ny, 3), spacing=(h, h, h))
+    img.point_data["Q"] = np.stack([Q] * 3).reshape(-1, 9)
+    img.save(tmp_path / "q3.vtk")
+    cube = hs.open(tmp_path / "q3.vtk", l_n=0.02)
+    assert cube.sizes["z"] == 3 and len(hs.io.zslice(cube).hyperseed.defects()) == 2
+    # a non-uniform rectilinear grid is refused, naming the axis
+    xs = field.x.values.copy()
+    xs[5:] += 0.01
+    bad = pv.RectilinearGrid(xs, field.y.values, np.zeros(1))
+    bad.point_data["Q"] = Q.reshape(-1, 9)
+    bad.save(tmp_path / "bad.vtr")
+    with pytest.raises(hs.FieldError, match="x coordinates are not uniform"):
+        hs.open(tmp_path / "bad.vtr")
+    with pytest.raises(hs.FieldError, match="no point array 'nope'"):
+        hs.open(tmp_path / "q.vtr", array="nope")

@@ -1,0 +1,370 @@
+"""Numbers for the quality of a hyperstreamline placement at a target spacing l_s.
+
+The paper argues qualitatively that topological seeding is "uncluttered",
+"avoids defects" and is "approximately optimal"; these measures make the claims
+checkable. Every function takes plain arrays: ``points`` (P, 2 or 3) and CSR
+``offsets`` (L + 1,) as in :class:`~hyperseed_nb.tracing.Hyperstreamlines`.
+Distances between lines are measured between samples taken every ``l_s / 10``
+of arc length (so they are exact to ``l_s / 20``).
+
+=====================  ======================================================
+measure                meaning (better)
+=====================  ======================================================
+``coverage``           fraction of the domain within l_s of a line (higher)
+``clutter``            fraction of line length closer than l_s / 4 to another
+                       line (lower)
+``spacing_cv``         coefficient of variation of the distance from a line
+                       point to the nearest other line (lower: more even)
+``mean_spacing``       mean of that distance (near l_s is the target)
+``lines_in_cores``     lines entering a defect core (lower)
+``interior_ends``      line ends away from the boundary and from every defect:
+                       early terminations (lower)
+``alignment_error``    length-weighted mean of 1 - abs(t . n) (lower)
+``reversals``          consecutive segments pointing backwards (0)
+``lines``              number of lines
+``total_length``       summed arc length
+=====================  ======================================================
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from ._validation import check_positive
+from .errors import ParameterError
+
+METRICS = (
+    "lines",
+    "total_length",
+    "coverage",
+    "clutter",
+    "spacing_cv",
+    "mean_spacing",
+    "lines_in_cores",
+    "interior_ends",
+    "alignment_error",
+    "reversals",
+)
+
+
+def _csr(points: Any, offsets: Any) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] not in (2, 3):
+        raise ParameterError(f"points must have shape (P, 2) or (P, 3); got {pts.shape}.")
+    off = np.asarray(offsets, dtype=np.int64).reshape(-1)
+    if off.size < 1 or off[0] != 0 or off[-1] != len(pts) or np.any(np.diff(off) < 0):
+        raise ParameterError(
+            f"offsets must rise from 0 to len(points) = {len(pts)}; got "
+            f"{off[:3].tolist()}...{off[-2:].tolist()} ({off.size} values)."
+        )
+    return pts[:, :2], off
+
+
+def line_lengths(points: Any, offsets: Any) -> np.ndarray:
+    """Arc length of every line."""
+    pts, off = _csr(points, offsets)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cs = np.concatenate([[0.0], np.cumsum(seg)])
+    if off.size == 1:
+        return np.zeros(0)
+    ends = np.maximum(off[1:] - 1, off[:-1])
+    return np.where(off[1:] > off[:-1], cs[np.minimum(ends, len(cs) - 1)] - cs[off[:-1]], 0.0)
+
+
+def resample(points: Any, offsets: Any, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Samples every ``step`` (at most) of arc length along each line.
+
+    Returns
+    -------
+    samples : (M, 2)
+    line : (M,) int
+        The line of each sample.
+    weight : (M,)
+        Arc length each sample stands for (they sum to each line's length).
+    """
+    pts, off = _csr(points, offsets)
+    step = check_positive(step, name="step")
+    out, lid, wts = [], [], []
+    for k in range(off.size - 1):
+        p = pts[off[k] : off[k + 1]]
+        if len(p) < 2:
+            continue
+        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        total = s[-1]
+        if total <= 0:
+            continue
+        n = max(int(np.ceil(total / step)), 1)
+        u = (np.arange(n) + 0.5) * (total / n)  # sample centres
+        out.append(np.column_stack([np.interp(u, s, p[:, 0]), np.interp(u, s, p[:, 1])]))
+        lid.append(np.full(n, k))
+        wts.append(np.full(n, total / n))
+    if not out:
+        return np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0)
+    return np.vstack(out), np.concatenate(lid), np.concatenate(wts)
+
+
+def nearest_other_line(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Distance from every sample to the nearest sample of another line (inf if none)."""
+    M = len(samples)
+    d_out = np.full(M, np.inf)
+    if M == 0 or np.unique(line).size < 2:
+        return d_out
+    tree = cKDTree(samples)
+    todo = np.arange(M)
+    k = 8
+    while todo.size:
+        kk = min(k, M)
+        d, j = tree.query(samples[todo], k=kk, workers=-1)
+        other = line[j] != line[todo, None]
+        hit = other.any(axis=1)
+        first = np.argmax(other, axis=1)
+        d_out[todo[hit]] = d[hit, first[hit]]
+        todo = todo[~hit]
+        if kk == M:
+            break
+        k *= 4
+    return d_out
+
+
+def coverage(points: Any, offsets: Any, domain_points: Any, spacing: float) -> float:
+    """Fraction of ``domain_points`` (a sampling of the domain) within ``spacing`` of a line."""
+    spacing = check_positive(spacing, name="spacing")
+    dom = np.asarray(domain_points, dtype=float).reshape(-1, 2)
+    if len(dom) == 0:
+        raise ParameterError("domain_points is empty: give points that sample the domain.")
+    s, _, _ = resample(points, offsets, spacing / 10)
+    if len(s) == 0:
+        return 0.0
+    d, _ = cKDTree(s).query(dom, distance_upper_bound=spacing, workers=-1)
+    return float(np.mean(np.isfinite(d)))
+
+
+def clutter(points: Any, offsets: Any, spacing: float, fraction: float = 0.25) -> float:
+    """Fraction of line length closer than ``fraction * spacing`` to another line."""
+    spacing = check_positive(spacing, name="spacing")
+    s, lid, w = resample(points, offsets, spacing / 10)
+    return _clutter(nearest_other_line(s, lid), w, fraction * spacing)
+
+
+def _clutter(d: np.ndarray, w: np.ndarray, threshold: float) -> float:
+    return float(np.sum(w[d < threshold]) / np.sum(w)) if w.sum() > 0 else 0.0
+
+
+def spacing_stats(points: Any, offsets: Any, spacing: float) -> tuple[float, float]:
+    """(mean, coefficient of variation) of the distance to the nearest other line.
+
+    Both are NaN with fewer than two lines.
+    """
+    spacing = check_positive(spacing, name="spacing")
+    s, lid, w = resample(points, offsets, spacing / 10)
+    return _spacing(nearest_other_line(s, lid), w)
+
+
+def _spacing(d: np.ndarray, w: np.ndarray) -> tuple[float, float]:
+    ok = np.isfinite(d)
+    if not ok.any():
+        return float("nan"), float("nan")
+    d, w = d[ok], w[ok]
+    mean = float(np.average(d, weights=w))
+    std = float(np.sqrt(np.average((d - mean) ** 2, weights=w)))
+    return mean, std / mean if mean > 0 else float("nan")
+
+
+def lines_in_cores(points: Any, offsets: Any, cores: Any) -> int:
+    """Lines with a point inside a core; ``cores`` rows are (x, y, radius)."""
+    pts, off = _csr(points, offsets)
+    c = np.asarray(cores, dtype=float).reshape(-1, 3)
+    if len(c) == 0 or len(pts) == 0:
+        return 0
+    d2 = (pts[:, None, 0] - c[None, :, 0]) ** 2 + (pts[:, None, 1] - c[None, :, 1]) ** 2
+    inside = np.any(d2 < c[None, :, 2] ** 2, axis=1)
+    line = np.repeat(np.arange(off.size - 1), np.diff(off))
+    return int(np.unique(line[inside]).size)
+
+
+def interior_ends(
+    points: Any,
+    offsets: Any,
+    boundary_distance: Any,
+    *,
+    margin: float,
+    defects: Any = None,
+    defect_radius: float = 0.0,
+) -> int:
+    """Line ends farther than ``margin`` from the boundary and from every defect.
+
+    Parameters
+    ----------
+    boundary_distance : callable
+        (N, 2) points -> (N,) distance to the domain boundary.
+    margin : float
+        How close to the boundary an end may stop and still count as "at" it.
+    defects : (K, 2) array, optional
+        Defect positions; ends within ``defect_radius + margin`` are at a defect.
+    """
+    pts, off = _csr(points, offsets)
+    margin = check_positive(margin, name="margin")
+    nonempty = np.flatnonzero(np.diff(off) > 0)
+    if nonempty.size == 0:
+        return 0
+    ends = np.vstack([pts[off[nonempty]], pts[off[nonempty + 1] - 1]])
+    free = np.asarray(boundary_distance(ends), dtype=float) > margin
+    dp = np.asarray(defects if defects is not None else np.zeros((0, 2)), float).reshape(-1, 2)
+    if len(dp):
+        dd = np.min(np.linalg.norm(ends[:, None, :] - dp[None], axis=2), axis=1)
+        free &= dd > defect_radius + margin
+    return int(np.sum(free))
+
+
+def alignment_error(points: Any, offsets: Any, directors: Any) -> float:
+    """Length-weighted mean of ``1 - |t . n|`` over the segments.
+
+    ``directors`` holds the director at every segment's midpoint: (S, 2 or 3)
+    for the ``S = P - L`` segments in line order (see :func:`segment_midpoints`).
+    """
+    pts, off = _csr(points, offsets)
+    seg, length = _segments(pts, off)
+    n = np.asarray(directors, dtype=float)
+    if n.shape[0] != len(seg):
+        raise ParameterError(
+            f"directors must have one row per segment ({len(seg)}); got {n.shape[0]}."
+        )
+    if len(seg) == 0:
+        return 0.0
+    nn = n[:, :2] / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    t = seg / np.maximum(length[:, None], 1e-300)
+    err = 1.0 - np.abs(np.sum(t * nn, axis=1))
+    return float(np.sum(err * length) / max(np.sum(length), 1e-300))
+
+
+def _within(off: np.ndarray) -> np.ndarray:
+    """(P - 1,) True where points i and i + 1 belong to the same line."""
+    line = np.repeat(np.arange(off.size - 1), np.diff(off))
+    return line[1:] == line[:-1]
+
+
+def _segments(pts: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    d = np.diff(pts, axis=0)[_within(off)] if len(pts) > 1 else np.zeros((0, 2))
+    return d, np.linalg.norm(d, axis=1)
+
+
+def segment_midpoints(points: Any, offsets: Any) -> np.ndarray:
+    """Midpoints (S, 2) of the segments, in the order :func:`alignment_error` expects."""
+    pts, off = _csr(points, offsets)
+    if len(pts) < 2:
+        return np.zeros((0, 2))
+    return (0.5 * (pts[1:] + pts[:-1]))[_within(off)]
+
+
+def reversals(points: Any, offsets: Any) -> int:
+    """Consecutive segment pairs of a line with a negative dot product (zigzags)."""
+    pts, off = _csr(points, offsets)
+    total = 0
+    for k in range(off.size - 1):
+        d = np.diff(pts[off[k] : off[k + 1]], axis=0)
+        d = d[np.linalg.norm(d, axis=1) > 0]
+        if len(d) > 1:
+            total += int(np.sum(np.einsum("ij,ij->i", d[1:], d[:-1]) < 0))
+    return total
+
+
+# ------------------------------------------------------------------ from a field
+
+
+def boundary_distance_of(x: np.ndarray, y: np.ndarray, mask: np.ndarray | None):
+    """A function: points -> distance to the domain boundary (mask edge or rectangle)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    h = float(min(x[1] - x[0], y[1] - y[0]))
+    x0, x1, y0, y1 = x[0], x[-1], y[0], y[-1]
+    dist = None
+    if mask is not None and not np.all(mask):
+        dist = ndimage.distance_transform_edt(np.pad(mask, 1, constant_values=False))[1:-1, 1:-1]
+        dist = dist * h
+
+    def f(p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, float).reshape(-1, 2)
+        rect = np.minimum.reduce([p[:, 0] - x0, x1 - p[:, 0], p[:, 1] - y0, y1 - p[:, 1]])
+        if dist is None:
+            return rect
+        j = np.clip(np.rint((p[:, 0] - x0) / (x[1] - x[0])).astype(int), 0, len(x) - 1)
+        i = np.clip(np.rint((p[:, 1] - y0) / (y[1] - y[0])).astype(int), 0, len(y) - 1)
+        return np.minimum(rect, dist[i, j])
+
+    return f
+
+
+def placement_metrics(
+    lines: Any, ds: Any, spacing: float, *, defects: Any = None
+) -> dict[str, float]:
+    """All the measures of :data:`METRICS` for lines traced on a 2-D field snapshot.
+
+    Parameters
+    ----------
+    lines : Hyperstreamlines
+    ds : xarray.Dataset
+        The field (one snapshot) the lines were traced on.
+    spacing : float
+        The target l_s.
+    defects : Defects, optional
+        Default: detected on ``ds``.
+
+    Notes
+    -----
+    A defect core is a disk of radius ``max(core_radius, l_n)`` (where lines
+    stop). A line end is "at a defect" within the core, the template circle
+    (``2.5 l_n``) and ``l_s / 2`` of a defect, and "at the boundary" within
+    ``l_s / 2`` of it; all other ends are interior terminations.
+    """
+    from .defects import defects as detect
+    from .eigen import eigh3
+    from .field import domain_mask, l_n_of, validate_field
+    from .tracing import TraceField, core_stops
+
+    ds = validate_field(ds)
+    spacing = check_positive(spacing, name="spacing")
+    pts, off = np.asarray(lines.points), np.asarray(lines.offsets)
+    x, y = ds["x"].values, ds["y"].values
+    mask = domain_mask(ds)
+    l_n = l_n_of(ds, required=False) or spacing / 2
+    d = detect(ds) if defects is None else defects
+    h = float(min(x[1] - x[0], y[1] - y[0]))
+    stride = max(1, int(spacing / (4 * h)))
+    X, Y = np.meshgrid(x[::stride], y[::stride])
+    dom = np.column_stack([X[mask[::stride, ::stride]], Y[mask[::stride, ::stride]]])
+    cores = core_stops(d, l_n)
+    samples, lid, w = resample(pts, off, spacing / 10)
+    near = nearest_other_line(samples, lid)
+    mean_sp, cv = _spacing(near, w)
+    mid = segment_midpoints(pts, off)
+    if len(mid):
+        _, vec = eigh3(TraceField(ds["Q"].values, x, y, mask).tensor(mid))
+        n = vec[:, 0, :]
+    else:
+        n = np.zeros((0, 3))
+    core_r = 0.0 if cores is None else float(np.max(cores[:, 2]))
+    return {
+        "lines": int(off.size - 1),
+        "total_length": float(np.sum(line_lengths(pts, off))),
+        "coverage": coverage(pts, off, dom, spacing),
+        "clutter": _clutter(near, w, 0.25 * spacing),
+        "spacing_cv": cv,
+        "mean_spacing": mean_sp,
+        "lines_in_cores": lines_in_cores(
+            pts, off, cores if cores is not None else np.zeros((0, 3))
+        ),
+        "interior_ends": interior_ends(
+            pts,
+            off,
+            boundary_distance_of(x, y, mask),
+            margin=spacing / 2,
+            defects=d.positions if len(d) else None,
+            defect_radius=core_r + 2.5 * l_n,
+        ),
+        "alignment_error": alignment_error(pts, off, n),
+        "reversals": reversals(pts, off),
+    }

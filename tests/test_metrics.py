@@ -1,0 +1,119 @@
+import numpy as np
+import pytest
+
+import hyperseed_nb as hs
+from hyperseed_nb import datasets, metrics
+
+
+def _csr(lines):
+    pts = np.vstack(lines)
+    off = np.concatenate([[0], np.cumsum([len(p) for p in lines])])
+    return pts, off
+
+
+def _parallel(d, n_lines, n_pts=201):
+    """Horizontal lines y = d/2 + k d across the unit square."""
+    x = np.linspace(0, 1, n_pts)
+    return _csr([np.column_stack([x, np.full(n_pts, d / 2 + k * d)]) for k in range(n_lines)])
+
+
+def _unit_square(step=0.002):
+    g = np.arange(0.35 * step, 1, step)  # no node exactly l_s from a line
+    X, Y = np.meshgrid(g, g)
+    return np.column_stack([X.ravel(), Y.ravel()])
+
+
+def test_parallel_lines_known_spacing():
+    d = 0.1
+    pts, off = _parallel(d, 10)
+    dom = _unit_square()
+    assert metrics.coverage(pts, off, dom, spacing=d / 2) == pytest.approx(1.0)
+    # within l_s = d/4 of a line: half of every strip between lines
+    assert metrics.coverage(pts, off, dom, spacing=d / 4) == pytest.approx(0.5, abs=0.01)
+    mean, cv = metrics.spacing_stats(pts, off, spacing=d)
+    assert mean == pytest.approx(d, rel=1e-3) and cv == pytest.approx(0.0, abs=1e-3)
+    assert metrics.clutter(pts, off, spacing=d) == 0.0
+    # l_s/4 > d: every point is cluttered
+    assert metrics.clutter(pts, off, spacing=4.1 * d) == pytest.approx(1.0)
+    np.testing.assert_allclose(metrics.line_lengths(pts, off), 1.0)
+    assert metrics.reversals(pts, off) == 0
+
+
+def test_uneven_spacing_raises_cv_and_partial_clutter():
+    x = np.linspace(0, 1, 101)
+    a = np.column_stack([x, np.full(101, 0.5)])
+    b = np.column_stack([x, np.full(101, 0.51)])  # 0.01 above a
+    c = np.column_stack([x[:51], np.full(51, 0.8)])  # half as long, far away
+    pts, off = _csr([a, b, c])
+    # a and b are both closer than l_s/4 = 0.025 to another line: 2 of 2.5 length units
+    assert metrics.clutter(pts, off, spacing=0.1) == pytest.approx(2 / 2.5, abs=0.01)
+    mean, cv = metrics.spacing_stats(pts, off, spacing=0.1)
+    assert cv > 0.5  # 0.01 for a and b, 0.29 for c
+
+
+def test_zigzag_reversals_and_alignment():
+    zig = np.array([[0, 0], [1, 0], [0.5, 0], [1.5, 0], [1.4, 0]], float)
+    pts, off = _csr([zig])
+    assert metrics.reversals(pts, off) == 3
+    # lines along x, director at 60 degrees: 1 - cos 60 = 0.5
+    pts, off = _parallel(0.2, 3)
+    mid = metrics.segment_midpoints(pts, off)
+    assert len(mid) == len(pts) - 3
+    n = np.tile([np.cos(np.pi / 3), np.sin(np.pi / 3)], (len(mid), 1))
+    assert metrics.alignment_error(pts, off, n) == pytest.approx(0.5)
+    assert metrics.alignment_error(pts, off, -n * 3) == pytest.approx(0.5)  # sign, length
+    with pytest.raises(ValueError, match="one row per segment"):
+        metrics.alignment_error(pts, off, n[:-1])
+
+
+def test_line_through_a_defect_and_interior_ends():
+    x = np.linspace(0.05, 0.95, 91)
+    through = np.column_stack([x, np.full(91, 0.5)])
+    short = np.column_stack([np.linspace(0.3, 0.6, 31), np.full(31, 0.2)])
+    pts, off = _csr([through, short])
+    cores = np.array([[0.5, 0.5, 0.02], [0.5, 0.9, 0.02]])
+    assert metrics.lines_in_cores(pts, off, cores) == 1
+    dist = metrics.boundary_distance_of(np.linspace(0, 1, 11), np.linspace(0, 1, 11), None)
+    # `through` ends 0.05 from the walls; `short` ends in the interior twice
+    assert metrics.interior_ends(pts, off, dist, margin=0.1) == 2
+    assert metrics.interior_ends(pts, off, dist, margin=0.01) == 4
+    # a defect at the short line's end makes that end legitimate
+    assert (
+        metrics.interior_ends(
+            pts, off, dist, margin=0.1, defects=np.array([[0.62, 0.2]]), defect_radius=0.01
+        )
+        == 1
+    )
+
+
+def test_bad_inputs():
+    with pytest.raises(ValueError, match="points must have shape"):
+        metrics.reversals(np.zeros((4, 4)), [0, 4])
+    with pytest.raises(ValueError, match="offsets must rise"):
+        metrics.reversals(np.zeros((4, 2)), [0, 3])
+    with pytest.raises(ValueError, match="spacing"):
+        metrics.clutter(np.zeros((4, 2)), [0, 4], spacing=0)
+    with pytest.raises(ValueError, match="domain_points is empty"):
+        metrics.coverage(np.zeros((4, 2)), [0, 4], np.zeros((0, 2)), 0.1)
+    pts, off = _csr([np.zeros((1, 2))])
+    assert np.isnan(metrics.spacing_stats(pts, off, 0.1)[0])  # one (degenerate) line
+
+
+def test_placement_metrics_rank_the_methods():
+    ds = datasets.two_defect_disk().isel(t=-1)
+    ls = 0.05
+    res = {}
+    for m in ("uniform", "topological", "evenly"):
+        L = ds.hyperseed.hyperstreamlines(spacing=ls, method=m)
+        res[m] = metrics.placement_metrics(L, ds, ls)
+        assert set(res[m]) == set(metrics.METRICS)
+        assert res[m]["reversals"] == 0 and res[m]["alignment_error"] < 1e-3
+        assert res[m]["lines_in_cores"] == 0
+    # uniform seeding with full-length lines piles lines on top of each other
+    assert res["uniform"]["clutter"] > 0.5 > res["topological"]["clutter"]
+    assert res["evenly"]["clutter"] < 0.05 and res["evenly"]["coverage"] > 0.9
+    # evenly-spaced lines stop in the interior by design, topological ones do not
+    assert res["topological"]["interior_ends"] <= 2 < res["evenly"]["interior_ends"]
+    assert res["topological"]["lines"] == len(ds.hyperseed.hyperstreamlines(spacing=ls))
+    with pytest.raises(hs.FieldError):
+        metrics.placement_metrics(L, ds.drop_vars("Q"), ls)
