@@ -1,72 +1,347 @@
-"""The ``hyperseed-nb`` command."""
+"""The ``hyperseed-nb`` command: ``demo``, ``render`` and ``info``.
+
+Run ``hyperseed-nb <command> --help`` for the options of each.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
+from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+CASES = ("uniform_disk", "two_defect_disk", "many_defect_square")
+
+
+def progress(items: Iterable[T], *, total: int, desc: str, enabled: bool = True) -> Iterator[T]:
+    """A progress bar on stderr (tqdm when installed, a counter otherwise)."""
+    if not enabled:
+        yield from items
+        return
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        for i, item in enumerate(items):
+            print(f"\r{desc}: {i}/{total}", end="", file=sys.stderr, flush=True)
+            yield item
+        print(f"\r{desc}: {total}/{total}", file=sys.stderr)
+        return
+    yield from tqdm(items, total=total, desc=desc, file=sys.stderr, leave=False)
+
+
+def _viz_available() -> bool:
+    try:
+        import matplotlib  # noqa: F401
+        import pyvista  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+# ------------------------------------------------------------------ demo
 
 
 def _demo(args: argparse.Namespace) -> int:
     import hyperseed_nb as hs
-    from hyperseed_nb import datasets
+    from hyperseed_nb import datasets, report
 
-    print(f"hyperseed_nb {hs.__version__}: the paper's three cases")
-    cases = {
-        "uniform_disk": datasets.uniform_disk,
-        "two_defect_disk": datasets.two_defect_disk,
-        "many_defect_square": datasets.many_defect_square,
-    }
+    t_start = time.perf_counter()
     out = Path(args.out)
-    render = not args.no_render
-    if render:
-        try:
-            import pyvista  # noqa: F401
-        except ImportError:
-            print("  (pyvista is not installed: summaries only; pip install 'hyperseed-nb[viz]')")
-            render = False
-    if render:
-        out.mkdir(parents=True, exist_ok=True)
-    for name, make in cases.items():
+    render = not args.no_render and _viz_available()
+    if not args.no_render and not render:
+        print("(pyvista/matplotlib missing: metrics only; pip install 'hyperseed-nb[viz]')")
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"hyperseed_nb {hs.__version__}: the paper's three cases -> {out}/")
+    cases, rows = [], []
+    for name in progress(CASES, total=len(CASES), desc="cases", enabled=not args.quiet):
         t0 = time.perf_counter()
-        ds = make().isel(t=-1)
-        s = ds.hyperseed.summary()
+        ds = getattr(datasets, name)().isel(t=-1)
         d = ds.hyperseed.defects()
-        seeds = ds.hyperseed.seeds(2 * ds.attrs["l_n"])
-        lines = ds.hyperseed.hyperstreamlines(seeds)
-        print(
-            f"- {name}: grid {s['shape']['x']}x{s['shape']['y']}, l_n = {s['l_n']:g}, "
-            f"mean S = {s['S_mean']:.3f}, {len(d)} defects (total charge {d.total_charge:+g}), "
-            f"{len(seeds)} topological seeds, {len(lines)} lines "
-            f"[{time.perf_counter() - t0:.1f} s]"
+        s = ds.hyperseed.summary()
+        summary = (
+            f"grid {s['shape']['x']}x{s['shape']['y']}, l_n = {s['l_n']:g}, mean S = "
+            f"{s['S_mean']:.3f}, {len(d)} defects (charges: {_charges(d.charges)})"
         )
+        figures = []
         if render:
-            path = out / f"{name}.png"
-            hs.plot_comparison(ds, panel_size=args.panel, filename=path)
-            print(f"  figure (glyphs | uniform | boundary | topological): {path}")
+            fig = f"{name}.png"
+            hs.plot_comparison(ds, panel_size=args.panel, filename=out / fig)
+            figures.append(("glyphs | uniform | boundary | topological", fig))
+            tfig = f"{name}_template.png"
+            _template_figure(ds, out / tfig)
+            figures.append(("topological template over c_l: circles, edges, boundary", tfig))
+        rows += [{"case": name, **r} for r in report.compare_methods(ds)]
+        cases.append({"name": name, "summary": summary, "figures": figures})
+        print(f"- {name}: {summary} [{time.perf_counter() - t0:.1f} s]")
+    report.write_tables(rows, out)
+    page = report.write_html(cases, rows, out / "index.html")
+    print()
+    print(report.format_table(rows))
+    print(f"\nreport: {page}   tables: {out / 'metrics.csv'}, {out / 'metrics.json'}")
+    print(f"done in {time.perf_counter() - t_start:.0f} s")
     return 0
+
+
+def _charges(charges: Any) -> str:
+    import numpy as np
+
+    c = np.asarray(charges, float)
+    if c.size == 0:
+        return "none"
+    vals, counts = np.unique(c, return_counts=True)
+    return ", ".join(f"{n} x {v:+g}" for v, n in zip(vals, counts)) + f"; total {c.sum():+g}"
+
+
+def _template_figure(ds: Any, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    try:
+        ds.hyperseed.template().plot(ds, ax=ax)
+        ax.set_title("template")
+        fig.savefig(path, dpi=90, bbox_inches="tight")
+    finally:
+        plt.close(fig)
+
+
+# ------------------------------------------------------------------ files
+
+
+def _open(args: argparse.Namespace):
+    import hyperseed_nb as hs
+
+    options: dict[str, Any] = {}
+    if args.l_n is not None:
+        options["l_n"] = args.l_n
+    if getattr(args, "spacing_lattice", None) is not None:
+        options["spacing"] = args.spacing_lattice
+    ds = hs.open(args.file, **options)
+    if "z" in ds["Q"].dims:
+        ds = hs.io.zslice(ds, index=args.z)
+    return ds
+
+
+def _snapshots(ds: Any, which: str) -> list[int]:
+    nt = ds.sizes["t"] if "t" in ds["Q"].dims else 1
+    if which == "all":
+        return list(range(nt))
+    try:
+        k = int(which)
+    except ValueError:
+        raise SystemExit(f"--time takes a snapshot index or 'all'; got {which!r}") from None
+    if not -nt <= k < nt:
+        raise SystemExit(f"--time {k}: the file has {nt} snapshot(s) (indices 0..{nt - 1}).")
+    return [k % nt]
+
+
+def _info(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    ds = _open(args)
+    g = ds.hyperseed.grid
+    nt = ds.sizes["t"] if "t" in ds["Q"].dims else 1
+    info: dict[str, Any] = {
+        "file": str(args.file),
+        "grid": [int(ds.sizes["x"]), int(ds.sizes["y"])],
+        "x": [float(ds.x[0]), float(ds.x[-1])],
+        "y": [float(ds.y[0]), float(ds.y[-1])],
+        "spacing": [g.dx, g.dy],
+        "l_n": ds.attrs.get("l_n"),
+        "domain_fraction": float(np.mean(ds["mask"].values)) if "mask" in ds else 1.0,
+        "z_slice": ds.attrs.get("z_slice"),
+        "snapshots": [],
+    }
+    for k in progress(range(nt), total=nt, desc="snapshots", enabled=nt > 1 and not args.json):
+        snap = ds.isel(t=k) if "t" in ds["Q"].dims else ds
+        d = snap.hyperseed.defects()
+        info["snapshots"].append(
+            {
+                "t": float(ds["t"][k]) if "t" in ds["Q"].dims else None,
+                "defects": len(d),
+                "charges": [float(c) for c in d.charges],
+                "total_charge": float(np.sum(d.charges)),
+            }
+        )
+    if args.json:
+        print(json.dumps(info, indent=1))
+        return 0
+    print(f"{info['file']}")
+    print(
+        f"  grid {info['grid'][0]} x {info['grid'][1]}, x in [{info['x'][0]:g}, {info['x'][1]:g}]"
+        f", y in [{info['y'][0]:g}, {info['y'][1]:g}], spacing {g.dx:g}"
+    )
+    ln = info["l_n"]
+    print(f"  l_n = {ln:g}" if ln is not None else "  l_n not set (pass --l-n)")
+    print(f"  domain: {info['domain_fraction']:.1%} of the grid")
+    if info["z_slice"] is not None:
+        print(f"  3-D lattice: the plane z = {info['z_slice']:g} (choose with --z)")
+    for s in info["snapshots"]:
+        head = f"  t = {s['t']:g}: " if s["t"] is not None else "  "
+        print(f"{head}{s['defects']} defects ({_charges(s['charges'])})")
+    return 0
+
+
+def _render(args: argparse.Namespace) -> int:
+    import hyperseed_nb as hs
+
+    if not _viz_available():
+        print("render needs pyvista and matplotlib: pip install 'hyperseed-nb[viz]'")
+        return 2
+    ds = _open(args)
+    ks = _snapshots(ds, args.time)
+    out = Path(args.output)
+    many = len(ks) > 1
+    if many:
+        folder = out if out.suffix.lower() != ".png" else out.parent
+        stem = "frame" if out.suffix.lower() != ".png" else out.stem
+        folder.mkdir(parents=True, exist_ok=True)
+        targets = [folder / f"{stem}_{k:04d}.png" for k in ks]
+    else:
+        if out.suffix.lower() != ".png":
+            out.mkdir(parents=True, exist_ok=True)
+            out = out / "frame.png"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        targets = [out]
+    view = {"color_by": args.color_by, "show_template": args.template}
+    for k, png in progress(
+        zip(ks, targets), total=len(ks), desc="snapshots", enabled=many and not args.quiet
+    ):
+        hs.plot(
+            ds,
+            args.method,
+            args.spacing,
+            time=k,
+            filename=png,
+            window_size=(args.size, args.size),
+            **view,
+        )
+        if args.vtk:
+            _write_vtk(ds, k, args, png.with_suffix(""))
+        if not many:
+            print(f"wrote {png}")
+    if many:
+        print(f"wrote {len(targets)} images: {targets[0]} ... {targets[-1]}")
+    return 0
+
+
+def _write_vtk(ds: Any, k: int, args: argparse.Namespace, base: Path) -> None:
+    from hyperseed_nb import io
+    from hyperseed_nb.geometry import elliptic_tubes
+    from hyperseed_nb.pipeline import Pipeline, ViewOptions
+
+    pipe = Pipeline(ds)
+    method = "topological" if args.method == "glyphs" else args.method
+    opts = pipe.resolve(ViewOptions(method=method, spacing=args.spacing))
+    frame = pipe.frame(k if k >= 0 else pipe.n_times + k, opts)
+    snap = ds.isel(t=frame.index) if "t" in ds["Q"].dims else ds
+    items: dict[str, Any] = {"field": snap, "defects": frame.defects, "template": frame.template}
+    if frame.lines is not None and len(frame.lines):
+        items["lines"] = frame.lines
+        items["tubes"] = elliptic_tubes(frame.lines, spacing=opts.spacing)
+    folder = base.parent / f"{base.name}_vtk"
+    paths = io.write_vtk(items, folder)
+    print(f"  VTK: {', '.join(p.name for p in paths)} in {folder}/")
+
+
+# ------------------------------------------------------------------ parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``hyperseed-nb`` (each sub-command has ``--help``)."""
+    from hyperseed_nb.pipeline import COLOR_BY, METHODS
+
+    parser = argparse.ArgumentParser(
+        prog="hyperseed-nb",
+        description="Topologically-informed hyperstreamline seeding for nematic Q-tensor fields.",
+        epilog="Run 'hyperseed-nb <command> --help' for the options of a command.",
+    )
+    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = parser.add_subparsers(dest="command", metavar="{demo,render,info}")
+
+    demo = sub.add_parser(
+        "demo",
+        help="the paper's three cases: figures, template, metrics and an HTML report",
+        description="Render the paper's three cases (uniform disk, two defects in a disk, many "
+        "defects in a square) as four panels each (glyphs, uniform, boundary, topological), "
+        "draw their templates, measure every seeding method and write DIR/index.html.",
+    )
+    demo.add_argument("--out", default="hyperseed_demo", metavar="DIR", help="output folder")
+    demo.add_argument("--panel", type=int, default=400, help="panel size in pixels (400)")
+    demo.add_argument("--no-render", action="store_true", help="metrics only, no figures")
+    demo.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+
+    def file_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("file", help="field file: .nc .zarr .vti .vtr .vtk, open-Qmin .txt/prefix")
+        p.add_argument("--l-n", type=float, default=None, help="nematic correlation length")
+        p.add_argument(
+            "--lattice-spacing",
+            dest="spacing_lattice",
+            type=float,
+            default=None,
+            help="open-Qmin: lattice spacing (coordinates = spacing * site; default 1)",
+        )
+        p.add_argument(
+            "--z", type=int, default=None, help="3-D files: the z plane index (default: middle)"
+        )
+
+    render = sub.add_parser(
+        "render",
+        help="render a file's field to PNG (and VTK files)",
+        description="Render hyperstreamlines of a field file offscreen.",
+    )
+    file_options(render)
+    render.add_argument("-o", "--output", required=True, help="PNG file, or a folder")
+    render.add_argument("--spacing", type=float, default=None, help="l_s (default 2 l_n)")
+    render.add_argument("--method", default="topological", choices=METHODS)
+    render.add_argument(
+        "--time", default="-1", metavar="T|all", help="snapshot index (default -1: the last) or all"
+    )
+    render.add_argument("--color-by", default="lambda1", choices=COLOR_BY)
+    render.add_argument("--template", action="store_true", help="draw the template too")
+    render.add_argument("--size", type=int, default=800, help="image size in pixels (800)")
+    render.add_argument(
+        "--vtk", action="store_true", help="also write field.vti, lines/tubes/... .vtp"
+    )
+    render.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+
+    info = sub.add_parser(
+        "info",
+        help="grid, l_n, defect count and charges per snapshot",
+        description="Summarise a field file: grid, l_n, and the defects of every snapshot.",
+    )
+    file_options(info)
+    info.add_argument("--json", action="store_true", help="print JSON")
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``hyperseed-nb`` console script."""
-    parser = argparse.ArgumentParser(prog="hyperseed-nb", description=__doc__)
-    parser.add_argument("--version", action="store_true", help="print the version and exit")
-    sub = parser.add_subparsers(dest="command")
-    demo = sub.add_parser("demo", help="the paper's three cases: analysis and figures")
-    demo.add_argument("--out", default="hyperseed_demo", help="folder for the figures")
-    demo.add_argument("--panel", type=int, default=400, help="panel size in pixels")
-    demo.add_argument("--no-render", action="store_true", help="summaries only, no figures")
+    from hyperseed_nb.errors import HyperseedError
+
+    parser = build_parser()
     args = parser.parse_args(argv)
     if args.version:
         import hyperseed_nb
 
         print(hyperseed_nb.__version__)
         return 0
-    if args.command == "demo":
-        return _demo(args)
-    parser.print_help()
-    return 0
+    commands = {"demo": _demo, "render": _render, "info": _info}
+    if args.command not in commands:
+        parser.print_help()
+        return 0
+    try:
+        return commands[args.command](args)
+    except (HyperseedError, FileNotFoundError) as e:
+        print(f"hyperseed-nb {args.command}: error: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,130 @@
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import hyperseed_nb as hs
+from hyperseed_nb import datasets
+from hyperseed_nb.cli import CASES, main
+from hyperseed_nb.report import REPORT_METHODS
+
+
+def _ink(path):
+    from PIL import Image
+
+    img = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    return float(np.mean(np.any(np.abs(img - 255) > 30, axis=-1)))
+
+
+@pytest.mark.parametrize("command", [[], ["demo"], ["render"], ["info"]])
+def test_help_for_every_command(command, capsys):
+    with pytest.raises(SystemExit) as e:
+        main([*command, "--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert "usage: hyperseed-nb" in out
+    expected = {(): "render", ("demo",): "--out", ("render",): "--time", ("info",): "--json"}
+    assert expected[tuple(command)] in out
+
+
+@pytest.fixture(scope="module")
+def nc_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cli") / "many.nc"
+    hs.write_field(datasets.many_defect_square(), path)
+    return path
+
+
+def test_info_lists_defects_per_snapshot(nc_file, capsys):
+    assert main(["info", str(nc_file)]) == 0
+    out = capsys.readouterr().out
+    assert "grid 256 x 256" in out and "l_n = 0.008" in out
+    for t, n in ((10, 74), (20, 36), (40, 24), (80, 20)):
+        assert f"t = {t}: {n} defects" in out
+    assert main(["info", str(nc_file), "--json"]) == 0
+    import json
+
+    info = json.loads(capsys.readouterr().out)
+    assert [s["defects"] for s in info["snapshots"]] == [74, 36, 24, 20]
+    assert all(s["total_charge"] == 0 for s in info["snapshots"])
+
+
+def test_info_on_an_openqmin_3d_set(tmp_path, capsys):
+    f = datasets.two_defect_disk().isel(t=-1)
+    import xarray as xr
+
+    cube = xr.Dataset(
+        {"Q": (("z", "y", "x", "i", "j"), np.stack([f["Q"].values] * 3))},
+        coords={"x": f.x, "y": f.y, "z": float(f.x[1] - f.x[0]) * np.arange(3)},
+    )
+    hs.io.write_openqmin(cube, tmp_path / "cube", ranks=(2, 1, 3))
+    assert main(["info", str(tmp_path / "cube"), "--l-n", "2", "--z", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "2 defects (2 x +0.5; total +1)" in out and "3-D lattice" in out
+
+
+@pytest.mark.render
+def test_render_png_all_snapshots_and_vtk(nc_file, tmp_path, capsys):
+    one = tmp_path / "one.png"
+    assert main(["render", str(nc_file), "-o", str(one), "--size", "300"]) == 0
+    assert one.exists() and _ink(one) > 0.05
+    frames = tmp_path / "frames"
+    args = ["render", str(nc_file), "--time", "all", "-o", str(frames), "--size", "200"]
+    assert main([*args, "--vtk", "--method", "boundary", "-q"]) == 0
+    pngs = sorted(frames.glob("frame_*.png"))
+    assert len(pngs) == 4 and all(_ink(p) > 0.02 for p in pngs)
+    vtk = sorted(p.name for p in (frames / "frame_0003_vtk").iterdir())
+    assert vtk == ["defects.vtp", "field.vti", "lines.vtp", "template.vtp", "tubes.vtp"]
+    import pyvista as pv
+
+    assert pv.read(frames / "frame_0003_vtk" / "defects.vtp").n_points == 20
+    # the last and first snapshots differ (74 -> 20 defects)
+    a = np.asarray(pv.read(frames / "frame_0000_vtk" / "defects.vtp").n_points)
+    assert a == 74
+
+
+def test_bad_files_and_options(tmp_path, nc_file, capsys):
+    assert main(["info", str(tmp_path / "missing.nc")]) == 2
+    assert "No such file" in capsys.readouterr().err
+    (tmp_path / "notes.md").write_text("hello")
+    assert main(["info", str(tmp_path / "notes.md")]) == 2
+    assert "Supported formats" in capsys.readouterr().err
+    with pytest.raises(SystemExit, match="4 snapshot"):
+        main(["render", str(nc_file), "--time", "7", "-o", str(tmp_path / "x.png")])
+    with pytest.raises(SystemExit):
+        main(["render", str(nc_file)])  # -o is required
+
+
+@pytest.mark.render
+def test_demo_command_writes_the_report(tmp_path):
+    """The README's main job, through the installed console script."""
+    out = tmp_path / "demo"
+    exe = [sys.executable, "-m", "hyperseed_nb.cli"]
+    r = subprocess.run(
+        [*exe, "demo", "--out", str(out), "--panel", "250", "-q"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    for name in CASES:
+        assert _ink(out / f"{name}.png") > 0.02
+        assert _ink(out / f"{name}_template.png") > 0.02  # axes, curves, defects
+        assert f"- {name}:" in r.stdout
+    with (out / "metrics.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert {(r["case"], r["method"]) for r in rows} == {
+        (c, m) for c in CASES for m in REPORT_METHODS
+    }
+    assert all(float(r["reversals"]) == 0 for r in rows)
+    page = (out / "index.html").read_text()
+    for name in CASES:
+        assert f"src='{name}.png'" in page and f"src='{name}_template.png'" in page
+        for m in REPORT_METHODS:
+            assert f"<td>{name}</td><td>{m}</td>" in page
+    # the numbers back the paper's claim where it holds: topological seeding draws
+    # far less overlapping line length than uniform seeding
+    by = {(r["case"], r["method"]): r for r in rows}
+    for c in CASES:
+        assert float(by[c, "topological"]["clutter"]) < float(by[c, "uniform"]["clutter"])
