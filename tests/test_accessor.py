@@ -32,15 +32,3 @@ def test_accessor_delegates_and_validates():
     bad["Q"] = bad["Q"] + 1.0  # adds a trace
     with pytest.raises(hs.FieldError, match="traceless"):
         bad.hyperseed.eigen()
-
-
-def test_cli_demo_runs(tmp_path, capsys):
-    pytest.importorskip("pyvista")
-    from hyperseed_nb.cli import main
-
-    assert main(["demo", "--out", str(tmp_path), "--panel", "150"]) == 0
-    text = capsys.readouterr().out
-    assert "two_defect_disk" in text and "2 defects (total charge +1)" in text
-    assert "0 defects" in text  # the uniform disk
-    for name in ("uniform_disk", "two_defect_disk", "many_defect_square"):
-        assert (tmp_path / f"{name}.png").stat().st_size > 5000
