@@ -347,47 +347,62 @@ def read_vtk(
 ) -> xr.Dataset:
     """Q from a VTK image or rectilinear file (``.vti``, ``.vtr``, legacy ``.vtk``).
 
-    The point array holds 9 components (a full tensor), 6 (VTK's symmetric order
-    xx, yy, zz, xy, yz, xz) or 5 (Qxx, Qxy, Qxz, Qyy, Qyz). A point array
+    The tensor array holds 9 components (a full tensor), 6 (VTK's symmetric order
+    xx, yy, zz, xy, yz, xz) or 5 (Qxx, Qxy, Qxz, Qyy, Qyz). Point data are
+    preferred; cell data are read on the grid of the cell centres. A structured
+    (``.vts``-like) grid is accepted when its points form an axis-aligned uniform
+    lattice; curvilinear grids must be resampled first. A point array
     ``mask`` (or ``inside``) marks the domain; field data written by
     :func:`write_field` (``l_n``, parameters) come back as attrs. A grid with
     more than one z plane gives a 3-D field (use :func:`zslice`).
     """
     pv = require("pyvista", extra="viz", purpose="Reading VTK files")
     source = str(path)
-    try:
-        mesh = pv.read(source)
-    except Exception as e:  # VTK raises many kinds
-        raise FieldError(f"{source}: not a readable VTK file ({e}).") from e
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            mesh = pv.read(source)
+        except Exception as e:  # VTK raises many kinds
+            raise FieldError(f"{source}: not a readable VTK file ({e}).") from e
+    problems = [str(w.message) for w in caught if "error" in str(w.message).lower()]
+    if problems or mesh is None or mesh.n_points == 0:
+        detail = problems[0].splitlines()[-1].strip() if problems else "no points"
+        raise FieldError(f"{source}: not a readable VTK file ({detail}).")
     if not hasattr(mesh, "dimensions"):
         raise FieldError(
             f"{source}: expected a structured grid (ImageData or RectilinearGrid); got "
             f"{type(mesh).__name__}. Resample it on a uniform grid first (mesh.sample)."
         )
     nx, ny, nz = mesh.dimensions
-    names = list(mesh.point_data.keys())
-    if array is None:
-        cands = [
-            n for n in names if mesh.point_data[n].reshape(mesh.n_points, -1).shape[1] in (9, 6, 5)
+    x, y, z = _vtk_axes(mesh, source)
+    data = mesh.point_data
+    names = list(data.keys())
+
+    def tensors(arrays: Any, n: int) -> list[str]:
+        return [
+            k for k in arrays.keys() if np.asarray(arrays[k]).reshape(n, -1).shape[1] in (9, 6, 5)
         ]
+
+    cands = tensors(mesh.point_data, mesh.n_points)
+    cell_cands = tensors(mesh.cell_data, mesh.n_cells)
+    if (array is None and not cands and cell_cands) or (
+        array is not None and array not in names and array in mesh.cell_data
+    ):
+        # cell data (common in simulator output): the cell centres form the grid
+        data, names, cands = mesh.cell_data, list(mesh.cell_data.keys()), cell_cands
+        x, y, z = (0.5 * (v[1:] + v[:-1]) if len(v) > 1 else v for v in (x, y, z))
+        nx, ny, nz = len(x), len(y), len(z)
+    if array is None:
         if not cands:
             raise FieldError(
-                f"{source}: no point array with 9, 6 or 5 components (Q); arrays: "
-                f"{names}. Pass array='name'."
+                f"{source}: no point or cell array with 9, 6 or 5 components (Q); arrays: "
+                f"{names + list(mesh.cell_data.keys())}. Pass array='name'."
             )
         array = "Q" if "Q" in cands else cands[0]
     elif array not in names:
         raise FieldError(f"{source}: no point array {array!r}; arrays: {names}.")
-    a = np.asarray(mesh.point_data[array], dtype=float).reshape(nz, ny, nx, -1)
+    a = np.asarray(data[array], dtype=float).reshape(nz, ny, nx, -1)
     Q = _tensor_from_columns(a, source, array)
-    if hasattr(mesh, "spacing"):
-        ox, oy, oz = mesh.origin
-        sx, sy, sz = mesh.spacing
-        x, y, z = ox + sx * np.arange(nx), oy + sy * np.arange(ny), oz + sz * np.arange(nz)
-    else:
-        x, y, z = (np.asarray(getattr(mesh, c), float) for c in ("x", "y", "z"))
-        for v, c in ((x, "x"), (y, "y"), (z, "z")):
-            _uniform(v, c, source)
     attrs = {}
     for key in mesh.field_data.keys():
         if key == "t":
@@ -402,8 +417,31 @@ def read_vtk(
     inside = None
     for name in ("mask", "inside"):
         if name in names:
-            inside = np.asarray(mesh.point_data[name]).reshape(nz, ny, nx) != 0
+            inside = np.asarray(data[name]).reshape(nz, ny, nx) != 0
     return _field_3d(Q, x, y, z, inside, attrs, project=True)
+
+
+def _vtk_axes(mesh: Any, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The x, y, z node coordinates of an image, rectilinear or axis-aligned structured grid."""
+    nx, ny, nz = mesh.dimensions
+    if hasattr(mesh, "spacing"):  # ImageData
+        (ox, oy, oz), (sx, sy, sz) = mesh.origin, mesh.spacing
+        return ox + sx * np.arange(nx), oy + sy * np.arange(ny), oz + sz * np.arange(nz)
+    if hasattr(mesh, "x") and np.ndim(mesh.x) == 1:  # RectilinearGrid
+        axes = tuple(np.asarray(getattr(mesh, c), float) for c in ("x", "y", "z"))
+    else:  # StructuredGrid: accepted when its points form an axis-aligned lattice
+        pts = np.asarray(mesh.points, float).reshape(nz, ny, nx, 3)
+        axes = (pts[0, 0, :, 0], pts[0, :, 0, 1], pts[:, 0, 0, 2])
+        Z, Y, X = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
+        if not np.allclose(pts, np.stack([X, Y, Z], -1), atol=1e-9 * max(np.ptp(pts), 1.0)):
+            raise FieldError(
+                f"{source}: the structured grid is curvilinear (its points are not an "
+                "axis-aligned lattice). Resample it on a uniform grid first "
+                "(pyvista: pv.ImageData(...).sample(mesh))."
+            )
+    for v, c in zip(axes, "xyz"):
+        _uniform(v, c, source)
+    return axes
 
 
 def _field_3d(

@@ -303,3 +303,32 @@ def test_vtk_six_components_rectilinear_and_3d(field, tmp_path):
         hs.open(tmp_path / "bad.vtr")
     with pytest.raises(hs.FieldError, match="no point array 'nope'"):
         hs.open(tmp_path / "q.vtr", array="nope")
+
+
+def test_vtk_cell_data_and_structured_grids(field, tmp_path):
+    pv = pytest.importorskip("pyvista")
+    Q = field["Q"].values
+    ny, nx = Q.shape[:2]
+    h = float(field.x[1] - field.x[0])
+    # cell data on an image one node larger: the cell centres are the field's nodes
+    img = pv.ImageData(dimensions=(nx + 1, ny + 1, 1), spacing=(h, h, 1), origin=(-h / 2,) * 3)
+    img.cell_data["Q_cells"] = Q.reshape(-1, 9)
+    img.save(tmp_path / "cells.vti")
+    back = hs.open(tmp_path / "cells.vti", l_n=0.02)
+    np.testing.assert_allclose(back["Q"].values, Q, atol=1e-12)
+    np.testing.assert_allclose(back.x.values, field.x.values, atol=1e-12)
+    # an axis-aligned structured grid is a lattice; a sheared one is refused
+    X, Y, Z = np.meshgrid(field.x.values, field.y.values, [0.0], indexing="ij")
+    sg = pv.StructuredGrid(X, Y, Z)
+    sg.point_data["Q"] = Q.reshape(-1, 9)
+    sg.save(tmp_path / "sg.vtk")
+    back = hs.open(tmp_path / "sg.vtk", l_n=0.02)
+    np.testing.assert_allclose(back["Q"].values, Q, atol=1e-12)
+    sheared = pv.StructuredGrid(X + 0.3 * Y, Y, Z)
+    sheared.point_data["Q"] = Q.reshape(-1, 9)
+    sheared.save(tmp_path / "sheared.vtk")
+    with pytest.raises(hs.FieldError, match="curvilinear"):
+        hs.open(tmp_path / "sheared.vtk")
+    (tmp_path / "junk.vti").write_text("not xml")
+    with pytest.raises(hs.FieldError, match="junk.vti"):
+        hs.open(tmp_path / "junk.vti")
