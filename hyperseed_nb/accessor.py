@@ -114,6 +114,25 @@ class HyperseedAccessor:
             **options,
         )
 
+    def metrics(
+        self, lines: Any = None, *, spacing: float, method: str = "topological", **options: Any
+    ) -> dict[str, float]:
+        """Placement measures (coverage, clutter, ...) of ``lines`` at the target
+        spacing, tracing ``method``'s lines first when none are given; see
+        :func:`hyperseed_nb.metrics.placement_metrics`. One snapshot only."""
+        from . import metrics as _metrics
+
+        ds = self.validate()
+        _field.check_time_dims(ds["Q"], "metrics()")
+        if "t" in ds["Q"].dims:
+            raise _field.FieldError(
+                f"metrics() measures one snapshot; this field has {ds.sizes['t']} (dim 't'). "
+                "Select one: ds.isel(t=-1).hyperseed.metrics(...)."
+            )
+        if lines is None:
+            lines = self.hyperstreamlines(spacing=spacing, method=method, **options)
+        return _metrics.placement_metrics(lines, ds, spacing)
+
     # -- pictures ----------------------------------------------------------------
     def plot(self, method: str = "topological", spacing: float | None = None, **options: Any):
         """A static figure (offscreen screenshot); see :func:`hyperseed_nb.figures.plot`."""

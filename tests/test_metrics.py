@@ -117,3 +117,14 @@ def test_placement_metrics_rank_the_methods():
     assert res["topological"]["lines"] == len(ds.hyperseed.hyperstreamlines(spacing=ls))
     with pytest.raises(hs.FieldError):
         metrics.placement_metrics(L, ds.drop_vars("Q"), ls)
+
+
+def test_accessor_metrics():
+    ds = datasets.two_defect_disk()
+    with pytest.raises(hs.FieldError, match=r"isel\(t=-1\)"):
+        ds.hyperseed.metrics(spacing=0.05)
+    snap = ds.isel(t=-1)
+    m = snap.hyperseed.metrics(spacing=0.05, method="evenly")
+    lines = snap.hyperseed.hyperstreamlines(spacing=0.05, method="evenly")
+    assert m == metrics.placement_metrics(lines, snap, 0.05)
+    assert m["lines"] == len(lines)
