@@ -57,6 +57,21 @@ class ViewOptions:
         return self
 
 
+def _colour_range(values: np.ndarray) -> list[float]:
+    """The colour limits of a scalar array, widened around a constant one (a
+    uniform field would otherwise map every value to the bottom colour)."""
+    lo, hi = float(np.min(values)), float(np.max(values))
+    pad = 1e-3 * max(abs(lo), abs(hi), 1.0)
+    return [lo - pad, hi + pad] if hi - lo < pad else [lo, hi]
+
+
+def _bar_args(title: str, values: np.ndarray) -> dict:
+    """Scalar-bar options: two labels when the values (nearly) do not vary."""
+    lo, hi = _colour_range(values)
+    narrow = hi - lo < 1e-2 * max(abs(lo), abs(hi), 1e-12)
+    return dict(title=title, n_labels=2, fmt="%.4g") if narrow else dict(title=title)
+
+
 def scalars_of(lam_d: np.ndarray, name: str) -> np.ndarray:
     """Per-point colour values from eigenvalues of D (decreasing)."""
     l1, l2, l3 = lam_d[:, 0], lam_d[:, 1], lam_d[:, 2]
@@ -244,7 +259,11 @@ class Pipeline:
             out["tubes"] = (
                 tubes,
                 dict(
-                    scalars=label, cmap=cmap, smooth_shading=True, scalar_bar_args=dict(title=label)
+                    scalars=label,
+                    cmap=cmap,
+                    clim=_colour_range(tubes.point_data[label]),
+                    smooth_shading=True,
+                    scalar_bar_args=_bar_args(label, tubes.point_data[label]),
                 ),
             )
         else:
@@ -267,8 +286,9 @@ class Pipeline:
                 dict(
                     scalars=label,
                     cmap=cmap,
+                    clim=_colour_range(vals),
                     show_scalar_bar=L is None,
-                    scalar_bar_args=dict(title=label),
+                    scalar_bar_args=_bar_args(label, vals),
                 ),
             )
         else:
