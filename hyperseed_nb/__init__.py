@@ -19,7 +19,7 @@ from .errors import (
     ParameterError,
 )
 from .field import from_arrays, from_components, from_director, validate_field
-from .io import open, open_field, write_field  # noqa: A004 (hs.open reads a field file)
+from .io import open, open_field, write_field  # noqa: A004, F401 (hs.open: not in __all__)
 from .seeding import Seeds
 from .simulate import simulate
 from .template import Curve, Template
@@ -80,7 +80,6 @@ __all__ = [
     "from_components",
     "from_director",
     "io",
-    "open",
     "open_field",
     "write_field",
     "validate_field",

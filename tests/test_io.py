@@ -332,3 +332,9 @@ def test_vtk_cell_data_and_structured_grids(field, tmp_path):
     (tmp_path / "junk.vti").write_text("not xml")
     with pytest.raises(hs.FieldError, match="junk.vti"):
         hs.open(tmp_path / "junk.vti")
+
+
+def test_star_import_keeps_builtin_open():
+    ns: dict = {}
+    exec("from hyperseed_nb import *", ns)
+    assert "open" not in ns and "open_field" in ns and callable(hs.open)
