@@ -157,8 +157,17 @@ def decode_attrs(attrs: dict) -> dict:
 # ------------------------------------------------------------------ xarray formats
 
 
-def _from_xarray(ds: xr.Dataset, *, l_n: float | None, mask: str | None, source: str) -> xr.Dataset:
-    """A Dataset with either ``Q`` or the five components -> a validated field."""
+def _from_xarray(
+    ds: xr.Dataset, *, l_n: float | None, mask: str | None, source: str, project: bool = True
+) -> xr.Dataset:
+    """A Dataset with either ``Q`` or the five components -> a validated field.
+
+    A time dim called ``time`` is renamed ``t`` (the convention); with ``project``
+    a Q that is not symmetric-traceless to the tolerance (round-off of another
+    code) is projected with a warning instead of refused.
+    """
+    if "time" in ds.dims and "t" not in ds.dims:
+        ds = ds.rename({"time": "t"})
     attrs = decode_attrs(dict(ds.attrs))
     attrs.setdefault("source", source)
     if l_n is not None:
@@ -171,9 +180,11 @@ def _from_xarray(ds: xr.Dataset, *, l_n: float | None, mask: str | None, source:
         for name in ("mask", "inside"):
             if name in out and out[name].dtype != bool:
                 out[name] = out[name] != 0
+        if "mask" not in out and "inside" in out and set(out["inside"].dims) == {"x", "y"}:
+            out = out.rename({"inside": "mask"})
         if "mask" in out and set(out["mask"].dims) == {"x", "y"}:
             out["mask"] = out["mask"].transpose("y", "x")
-        return validate_field(out)
+        return validate_field(out, project=project)
     for names in _COMPONENT_NAMES:
         if all(n in ds.data_vars for n in names):
             comps = [ds[n] for n in names]
@@ -205,27 +216,40 @@ def _from_xarray(ds: xr.Dataset, *, l_n: float | None, mask: str | None, source:
 
 
 def read_netcdf(
-    path: str | os.PathLike, *, l_n: float | None = None, mask: str | None = None
+    path: str | os.PathLike,
+    *,
+    l_n: float | None = None,
+    mask: str | None = None,
+    project: bool = True,
 ) -> xr.Dataset:
-    """A field from a netCDF file (``Q`` or the five components; attrs restored)."""
+    """A field from a netCDF file (``Q`` or the five components; attrs restored).
+
+    ``mask`` names the mask variable (default: ``mask``, ``inside`` or ``domain``);
+    ``project=False`` refuses a Q that is not symmetric-traceless instead of
+    projecting it with a warning.
+    """
     try:
         with xr.open_dataset(path) as ds:
             ds = ds.load()
     except (OSError, ValueError) as e:
         raise FieldError(f"{path}: not a readable netCDF file ({e}).") from e
-    return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path))
+    return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path), project=project)
 
 
 def read_zarr(
-    path: str | os.PathLike, *, l_n: float | None = None, mask: str | None = None
+    path: str | os.PathLike,
+    *,
+    l_n: float | None = None,
+    mask: str | None = None,
+    project: bool = True,
 ) -> xr.Dataset:
-    """A field from a zarr store (``Q`` or the five components; attrs restored)."""
+    """A field from a zarr store (as :func:`read_netcdf`)."""
     require("zarr", extra="io", purpose="Reading zarr stores")
     try:
         ds = xr.open_zarr(path).load()
     except (OSError, ValueError, KeyError) as e:
         raise FieldError(f"{path}: not a readable zarr store ({e}).") from e
-    return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path))
+    return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path), project=project)
 
 
 def _encoded(ds: xr.Dataset) -> xr.Dataset:

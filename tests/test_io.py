@@ -338,3 +338,26 @@ def test_star_import_keeps_builtin_open():
     ns: dict = {}
     exec("from hyperseed_nb import *", ns)
     assert "open" not in ns and "open_field" in ns and callable(hs.open)
+
+
+def test_netcdf_from_another_code(field, tmp_path):
+    """float32, a 'time' dim, (x, y) order, an integer 'inside' and round-off in Q."""
+    Q = np.stack([field["Q"].values] * 2).astype(np.float32)
+    Q[..., 2, 2] += 1e-4  # a trace far above round-off
+    f = xr.Dataset(
+        {
+            "Q": (("time", "x", "y", "i", "j"), np.swapaxes(Q, 1, 2)),
+            "inside": (("x", "y"), field["mask"].values.T.astype("int32")),
+        },
+        coords={"x": field.x, "y": field.y, "time": [0.0, 5.0]},
+        attrs={"l_n": 0.02},
+    )
+    f.to_netcdf(tmp_path / "other.nc")
+    with pytest.warns(hs.HyperseedWarning, match="projected"):
+        ds = hs.open(tmp_path / "other.nc")
+    assert ds["Q"].dims == ("t", "y", "x", "i", "j") and ds.t.values.tolist() == [0.0, 5.0]
+    np.testing.assert_array_equal(ds["mask"].values, field["mask"].values)
+    np.testing.assert_allclose(np.trace(ds["Q"].values, axis1=-2, axis2=-1), 0, atol=1e-7)
+    assert [len(d) for d in ds.hyperseed.defects()] == [2, 2]
+    with pytest.raises(hs.FieldError, match="traceless"):
+        hs.io.read_netcdf(tmp_path / "other.nc", project=False)
