@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import hyperseed_nb as hs
 from hyperseed_nb import datasets, metrics
@@ -128,3 +130,43 @@ def test_accessor_metrics():
     lines = snap.hyperseed.hyperstreamlines(spacing=0.05, method="evenly")
     assert m == metrics.placement_metrics(lines, snap, 0.05)
     assert m["lines"] == len(lines)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    angle=st.floats(0, 2 * np.pi),
+    shift=st.tuples(st.floats(-5, 5), st.floats(-5, 5)),
+    scale=st.floats(0.2, 5.0),
+)
+def test_metrics_invariant_under_rigid_motions_and_scaling(angle, shift, scale):
+    rng = np.random.default_rng(1)
+    # wavy lines at uneven spacing, one short line
+    x = np.linspace(0, 1, 120)
+    lines = [np.column_stack([x, y0 + 0.03 * np.sin(6 * x + y0)]) for y0 in (0.1, 0.22, 0.3, 0.55)]
+    lines.append(np.column_stack([np.linspace(0.2, 0.5, 40), np.full(40, 0.8)]))
+    pts, off = _csr(lines)
+    dom = rng.uniform(0, 1, size=(3000, 2))
+    ls = 0.1
+    R = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+    def moved(p):
+        return scale * p @ R.T + np.asarray(shift)
+
+    ref = (
+        metrics.coverage(pts, off, dom, ls),
+        metrics.clutter(pts, off, ls),
+        metrics.spacing_stats(pts, off, ls)[1],
+        metrics.reversals(pts, off),
+    )
+    got = (
+        metrics.coverage(moved(pts), off, moved(dom), scale * ls),
+        metrics.clutter(moved(pts), off, scale * ls),
+        metrics.spacing_stats(moved(pts), off, scale * ls)[1],
+        metrics.reversals(moved(pts), off),
+    )
+    assert got[3] == ref[3] == 0
+    # sampling every l_s/10 moves with the lines, so the measures agree to round-off
+    np.testing.assert_allclose(got[:3], ref[:3], atol=2e-3)
+    np.testing.assert_allclose(
+        metrics.line_lengths(moved(pts), off), scale * metrics.line_lengths(pts, off), rtol=1e-9
+    )
