@@ -7,7 +7,7 @@ rendering layer (pyvista, vtk, trame) is imported lazily, only when used.
 from __future__ import annotations
 
 from . import accessor as _accessor  # noqa: F401  (registers ds.hyperseed)
-from . import datasets, io
+from . import datasets, io, metrics
 from .defects import Defects
 from .eigen import biaxiality_of, eigen, eigh3, westin, westin_from_eigenvalues
 from .errors import (
@@ -80,6 +80,7 @@ __all__ = [
     "from_components",
     "from_director",
     "io",
+    "metrics",
     "open_field",
     "write_field",
     "validate_field",
