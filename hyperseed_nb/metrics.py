@@ -55,6 +55,9 @@ def _csr(points: Any, offsets: Any) -> tuple[np.ndarray, np.ndarray]:
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] not in (2, 3):
         raise ParameterError(f"points must have shape (P, 2) or (P, 3); got {pts.shape}.")
+    if not np.isfinite(pts).all():
+        bad = int(np.flatnonzero(~np.isfinite(pts).all(axis=1))[0])
+        raise ParameterError(f"points must be finite; point {bad} is {pts[bad].tolist()}.")
     off = np.asarray(offsets, dtype=np.int64).reshape(-1)
     if off.size < 1 or off[0] != 0 or off[-1] != len(pts) or np.any(np.diff(off) < 0):
         raise ParameterError(

@@ -91,6 +91,8 @@ def test_line_through_a_defect_and_interior_ends():
 def test_bad_inputs():
     with pytest.raises(ValueError, match="points must have shape"):
         metrics.reversals(np.zeros((4, 4)), [0, 4])
+    with pytest.raises(ValueError, match="point 2 is"):
+        metrics.reversals(np.array([[0, 0], [1, 0], [np.nan, 0]]), [0, 3])
     with pytest.raises(ValueError, match="offsets must rise"):
         metrics.reversals(np.zeros((4, 2)), [0, 3])
     with pytest.raises(ValueError, match="spacing"):
