@@ -12,13 +12,16 @@ format         extensions                                 needs
 netCDF         ``.nc`` ``.nc4`` ``.cdf`` ``.h5``          netCDF4 or h5netcdf
 zarr           ``.zarr`` (a folder)                       zarr
 VTK            ``.vti`` ``.vtr`` ``.vtk`` (legacy)        pyvista
-open-Qmin      ``.txt`` ``.dat``, rank files, a prefix    (numpy only)
+open-Qmin      ``.txt`` ``.dat`` (``.gz``), rank files,   (numpy only)
+               a prefix, a folder
 =============  =========================================  ==================
 """
 
 from __future__ import annotations
 
+import builtins
 import glob
+import gzip
 import json
 import os
 import re
@@ -48,6 +51,7 @@ _COMPONENT_NAMES = (
     ("Q00", "Q01", "Q02", "Q11", "Q12"),
 )
 _JSON = "json:"  # prefix of attributes that netCDF cannot store natively
+open_text = builtins.open  # (this module's own open() reads fields)
 
 
 def _supported() -> str:
@@ -58,6 +62,8 @@ def format_of(path: str | os.PathLike) -> str:
     """The format name of a path (see :data:`FORMATS`), or a FieldError listing them."""
     p = Path(path)
     ext = p.suffix.lower()
+    if ext == ".gz" and p.name.lower().endswith((".txt.gz", ".dat.gz")):
+        return "openqmin"  # compressed text (numpy reads it as is)
     for name, exts in FORMATS.items():
         if ext in exts:
             return name
@@ -542,7 +548,7 @@ def zslice(ds: xr.Dataset, z: float | None = None, *, index: int | None = None) 
 
 # ------------------------------------------------------------------ open-Qmin
 
-_RANK = re.compile(r"^(?P<base>.*)_x(?P<x>\d+)y(?P<y>\d+)z(?P<z>\d+)\.txt$")
+_RANK = re.compile(r"^(?P<base>.*)_x(?P<x>\d+)y(?P<y>\d+)z(?P<z>\d+)\.txt(?P<gz>\.gz)?$")
 _SNAP = re.compile(r"^(?P<prefix>.*)_t(?P<it>\d+)$")
 _QMIN_COLUMNS = "x y z Qxx Qxy Qxz Qyy Qyz t d"
 
@@ -550,16 +556,17 @@ _QMIN_COLUMNS = "x y z Qxx Qxy Qxz Qyy Qyz t d"
 def _rank_files(p: Path) -> list[Path]:
     """Rank files of an open-Qmin prefix ``p`` (``p_x#y#z#.txt`` or ``p_t#_x#y#z#.txt``)."""
     pat = glob.escape(str(p))
-    found = glob.glob(pat + "_x*y*z*.txt") + glob.glob(pat + "_t*_x*y*z*.txt")
+    found = [f for ext in (".txt", ".txt.gz") for f in glob.glob(pat + "_x*y*z*" + ext)]
+    found += [f for ext in (".txt", ".txt.gz") for f in glob.glob(pat + "_t*_x*y*z*" + ext)]
     return sorted(Path(f) for f in found if _RANK.match(Path(f).name))
 
 
 def _openqmin_sets(path: Path, snapshots: bool | None) -> list[tuple[int | None, list[Path]]]:
     """(iteration, rank files) of every snapshot that ``path`` names."""
     if path.is_dir():
-        files = sorted(f for f in path.glob("*.txt") if _RANK.match(f.name))
+        files = sorted(f for f in path.glob("*.txt*") if _RANK.match(f.name))
         if not files:
-            files = sorted(path.glob("*.txt"))
+            files = sorted(f for f in path.glob("*") if f.name.endswith((".txt", ".txt.gz")))
         if not files:
             raise FieldError(f"{path}: the folder holds no open-Qmin .txt files.")
     elif any(c in str(path) for c in "*?["):
@@ -612,7 +619,11 @@ def _openqmin_sets(path: Path, snapshots: bool | None) -> list[tuple[int | None,
 
 
 def _check_ranks(sets: list[tuple[int | None, list[Path]]]) -> None:
-    """Every snapshot has the full box of rank files x0..X, y0..Y, z0..Z."""
+    """Every snapshot has the full box of rank files x0..X, y0..Y, z0..Z.
+
+    (A missing file of the highest rank in every direction cannot be told from
+    the names; the stitched lattice is then smaller than the run's.)
+    """
     ref = None
     for _, files in sets:
         ranks = {}
@@ -624,7 +635,8 @@ def _check_ranks(sets: list[tuple[int | None, list[Path]]]) -> None:
         missing = sorted(want - set(ranks))
         base = _RANK.match(files[0].name)["base"]
         if missing:
-            names = [f"{base}_x{i}y{j}z{k}.txt" for i, j, k in missing]
+            gz = _RANK.match(files[0].name)["gz"] or ""
+            names = [f"{base}_x{i}y{j}z{k}.txt{gz}" for i, j, k in missing]
             raise FieldError(
                 f"open-Qmin save {base}: rank file(s) missing: {', '.join(names[:6])}"
                 f"{' ...' if len(names) > 6 else ''} (found {len(ranks)} of "
@@ -649,7 +661,8 @@ def _load_table(path: Path) -> np.ndarray:
         return data
     # find the first bad line, for the message
     expected = None
-    with path.open() as fh:
+    opener = gzip.open if path.suffix.lower() == ".gz" else open_text
+    with opener(path, "rt") as fh:
         for lineno, line in enumerate(fh, 1):
             s = line.split("#", 1)[0].split()
             if not s:

@@ -361,3 +361,23 @@ def test_netcdf_from_another_code(field, tmp_path):
     assert [len(d) for d in ds.hyperseed.defects()] == [2, 2]
     with pytest.raises(hs.FieldError, match="traceless"):
         hs.io.read_netcdf(tmp_path / "other.nc", project=False)
+
+
+def test_openqmin_gzipped_rank_files(field, tmp_path):
+    import gzip
+
+    h = float(field.x[1] - field.x[0])
+    for f in hs.io.write_openqmin(field, tmp_path / "z_t5", ranks=(2, 1, 1)):
+        with open(f, "rb") as src, gzip.open(f"{f}.gz", "wb") as dst:
+            dst.write(src.read())
+        f.unlink()
+    ds = hs.open(tmp_path / "z_t5_x1y0z0.txt.gz", spacing=h)
+    m = field["mask"].values
+    np.testing.assert_allclose(ds["Q"].values[0][m], field["Q"].values[m], atol=1e-8)
+    (tmp_path / "z_t5_x0y0z0.txt.gz").unlink()
+    with pytest.raises(hs.FieldError, match=r"missing: z_t5_x0y0z0.txt.gz"):
+        hs.open(tmp_path / "z_t5_x1y0z0.txt.gz")
+    with gzip.open(tmp_path / "cut.txt.gz", "wt") as fh:
+        fh.write("0\t0\t0\t0.1\t0\t0\t-0.05\t0\t0\t0.1\n1\t0\t0\t0.1\t0\n")
+    with pytest.raises(hs.FieldError, match=r"cut.txt.gz, line 2: 5 columns"):
+        hs.open(tmp_path / "cut.txt.gz")
