@@ -66,10 +66,11 @@ def _colour_range(values: np.ndarray) -> list[float]:
 
 
 def _bar_args(title: str, values: np.ndarray) -> dict:
-    """Scalar-bar options: two labels when the values (nearly) do not vary."""
+    """Scalar-bar options: three labels, two when the values (nearly) do not vary."""
     lo, hi = _colour_range(values)
     narrow = hi - lo < 1e-2 * max(abs(lo), abs(hi), 1e-12)
-    return dict(title=title, n_labels=2, fmt="%.4g") if narrow else dict(title=title)
+    # three labels stay legible down to small figures (the demo's 250 px panels)
+    return dict(title=title, n_labels=2 if narrow else 3, fmt="%.4g" if narrow else "%.3g")
 
 
 def scalars_of(lam_d: np.ndarray, name: str) -> np.ndarray:
