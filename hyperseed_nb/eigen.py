@@ -18,7 +18,7 @@ import xarray as xr
 from ._numba import HAVE_NUMBA, njit, prange
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rot(app, aqq, apq, arp, arq, vp0, vp1, vp2, vq0, vq1, vq2):  # pragma: no cover
     """One Jacobi rotation zeroing a_pq; r is the third index. Returns updated values."""
     if apq == 0.0:
@@ -50,7 +50,7 @@ def _rot(app, aqq, apq, arp, arq, vp0, vp1, vp2, vq0, vq1, vq2):  # pragma: no c
     return app, aqq, arp, arq, vp0, vp1, vp2, vq0, vq1, vq2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _eig3(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     """Cyclic Jacobi on one symmetric 3x3; returns sorted (l0, l1, l2, n, m) scalars."""
     # columns of V: u (col 0), v (col 1), w (col 2)
@@ -105,7 +105,7 @@ def _eig3(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     return l0, l1, l2, u0, u1, u2, v0, v1, v2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     """Trigonometric eigenvalues + one exact plane rotation, accurate near degeneracy.
 

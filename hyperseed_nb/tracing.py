@@ -43,7 +43,7 @@ _LENGTH, _STEPS, _BOUNDARY, _DEGENERATE, _DEFECT, _ANGLE, _LOOP, _PROXIMITY, _SE
 # ------------------------------------------------------------------ compiled kernels
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _bilinear(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
     """The five components at (px, py) (the caller checked it is in the rectangle)."""
     ny, nx = q.shape[1], q.shape[2]
@@ -73,7 +73,7 @@ def _bilinear(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
     return c0, c1, c2, c3, c4
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - compiled
     if not (px >= x0 and px <= x1 and py >= y0 and py <= y1):
         return False
@@ -82,7 +82,7 @@ def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - com
     return inside[i, j]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _eig_any(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
     """Sorted eigen-pairs (l0, l1, l2, n, m) of Q; exact fast path for in-plane tensors."""
     if xz != 0.0 or yz != 0.0:
@@ -108,14 +108,14 @@ def _eig_any(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
     return lp, lm, lz, v0, v1, 0.0, -v1, v0, 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _major(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
     """(lambda1 - lambda2, n0, n1, n2) of Q (the unused eigen-data compile away)."""
     l0, l1, _l2, n0, n1, n2, _m0, _m1, _m2 = _eig_any(xx, xy, yy, xz, yz)
     return l0 - l1, n0, n1, n2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cover
     """In-plane major direction at (px, py), sign-aligned with (rx, ry); code 0 when fine."""
     xx, xy, yy, xz, yz = _bilinear(q, px, py, x0, y0, idx, idy)
