@@ -190,11 +190,12 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    import hyperseed_nb as hs
-
     if not _viz_available():
         print("render needs pyvista and matplotlib: pip install 'hyperseed-nb[viz]'")
         return 2
+    from hyperseed_nb.figures import render_frame
+    from hyperseed_nb.pipeline import Pipeline, ViewOptions
+
     ds = _open(args)
     ks = _snapshots(ds, args.time)
     out = Path(args.output)
@@ -210,21 +211,21 @@ def _render(args: argparse.Namespace) -> int:
             out = out / "frame.png"
         out.parent.mkdir(parents=True, exist_ok=True)
         targets = [out]
-    view = {"color_by": args.color_by, "show_template": args.template}
+    pipe = Pipeline(ds)  # one pipeline: the field is prepared once for all snapshots
+    opts = ViewOptions(
+        method=args.method,
+        spacing=args.spacing,
+        color_by=args.color_by,
+        show_template=args.template,
+    ).checked()
     for k, png in progress(
         zip(ks, targets), total=len(ks), desc="snapshots", enabled=many and not args.quiet
     ):
-        hs.plot(
-            ds,
-            args.method,
-            args.spacing,
-            time=k,
-            filename=png,
-            window_size=(args.size, args.size),
-            **view,
+        _, frame, meshes = render_frame(
+            pipe, k, opts, window_size=(args.size, args.size), filename=png
         )
         if args.vtk:
-            _write_vtk(ds, k, args, png.with_suffix(""))
+            _write_vtk(ds, frame, meshes, png.with_suffix(""))
         if not many:
             print(f"wrote {png}")
     if many:
@@ -232,20 +233,16 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_vtk(ds: Any, k: int, args: argparse.Namespace, base: Path) -> None:
+def _write_vtk(ds: Any, frame: Any, meshes: dict[str, Any], base: Path) -> None:
+    """The drawn frame as files: the field snapshot, defects, template, lines and the
+    meshes shown (tubes or glyphs), exactly as rendered."""
     from hyperseed_nb import io
-    from hyperseed_nb.geometry import elliptic_tubes
-    from hyperseed_nb.pipeline import Pipeline, ViewOptions
 
-    pipe = Pipeline(ds)
-    method = "topological" if args.method == "glyphs" else args.method
-    opts = pipe.resolve(ViewOptions(method=method, spacing=args.spacing))
-    frame = pipe.frame(k if k >= 0 else pipe.n_times + k, opts)
     snap = ds.isel(t=frame.index) if "t" in ds["Q"].dims else ds
     items: dict[str, Any] = {"field": snap, "defects": frame.defects, "template": frame.template}
     if frame.lines is not None and len(frame.lines):
         items["lines"] = frame.lines
-        items["tubes"] = elliptic_tubes(frame.lines, spacing=opts.spacing)
+    items.update({k: meshes[k] for k in ("tubes", "glyphs") if k in meshes})
     folder = base.parent / f"{base.name}_vtk"
     paths = io.write_vtk(items, folder)
     print(f"  VTK: {', '.join(p.name for p in paths)} in {folder}/")

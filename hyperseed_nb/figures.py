@@ -91,19 +91,50 @@ def plot(
     ndarray (H, W, 3)
         The image.
     """
-    prepare_offscreen()
-    pv = require("pyvista", extra="viz", purpose="hs.plot")
     pipe = Pipeline(ds)
     opts = _options(method=method, spacing=spacing, **view_options)
+    img, _, _ = render_frame(
+        pipe,
+        _time_index(pipe, time),
+        opts,
+        window_size=window_size,
+        background=background,
+        filename=filename,
+    )
+    return img
+
+
+def render_frame(
+    pipeline: Pipeline,
+    k: int,
+    opts: ViewOptions,
+    *,
+    window_size: tuple[int, int] = (800, 800),
+    background: str = "white",
+    filename: str | os.PathLike | None = None,
+) -> tuple[np.ndarray, Any, dict[str, Any]]:
+    """Render time index ``k`` of a pipeline offscreen.
+
+    Returns
+    -------
+    image : ndarray (H, W, 3)
+    frame : Frame
+        The computed stages (defects, template, seeds, lines).
+    meshes : dict
+        The meshes drawn, by name ("tubes", "glyphs", "defects", ...), e.g. to
+        write them to files.
+    """
+    prepare_offscreen()
+    pv = require("pyvista", extra="viz", purpose="Rendering")
     pl = pv.Plotter(off_screen=True, window_size=list(window_size))
     try:
         pl.set_background(background)
-        add_frame(pl, pipe, _time_index(pipe, time), opts)
-        _camera(pl, pipe)
+        frame, meshes = add_frame(pl, pipeline, k, opts)
+        _camera(pl, pipeline)
         img = pl.screenshot(filename, return_img=True)
     finally:
         pl.close()
-    return img
+    return img, frame, meshes
 
 
 def plot_comparison(

@@ -556,18 +556,6 @@ class Hyperstreamlines:
         cs = np.concatenate([[0.0], np.cumsum(seg)])
         return cs[self.offsets[1:] - 1] - cs[self.offsets[:-1]]
 
-    def decimated(self, every: int) -> Hyperstreamlines:
-        """Every ``every``-th point of each line (its last point always kept)."""
-        every = int(every)
-        if every <= 1 or not self.n_points:
-            return self
-        counts = np.diff(self.offsets)
-        line_of = np.repeat(np.arange(len(self)), counts)
-        local = np.arange(self.n_points) - self.offsets[line_of]
-        keep = (local % every == 0) | (local == counts[line_of] - 1)
-        counts = np.bincount(line_of[keep], minlength=len(self))
-        return self._subset(keep, counts, self.step * every)
-
     def _subset(self, keep: np.ndarray, new_counts: np.ndarray, step: float) -> Hyperstreamlines:
         idx = np.flatnonzero(keep)
         offsets = np.concatenate([[0], np.cumsum(new_counts)]).astype(np.int64)
