@@ -79,6 +79,11 @@ def test_render_png_all_snapshots_and_vtk(nc_file, tmp_path, capsys):
     import pyvista as pv
 
     assert pv.read(frames / "frame_0003_vtk" / "defects.vtp").n_points == 20
+    # the glyph view exports the glyphs it draws
+    g = tmp_path / "glyphs.png"
+    assert main(["render", str(nc_file), "-o", str(g), "--method", "glyphs", "--vtk"]) == 0
+    assert pv.read(tmp_path / "glyphs_vtk" / "glyphs.vtp").n_points > 0
+    assert not (tmp_path / "glyphs_vtk" / "lines.vtp").exists()
     # the last and first snapshots differ (74 -> 20 defects)
     a = np.asarray(pv.read(frames / "frame_0000_vtk" / "defects.vtp").n_points)
     assert a == 74
