@@ -29,7 +29,7 @@ def _best(f, repeat=3):
 def main() -> None:
     import numba
 
-    from hyperseed_nb.eigen import eigh3
+    from hyperseed_nb.field.eigen import eigh3
 
     numba.set_num_threads(1)
     os.environ.setdefault("OMP_NUM_THREADS", "1")

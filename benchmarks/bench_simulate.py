@@ -14,7 +14,8 @@ import time
 
 import numpy as np
 
-sim = importlib.import_module("hyperseed_nb.simulate")  # the module (hs.simulate is the function)
+sim = importlib.import_module("hyperseed_nb.sources.simulate")  # (hs.simulate: the function)
+ldg = importlib.import_module("hyperseed_nb.sources.ldg")  # the model and its kernels
 
 
 N, LN, T_END, SEED, REPEAT = 256, 0.008, 10.0, 0, 3
@@ -31,7 +32,7 @@ def explicit_euler(q0: np.ndarray, p: sim.LdGParameters, h: float, t_end: float)
         lap = (
             np.roll(q, 1, 1) + np.roll(q, -1, 1) + np.roll(q, 1, 2) + np.roll(q, -1, 2) - 4 * q
         ) / h**2
-        q = q + dt * p.Gamma * (p.L1 * lap - sim.bulk_force(q, p))
+        q = q + dt * p.Gamma * (p.L1 * lap - ldg.bulk_force(q, p))
     return q, nsteps, dt
 
 

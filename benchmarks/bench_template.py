@@ -10,10 +10,11 @@ import time
 import numpy as np
 
 from hyperseed_nb import datasets
-from hyperseed_nb.defects import find_defects
-from hyperseed_nb.domain import Domain
-from hyperseed_nb.eigen import eigh3, westin_from_eigenvalues
-from hyperseed_nb.template import build_template
+from hyperseed_nb.field.context import FieldContext
+from hyperseed_nb.field.eigen import eigh3, westin_from_eigenvalues
+from hyperseed_nb.topology.defects import find_defects
+from hyperseed_nb.topology.domain import Domain
+from hyperseed_nb.topology.template import build_template
 
 
 def main() -> None:
@@ -26,10 +27,10 @@ def main() -> None:
     charges = np.where(np.arange(k) % 2 == 0, 0.5, -0.5)
     ds = datasets.analytic_defects(pos, charges, n=1024, l_n=0.004, core="biaxial")
     Q = ds["Q"].values
-    x, y = ds.x.values, ds.y.values
-    dom = Domain.from_dataset(ds)
+    ctx = FieldContext.from_dataset(ds)
+    dom = Domain.from_context(ctx)
     small = datasets.analytic_defects(pos[:4], charges[:4], n=64, l_n=0.02)
-    find_defects(small["Q"].values, small.x.values, small.y.values)  # compile
+    find_defects(small["Q"].values, FieldContext.from_dataset(small))  # compile
 
     best = None
     for _ in range(3):
@@ -37,7 +38,7 @@ def main() -> None:
         lam, _ = eigh3(Q)
         w = westin_from_eigenvalues(lam + 1.0 / 3.0)
         t1 = time.perf_counter()
-        found = find_defects(Q, x, y, c_l=w[..., 0], c_p=w[..., 1])
+        found = find_defects(Q, ctx, c_l=w[..., 0], c_p=w[..., 1])
         t2 = time.perf_counter()
         T = build_template(found, dom, vertex_radius=2.5 * 0.004)
         t3 = time.perf_counter()

@@ -17,8 +17,8 @@ import time
 import numpy as np
 
 from hyperseed_nb import datasets
-from hyperseed_nb.eigen import eigh3
-from hyperseed_nb.geometry import elliptic_tubes, tube_scale
+from hyperseed_nb.field.eigen import eigh3
+from hyperseed_nb.render.geometry import elliptic_tubes, tube_scale
 from hyperseed_nb.tracing import TraceField, trace_arrays
 
 N, SEEDS, STEP, MAX_LEN = 512, 1000, 0.5, 1.0

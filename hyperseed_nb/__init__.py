@@ -1,15 +1,18 @@
 """hyperseed_nb: topologically-informed hyperstreamline seeding for nematic Q-tensor fields.
 
 Importing the package registers the ``ds.hyperseed`` xarray accessor. The
-rendering layer (pyvista, vtk, trame) is imported lazily, only when used.
+rendering layer (pyvista, vtk, trame, matplotlib) is imported lazily, only when used.
+
+The package is laid out by pipeline stage: ``field`` (container, validation,
+context, eigen-analysis) -> ``topology`` (defects, domain, template) ->
+``seeding`` -> ``tracing`` -> ``render`` / ``widget``, chained by ``pipeline``;
+``io`` and ``sources`` bring fields in, ``evaluate`` measures the results.
 """
 
 from __future__ import annotations
 
 from . import accessor as _accessor  # noqa: F401  (registers ds.hyperseed)
-from . import datasets, io, metrics
-from .defects import Defects
-from .eigen import biaxiality_of, eigen, eigh3, westin, westin_from_eigenvalues
+from . import io
 from .errors import (
     FieldError,
     FieldTypeError,
@@ -18,19 +21,33 @@ from .errors import (
     MissingDependencyError,
     ParameterError,
 )
-from .field import from_arrays, from_components, from_director, validate_field
+from .evaluate import metrics, report
+from .field import (
+    FieldContext,
+    biaxiality_of,
+    eigen,
+    eigh3,
+    from_arrays,
+    from_components,
+    from_director,
+    validate_field,
+    westin,
+    westin_from_eigenvalues,
+)
 from .io import open, open_field, write_field  # noqa: A004, F401 (hs.open: not in __all__)
+from .pipeline import Pipeline
+from .render import figures as _figures
+from .render.template_plot import plot_template as _plot_template
 from .seeding import Seeds
-from .simulate import simulate
-from .template import Curve, Template
-from .tracing import STOP_REASONS, Hyperstreamlines
+from .sources import datasets, simulate
+from .topology import Curve, Defects, Template
+from .tracing import STOP_REASONS, Hyperstreamlines, StopReason, TraceSettings
+from .widget import Explorer as _Explorer
 
 
 def plot(ds, method: str = "topological", spacing: float | None = None, **options):
-    """A static figure of a field; see :func:`hyperseed_nb.figures.plot` (needs pyvista)."""
-    from .figures import plot as _plot
-
-    return _plot(validate_field(ds), method, spacing, **options)
+    """A static figure of a field; see :func:`hyperseed_nb.render.plot` (needs pyvista)."""
+    return _figures.plot(validate_field(ds), method, spacing, **options)
 
 
 def plot_comparison(
@@ -39,16 +56,18 @@ def plot_comparison(
     spacing: float | None = None,
     **options,
 ):
-    """The paper-style comparison panels; see :func:`hyperseed_nb.figures.plot_comparison`."""
-    from .figures import plot_comparison as _pc
+    """The paper-style comparison panels; see :func:`hyperseed_nb.render.plot_comparison`."""
+    return _figures.plot_comparison(validate_field(ds), tuple(methods), spacing, **options)
 
-    return _pc(validate_field(ds), tuple(methods), spacing, **options)
+
+def plot_template(template, ds=None, **options):
+    """The template over an image of the field (matplotlib); see
+    :func:`hyperseed_nb.render.plot_template`."""
+    return _plot_template(template, ds, **options)
 
 
 def Explorer(ds, **options):  # noqa: N802 - a factory that reads like the class
     """The interactive explorer of a field; see :class:`hyperseed_nb.widget.Explorer`."""
-    from .widget import Explorer as _Explorer
-
     return _Explorer(validate_field(ds), **options)
 
 
@@ -58,22 +77,23 @@ __all__ = [
     "STOP_REASONS",
     "Curve",
     "Defects",
-    "Hyperstreamlines",
-    "Seeds",
-    "Template",
     "Explorer",
-    "plot",
-    "plot_comparison",
+    "FieldContext",
     "FieldError",
     "FieldTypeError",
     "HyperseedError",
     "HyperseedWarning",
+    "Hyperstreamlines",
     "MissingDependencyError",
     "ParameterError",
+    "Pipeline",
+    "Seeds",
+    "StopReason",
+    "Template",
+    "TraceSettings",
     "__version__",
     "biaxiality_of",
     "datasets",
-    "simulate",
     "eigen",
     "eigh3",
     "from_arrays",
@@ -82,8 +102,13 @@ __all__ = [
     "io",
     "metrics",
     "open_field",
-    "write_field",
+    "plot",
+    "plot_comparison",
+    "plot_template",
+    "report",
+    "simulate",
     "validate_field",
     "westin",
     "westin_from_eigenvalues",
+    "write_field",
 ]

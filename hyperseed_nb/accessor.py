@@ -1,17 +1,37 @@
-"""The ``ds.hyperseed`` accessor: validates the Dataset and delegates to pure functions."""
+"""The ``ds.hyperseed`` accessor: validates the Dataset and delegates to the pipeline."""
 
 from __future__ import annotations
 
+import difflib
 from typing import Any
 
 import xarray as xr
 
-from . import defects as _defects
-from . import eigen as _eigen
-from . import field as _field
-from . import seeding as _seeding
-from . import template as _template
-from . import tracing as _tracing
+from .errors import FieldError, ParameterError
+from .evaluate.metrics import placement_metrics
+from .field.context import FieldContext
+from .field.eigen import eigen as _eigen_of
+from .field.eigen import westin as _westin_of
+from .field.validation import DEFAULT_TOL, validate_field
+from .pipeline import Pipeline
+from .render.figures import plot, plot_comparison
+from .seeding import METHODS, SeedSettings
+from .topology import DefectSettings
+from .tracing import TraceSettings
+from .widget import explore
+
+_SEED_OPTIONS = ("vertex_radius", "edge_ratio", "rng", "include_boundary")
+
+
+def check_keywords(options: dict, valid: tuple[str, ...] | list[str], where: str) -> None:
+    """A TypeError naming an unknown keyword and the closest valid one."""
+    for key in options:
+        if key not in valid:
+            close = difflib.get_close_matches(key, valid, n=1)
+            hint = f" Did you mean {close[0]!r}?" if close else ""
+            raise TypeError(
+                f"{where} got an unexpected keyword {key!r}.{hint} Valid: {', '.join(valid)}."
+            )
 
 
 @xr.register_dataset_accessor("hyperseed")
@@ -19,35 +39,51 @@ class HyperseedAccessor:
     """Entry point to the pipeline for a Q-tensor field Dataset.
 
     The accessor stores nothing but the Dataset; every method validates it and
-    calls the function of the same task in its module.
+    calls the orchestrator (:class:`~hyperseed_nb.pipeline.Pipeline`) or a stage.
     """
 
     def __init__(self, ds: xr.Dataset) -> None:
         self._ds = ds
 
+    def _pipeline(self, what: str, defect_options: dict | None = None) -> Pipeline:
+        check_keywords(defect_options or {}, ("threshold", "loop_cells", "min_strength"), what)
+        return Pipeline(
+            self._ds, defect_settings=DefectSettings(**(defect_options or {})), what=what
+        )
+
     # -- field ---------------------------------------------------------------
-    def validate(self, *, project: bool = False, tol: float = _field.DEFAULT_TOL) -> xr.Dataset:
+    def validate(self, *, project: bool = False, tol: float = DEFAULT_TOL) -> xr.Dataset:
         """Validate the field; see :func:`hyperseed_nb.field.validate_field`."""
-        return _field.validate_field(self._ds, project=project, tol=tol)
+        return validate_field(self._ds, project=project, tol=tol)
 
     @property
-    def grid(self) -> _field.Grid:
-        """The uniform grid (x, y, spacings, bounds) of the field."""
-        return _field.grid_of(self.validate())
+    def context(self) -> FieldContext:
+        """The field's grid, mask, periodicity and l_n, resolved once."""
+        return FieldContext.from_dataset(self.validate())
+
+    @property
+    def grid(self) -> FieldContext:
+        """The same as :attr:`context` (x, y, dx, dy, h, bounds, ...)."""
+        return self.context
 
     # -- eigen ---------------------------------------------------------------
     def eigen(self) -> xr.Dataset:
         """Eigenvalues (decreasing) and eigenvectors n, m, l of D = Q + I/3, S, biaxiality."""
-        return _eigen.eigen(self.validate())
+        return _eigen_of(self.validate())
 
     def westin(self) -> xr.Dataset:
         """Westin metrics c_l, c_p, c_s of D."""
-        return _eigen.westin(self.validate())
+        return _westin_of(self.validate())
 
     # -- topology --------------------------------------------------------------
     def defects(self, **options: Any):
-        """Detect defects; see :func:`hyperseed_nb.defects.defects`."""
-        return _defects.defects(self.validate(), **options)
+        """Detect defects: one :class:`~hyperseed_nb.topology.Defects` per snapshot.
+
+        Options: ``threshold`` (cores where c_l < threshold x its median, default 0.5),
+        ``loop_cells`` (distance of the winding loop, 2.5), ``min_strength`` (0).
+        """
+        p = self._pipeline("defects()", options)
+        return p.each(p.defects)
 
     def template(
         self,
@@ -57,39 +93,35 @@ class HyperseedAccessor:
         include_boundary: bool = False,
         **defect_options: Any,
     ):
-        """The topological template; see :func:`hyperseed_nb.template.template`."""
-        return _template.template(
-            self.validate(),
-            defects,
-            vertex_radius=vertex_radius,
-            include_boundary=include_boundary,
-            **defect_options,
-        )
+        """The topological template (circles of radius ``vertex_radius``, default
+        2.5 l_n, Delaunay edges, and the boundary without defects)."""
+        p = self._pipeline("template()", defect_options)
+        if defects is not None:
+            p.use_defects(defects)
+        return p.each(lambda k: p.template(k, vertex_radius, include_boundary))
 
     def seeds(
         self,
         spacing: float,
         *,
         method: str = "topological",
-        vertex_radius: float | None = None,
-        edge_ratio: float = 2.0,
-        rng: Any = None,
         defects: Any = None,
-        include_boundary: bool = False,
-        **defect_options: Any,
+        **options: Any,
     ):
-        """Seed points; see :func:`hyperseed_nb.seeding.seeds`."""
-        return _seeding.seeds(
-            self.validate(),
-            spacing,
-            method=method,
-            vertex_radius=vertex_radius,
-            edge_ratio=edge_ratio,
-            rng=rng,
-            defects=defects,
-            include_boundary=include_boundary,
-            **defect_options,
-        )
+        """Seed points at target spacing ``spacing`` (l_s) by ``method``
+        (:data:`~hyperseed_nb.seeding.METHODS`); options: vertex_radius, edge_ratio,
+        rng, include_boundary, and the detector's options."""
+        seed_kw = {k: options.pop(k) for k in _SEED_OPTIONS if k in options}
+        p = self._pipeline("seeds()", options)
+        settings = SeedSettings(spacing, **seed_kw)
+        if METHODS.get(method) is not None and METHODS[method].traces:
+            raise ParameterError(
+                f"method {method!r} places whole lines; use hyperstreamlines(spacing=..., "
+                f"method={method!r}) instead of seeds()."
+            )
+        if defects is not None:
+            p.use_defects(defects)
+        return p.each(lambda k: p.seeds(k, method, settings))
 
     # -- lines -------------------------------------------------------------------
     def hyperstreamlines(
@@ -98,20 +130,63 @@ class HyperseedAccessor:
         *,
         spacing: float | None = None,
         method: str = "topological",
-        step: float = 0.5,
-        max_length: float | None = None,
+        stop_at_defects: bool = True,
+        on_outside: str = "warn",
+        defects: Any = None,
         **options: Any,
     ):
-        """Orientation-aware hyperstreamlines; see
-        :func:`hyperseed_nb.tracing.hyperstreamlines`."""
-        return _tracing.hyperstreamlines(
-            self.validate(),
-            seeds,
-            spacing=spacing,
-            method=method,
-            step=step,
-            max_length=max_length,
-            **options,
+        """Orientation-aware hyperstreamlines, one result per snapshot.
+
+        Parameters
+        ----------
+        seeds : Seeds, (N, 2) array, or a list of them (one per snapshot), optional
+            Trace from these; or give ``spacing`` and the lines are placed by ``method``.
+        spacing : float, optional
+            l_s for the placement.
+        method : str
+            A name of :data:`~hyperseed_nb.seeding.METHODS` ("topological", "uniform",
+            "boundary", "random", "evenly").
+        stop_at_defects : bool
+            Lines stop in the defect cores (radius max(core radius, l_n)).
+        on_outside : {"warn", "raise"}
+            Given seeds outside the domain: skipped with a warning naming them, or an error.
+        defects : Defects or list, optional
+            Use these instead of detecting them.
+        **options
+            Trace settings (step, max_length, max_steps, integrator, cl_stop, max_angle,
+            see :class:`~hyperseed_nb.tracing.TraceSettings`), seed settings
+            (vertex_radius, edge_ratio, rng, include_boundary) and the detector's options.
+        """
+        if on_outside not in ("warn", "raise"):
+            raise ParameterError(f"on_outside must be 'warn' or 'raise'; got {on_outside!r}.")
+        trace_kw = {k: options.pop(k) for k in TraceSettings.fields() if k in options}
+        seed_kw = {k: options.pop(k) for k in _SEED_OPTIONS if k in options}
+        check_keywords(
+            options,
+            (*TraceSettings.fields(), *_SEED_OPTIONS, "threshold", "loop_cells", "min_strength"),
+            "hyperstreamlines()",
+        )
+        trace = TraceSettings(**trace_kw)
+        p = self._pipeline("hyperstreamlines()", options)
+        if defects is not None:
+            p.use_defects(defects)
+        if seeds is None and spacing is None:
+            raise ParameterError("Give seeds (a Seeds result or an (N, 2) array) or spacing=l_s.")
+        if seeds is None:
+            settings = SeedSettings(spacing, **seed_kw)
+            return p.each(
+                lambda k: p.lines(k, method, settings, trace, stop_at_defects=stop_at_defects)[1]
+            )
+        if seed_kw:
+            raise TypeError(
+                f"{sorted(seed_kw)} only apply when the seeds are placed (spacing=...); "
+                "explicit seeds were given."
+            )
+        get = p.per_snapshot(seeds, "seeds")
+        return p.each(
+            lambda k: p.trace_seeds(
+                k, get(k), trace, stop_at_defects=stop_at_defects, on_outside=on_outside
+            )
         )
 
     def metrics(
@@ -119,25 +194,20 @@ class HyperseedAccessor:
     ) -> dict[str, float]:
         """Placement measures (coverage, clutter, ...) of ``lines`` at the target
         spacing, tracing ``method``'s lines first when none are given; see
-        :func:`hyperseed_nb.metrics.placement_metrics`. One snapshot only."""
-        from . import metrics as _metrics
-
+        :func:`hyperseed_nb.evaluate.metrics.placement_metrics`. One snapshot only."""
         ds = self.validate()
-        _field.check_time_dims(ds["Q"], "metrics()")
         if "t" in ds["Q"].dims:
-            raise _field.FieldError(
+            raise FieldError(
                 f"metrics() measures one snapshot; this field has {ds.sizes['t']} (dim 't'). "
                 "Select one: ds.isel(t=-1).hyperseed.metrics(...)."
             )
         if lines is None:
             lines = self.hyperstreamlines(spacing=spacing, method=method, **options)
-        return _metrics.placement_metrics(lines, ds, spacing)
+        return placement_metrics(lines, ds, spacing)
 
     # -- pictures ----------------------------------------------------------------
     def plot(self, method: str = "topological", spacing: float | None = None, **options: Any):
-        """A static figure (offscreen screenshot); see :func:`hyperseed_nb.figures.plot`."""
-        from .figures import plot
-
+        """A static figure (offscreen screenshot); see :func:`hyperseed_nb.render.plot`."""
         return plot(self.validate(), method, spacing, **options)
 
     def plot_comparison(
@@ -146,32 +216,30 @@ class HyperseedAccessor:
         spacing: float | None = None,
         **options: Any,
     ):
-        """The paper-style panel figure; see :func:`hyperseed_nb.figures.plot_comparison`."""
-        from .figures import plot_comparison
-
+        """The paper-style panel figure; see :func:`hyperseed_nb.render.plot_comparison`."""
         return plot_comparison(self.validate(), tuple(methods), spacing, **options)
 
     def explore(self, **options: Any):
         """The interactive explorer widget; see :class:`hyperseed_nb.widget.Explorer`."""
-        from .widget import explore
-
         return explore(self.validate(), **options)
 
     def summary(self) -> dict[str, Any]:
         """A dict of headline numbers of the field (grid, l_n, means of S and Westin metrics)."""
         ds = self.validate()
-        mask = _field.domain_mask(ds)
-        e = _eigen.eigen(ds)
-        w = _eigen.westin(ds)
-        sel = xr.DataArray(mask, dims=("y", "x"))
-        g = _field.grid_of(ds)
+        ctx = FieldContext.from_dataset(ds, "summary()")
+        e = _eigen_of(ds)
+        w = _westin_of(ds)
+        sel = xr.DataArray(ctx.inside, dims=("y", "x"))
         return {
             "shape": dict(ds["Q"].sizes),
-            "dx": g.dx,
-            "dy": g.dy,
-            "l_n": ds.attrs.get("l_n"),
+            "dx": ctx.dx,
+            "dy": ctx.dy,
+            "l_n": ctx.l_n if ctx.l_n_given else None,
             "S_mean": float(e["S"].where(sel).mean()),
             "c_l_mean": float(w["c_l"].where(sel).mean()),
             "c_p_max": float(w["c_p"].where(sel).max()),
             "c_s_mean": float(w["c_s"].where(sel).mean()),
         }
+
+
+__all__ = ["HyperseedAccessor", "check_keywords"]

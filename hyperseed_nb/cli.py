@@ -13,6 +13,16 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
+
+import hyperseed_nb as hs
+from hyperseed_nb.errors import HyperseedError
+from hyperseed_nb.evaluate import report
+from hyperseed_nb.pipeline import Pipeline
+from hyperseed_nb.render.figures import render_frame
+from hyperseed_nb.render.scene import COLOR_BY, ViewOptions, view_methods
+from hyperseed_nb.sources import datasets
+
 T = TypeVar("T")
 
 CASES = ("uniform_disk", "two_defect_disk", "many_defect_square")
@@ -47,9 +57,6 @@ def _viz_available() -> bool:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    import hyperseed_nb as hs
-    from hyperseed_nb import datasets, report
-
     t_start = time.perf_counter()
     out = Path(args.out)
     render = not args.no_render and _viz_available()
@@ -88,8 +95,6 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _charges(charges: Any) -> str:
-    import numpy as np
-
     c = np.asarray(charges, float)
     if c.size == 0:
         return "none"
@@ -105,7 +110,7 @@ def _template_figure(ds: Any, path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(5.5, 5))
     try:
-        ds.hyperseed.template().plot(ds, ax=ax)
+        hs.plot_template(ds.hyperseed.template(), ds, ax=ax)
         ax.set_title("template")
         fig.savefig(path, dpi=90, bbox_inches="tight")
     finally:
@@ -116,8 +121,6 @@ def _template_figure(ds: Any, path: Path) -> None:
 
 
 def _open(args: argparse.Namespace):
-    import hyperseed_nb as hs
-
     options: dict[str, Any] = {}
     if args.l_n is not None:
         options["l_n"] = args.l_n
@@ -143,10 +146,8 @@ def _snapshots(ds: Any, which: str) -> list[int]:
 
 
 def _info(args: argparse.Namespace) -> int:
-    import numpy as np
-
     ds = _open(args)
-    g = ds.hyperseed.grid
+    g = ds.hyperseed.context
     nt = ds.sizes["t"] if "t" in ds["Q"].dims else 1
     info: dict[str, Any] = {
         "file": str(args.file),
@@ -154,7 +155,7 @@ def _info(args: argparse.Namespace) -> int:
         "x": [float(ds.x[0]), float(ds.x[-1])],
         "y": [float(ds.y[0]), float(ds.y[-1])],
         "spacing": [g.dx, g.dy],
-        "l_n": ds.attrs.get("l_n"),
+        "l_n": g.l_n if g.l_n_given else None,
         "domain_fraction": float(np.mean(ds["mask"].values)) if "mask" in ds else 1.0,
         "z_slice": ds.attrs.get("z_slice"),
         "snapshots": [],
@@ -193,9 +194,6 @@ def _render(args: argparse.Namespace) -> int:
     if not _viz_available():
         print("render needs pyvista and matplotlib: pip install 'hyperseed-nb[viz]'")
         return 2
-    from hyperseed_nb.figures import render_frame
-    from hyperseed_nb.pipeline import Pipeline, ViewOptions
-
     ds = _open(args)
     ks = _snapshots(ds, args.time)
     out = Path(args.output)
@@ -211,7 +209,7 @@ def _render(args: argparse.Namespace) -> int:
             out = out / "frame.png"
         out.parent.mkdir(parents=True, exist_ok=True)
         targets = [out]
-    pipe = Pipeline(ds)  # one pipeline: the field is prepared once for all snapshots
+    pipe = Pipeline(ds, what="render")  # one pipeline: the field is prepared once for all snapshots
     opts = ViewOptions(
         method=args.method,
         spacing=args.spacing,
@@ -236,15 +234,13 @@ def _render(args: argparse.Namespace) -> int:
 def _write_vtk(ds: Any, frame: Any, meshes: dict[str, Any], base: Path) -> None:
     """The drawn frame as files: the field snapshot, defects, template, lines and the
     meshes shown (tubes or glyphs), exactly as rendered."""
-    from hyperseed_nb import io
-
     snap = ds.isel(t=frame.index) if "t" in ds["Q"].dims else ds
     items: dict[str, Any] = {"field": snap, "defects": frame.defects, "template": frame.template}
     if frame.lines is not None and len(frame.lines):
         items["lines"] = frame.lines
     items.update({k: meshes[k] for k in ("tubes", "glyphs") if k in meshes})
     folder = base.parent / f"{base.name}_vtk"
-    paths = io.write_vtk(items, folder)
+    paths = hs.io.write_vtk(items, folder)
     print(f"  VTK: {', '.join(p.name for p in paths)} in {folder}/")
 
 
@@ -253,8 +249,6 @@ def _write_vtk(ds: Any, frame: Any, meshes: dict[str, Any], base: Path) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``hyperseed-nb`` (each sub-command has ``--help``)."""
-    from hyperseed_nb.pipeline import COLOR_BY, METHODS
-
     parser = argparse.ArgumentParser(
         prog="hyperseed-nb",
         description="Topologically-informed hyperstreamline seeding for nematic Q-tensor fields.",
@@ -297,7 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
     file_options(render)
     render.add_argument("-o", "--output", required=True, help="PNG file, or a folder")
     render.add_argument("--spacing", type=float, default=None, help="l_s (default 2 l_n)")
-    render.add_argument("--method", default="topological", choices=METHODS)
+    render.add_argument("--method", default="topological", choices=view_methods())
     render.add_argument(
         "--time", default="-1", metavar="T|all", help="snapshot index (default -1: the last) or all"
     )
@@ -321,14 +315,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``hyperseed-nb`` console script."""
-    from hyperseed_nb.errors import HyperseedError
-
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.version:
-        import hyperseed_nb
-
-        print(hyperseed_nb.__version__)
+        print(hs.__version__)
         return 0
     commands = {"demo": _demo, "render": _render, "info": _info}
     if args.command not in commands:

@@ -1,334 +1,281 @@
-"""The cached pipeline behind the static figures and the explorer.
+"""The one orchestrator: field -> defects -> template -> seeds -> lines, per snapshot.
 
-One validated field; per time step the expensive, parameter-free stages
-(interpolation arrays, defects, templates per circle radius) are cached, the
-cheap ones (seeds, lines, meshes) are recomputed on demand. Pure numpy results;
-meshes need pyvista.
+A :class:`Pipeline` holds one validated field and its :class:`FieldContext`, and
+caches per snapshot the stages that do not depend on the seeding options (the
+interpolation arrays, the defects, the templates per circle radius). The
+accessor, the figures, the report, the metrics, the CLI and the explorer all run
+the chain through it; nothing else chains the stages.
 """
 
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass, field, replace
-from typing import Any
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 import xarray as xr
 
-from ._validation import check_choice, check_positive
-from .defects import Defects, find_defects
-from .domain import Domain
-from .eigen import eigh3
-from .field import check_time_dims, domain_mask, grid_of, is_periodic, validate_field
-from .interpolate import TensorInterpolator
-from .seeding import Seeds, seeds_for
-from .template import Template, build_template
-from .tracing import Hyperstreamlines, TraceField, core_stops, trace_arrays
+from .errors import HyperseedWarning, ParameterError
+from .field.context import FieldContext, snapshot
+from .field.interpolate import TensorInterpolator
+from .field.validation import validate_field
+from .seeding import SeedSettings, get_method, seed_points
+from .seeding.result import Seeds
+from .topology import Defects, DefectSettings, Domain, Template, build_template, find_defects
+from .tracing import Hyperstreamlines, TraceField, TraceSettings, trace_arrays
 
-METHODS = ("topological", "uniform", "boundary", "random", "evenly", "glyphs")
-COLOR_BY = ("lambda1", "S", "c_l", "c_p", "biaxiality")
-
-
-@dataclass(frozen=True)
-class ViewOptions:
-    """What to show. Lengths in units of x; ``spacing`` None means 2 l_n."""
-
-    method: str = "topological"
-    spacing: float | None = None
-    vertex_radius: float | None = None
-    edge_ratio: float = 2.0
-    tube_scale: float = 1.0
-    color_by: str = "lambda1"
-    show_defects: bool = True
-    show_template: bool = False
-    show_seeds: bool = False
-    show_outline: bool = True
-    glyph_overlay: bool = False
-    sides: int = 12
-    rng: int = 0
-
-    def checked(self) -> ViewOptions:
-        check_choice(self.method, METHODS, name="method")
-        check_choice(self.color_by, COLOR_BY, name="color_by")
-        check_positive(self.edge_ratio, name="edge_ratio")
-        check_positive(self.tube_scale, name="tube_scale")
-        check_positive(self.spacing, name="spacing", allow_none=True)
-        check_positive(self.vertex_radius, name="vertex_radius", allow_none=True)
-        return self
-
-
-def _colour_range(values: np.ndarray) -> list[float]:
-    """The colour limits of a scalar array, widened around a constant one (a
-    uniform field would otherwise map every value to the bottom colour)."""
-    lo, hi = float(np.min(values)), float(np.max(values))
-    pad = 1e-3 * max(abs(lo), abs(hi), 1.0)
-    return [lo - pad, hi + pad] if hi - lo < pad else [lo, hi]
-
-
-def _bar_args(title: str, values: np.ndarray) -> dict:
-    """Scalar-bar options: three labels, two when the values (nearly) do not vary."""
-    lo, hi = _colour_range(values)
-    narrow = hi - lo < 1e-2 * max(abs(lo), abs(hi), 1e-12)
-    # three labels stay legible down to small figures (the demo's 250 px panels)
-    return dict(title=title, n_labels=2 if narrow else 3, fmt="%.4g" if narrow else "%.3g")
-
-
-def scalars_of(lam_d: np.ndarray, name: str) -> np.ndarray:
-    """Per-point colour values from eigenvalues of D (decreasing)."""
-    l1, l2, l3 = lam_d[:, 0], lam_d[:, 1], lam_d[:, 2]
-    if name == "lambda1":
-        return l1
-    if name == "S":
-        return 1.5 * (l1 - 1.0 / 3.0)
-    if name == "c_l":
-        return l1 - l2
-    if name == "c_p":
-        return 2.0 * (l2 - l3)
-    q = lam_d - 1.0 / 3.0  # eigenvalues of Q
-    q2 = np.sum(q**2, axis=1)
-    q3 = np.sum(q**3, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        b = np.where(q2 > 1e-300, 1.0 - 6.0 * q3**2 / np.maximum(q2, 1e-300) ** 3, 0.0)
-    return np.clip(b, 0.0, 1.0)
+T = TypeVar("T")
 
 
 @dataclass
 class Frame:
-    """Everything computed for one time step and one set of options."""
+    """Everything computed for one snapshot and one set of options.
+
+    ``glyph_points`` holds the positions of tensor glyphs when the view shows
+    glyphs instead of lines.
+    """
 
     defects: Defects
     template: Template | None
     seeds: Seeds | None
     lines: Hyperstreamlines | None
-    glyph_points: np.ndarray | None
     index: int = 0
+    glyph_points: np.ndarray | None = None
     timings: dict = field(default_factory=dict)
 
 
 class Pipeline:
-    """Cached stages of one field (validated once)."""
+    """Cached stages of one field.
 
-    def __init__(self, ds: xr.Dataset) -> None:
-        ds = validate_field(ds)
-        Q = ds["Q"]
-        lead = Q.dims[:-4]
-        check_time_dims(Q, "The explorer and the figures")
-        self.ds = ds
-        self.grid = grid_of(ds)
-        self.mask = domain_mask(ds) if "mask" in ds.variables else None
-        self.domain = Domain.from_dataset(ds)
-        self.periodic = is_periodic(ds)
-        self.l_n = float(ds.attrs["l_n"]) if "l_n" in ds.attrs else None
-        self._arrays = [np.asarray(Q.values)] if not lead else list(np.asarray(Q.values))
-        self.times = [None] if not lead else [float(t) for t in ds["t"].values]
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The field (validated here; leading dims () or ("t",)).
+    defect_settings : DefectSettings, optional
+        Options of the detector.
+    what : str
+        Names the caller in errors about the field's dims.
+    """
+
+    def __init__(
+        self,
+        ds: xr.Dataset,
+        *,
+        defect_settings: DefectSettings | None = None,
+        what: str = "This step",
+    ) -> None:
+        self.ds = validate_field(ds)
+        self.ctx = FieldContext.from_dataset(self.ds, what)
+        self.domain = Domain.from_context(self.ctx)
+        self.defect_settings = defect_settings or DefectSettings()
         self._field: dict[int, TraceField] = {}
         self._interp: dict[int, TensorInterpolator] = {}
         self._defects: dict[int, Defects] = {}
         self._template: dict[tuple, Template] = {}
 
+    # ------------------------------------------------------------ snapshots
     @property
     def n_times(self) -> int:
-        return len(self._arrays)
+        return self.ctx.n_times
 
-    def default_spacing(self) -> float:
-        """2 l_n (the paper's choice), or 1/50 of the larger side without l_n."""
-        if self.l_n is not None:
-            return 2.0 * self.l_n
-        x0, x1, y0, y1 = self.grid.bounds
-        return max(x1 - x0, y1 - y0) / 50.0
+    @property
+    def times(self) -> tuple:
+        return self.ctx.times
 
+    def each(self, fn: Callable[[int], T]) -> T | list[T]:
+        """``fn(k)`` for every snapshot: a list for a field with ``t``, else one result."""
+        out = [fn(k) for k in range(self.n_times)]
+        return out if self.ctx.has_time else out[0]
+
+    def per_snapshot(self, value: Any, what: str) -> Callable[[int], Any]:
+        """A value given for the whole field, or a list with one entry per snapshot."""
+        if not isinstance(value, list):
+            return lambda k: value
+        if len(value) != self.n_times:
+            raise ParameterError(
+                f"{what} is a list of {len(value)} entries, but the field has "
+                f"{self.n_times} snapshot(s); give one entry per snapshot or a single value."
+            )
+        return lambda k: value[k]
+
+    def index_of(self, k: int) -> int:
+        """Snapshot index k (negative counts from the end), checked."""
+        if not -self.n_times <= k < self.n_times:
+            raise IndexError(f"time index {k} out of range 0..{self.n_times - 1}")
+        return k % self.n_times
+
+    # ------------------------------------------------------------ cached stages
     def trace_field(self, k: int) -> TraceField:
+        """The tracer's arrays of snapshot k."""
+        k = self.index_of(k)
         if k not in self._field:
-            self._field[k] = TraceField(self._arrays[k], self.grid.x, self.grid.y, self.mask)
+            self._field[k] = TraceField.from_context(snapshot(self.ds, k), self.ctx)
         return self._field[k]
 
     def interp(self, k: int) -> TensorInterpolator:
+        """The smooth (cubic) interpolation of snapshot k."""
+        k = self.index_of(k)
         if k not in self._interp:
-            self._interp[k] = TensorInterpolator(
-                self._arrays[k], self.grid.x, self.grid.y, self.mask
-            )
+            ctx = self.ctx
+            self._interp[k] = TensorInterpolator(snapshot(self.ds, k), ctx.x, ctx.y, ctx.mask)
         return self._interp[k]
 
     def defects(self, k: int) -> Defects:
+        """The defects of snapshot k."""
+        k = self.index_of(k)
         if k not in self._defects:
             self._defects[k] = find_defects(
-                self._arrays[k],
-                self.grid.x,
-                self.grid.y,
-                mask=self.mask,
-                periodic=self.periodic,
-                time=self.times[k],
+                snapshot(self.ds, k), self.ctx, self.defect_settings, time=self.times[k]
             )
         return self._defects[k]
 
-    def template(self, k: int, vertex_radius: float) -> Template:
-        key = (k, float(vertex_radius))
+    def use_defects(self, defects: Defects | list[Defects]) -> None:
+        """Take these defects (one, or one per snapshot) instead of detecting them."""
+        get = self.per_snapshot(defects, "defects")
+        for k in range(self.n_times):
+            d = get(k)
+            if not isinstance(d, Defects):
+                pos, ch = d
+                d = Defects(pos, ch)
+            self._defects[k] = d
+
+    def template(
+        self, k: int, vertex_radius: float | None = None, include_boundary: bool = False
+    ) -> Template:
+        """The template of snapshot k (circle radius default 2.5 l_n)."""
+        k = self.index_of(k)
+        r = self.ctx.default_vertex_radius if vertex_radius is None else float(vertex_radius)
+        key = (k, r, bool(include_boundary))
         if key not in self._template:
             self._template[key] = build_template(
-                self.defects(k), self.domain, vertex_radius=vertex_radius
+                self.defects(k), self.domain, vertex_radius=r, include_boundary=include_boundary
             )
         return self._template[key]
 
-    def _cores(self, d: Defects):
-        return core_stops(d, self.l_n or 2 * self.grid.h)
+    def cores(self, k: int) -> np.ndarray | None:
+        """(K, 3) disks (x, y, radius) of the defect cores of snapshot k, radius
+        max(core radius, l_n): where lines stop and where metrics count intrusions."""
+        d = self.defects(k)
+        if not len(d):
+            return None
+        r = np.maximum(np.nan_to_num(d.core_radius), self.ctx.min_core_radius)
+        return np.column_stack([d.positions, r])
 
-    def resolve(self, opts: ViewOptions) -> ViewOptions:
-        """Fill the defaults (spacing, circle radius) of the options."""
-        opts = opts.checked()
-        sp = opts.spacing or self.default_spacing()
-        vr = opts.vertex_radius or (2.5 * self.l_n if self.l_n else 1.25 * sp)
-        return replace(opts, spacing=sp, vertex_radius=vr)
+    # ------------------------------------------------------------ seeds and lines
+    def seeds(self, k: int, method: str, settings: SeedSettings) -> Seeds:
+        """The seeds of a seed-point method for snapshot k."""
+        k = self.index_of(k)
+        s = settings.resolved(self.ctx)
+        tpl = None
+        if get_method(method).needs_template:
+            tpl = self.template(k, s.vertex_radius, s.include_boundary)
+        return seed_points(method, self.domain, s, self.interp(k), template=tpl, time=self.times[k])
 
-    def frame(self, k: int, opts: ViewOptions) -> Frame:
-        """Compute (or fetch) the stages for time index k."""
-        if not 0 <= k < self.n_times:
-            raise IndexError(f"time index {k} out of range 0..{self.n_times - 1}")
-        opts = self.resolve(opts)
-        t = {}
+    def lines(
+        self,
+        k: int,
+        method: str,
+        settings: SeedSettings,
+        trace: TraceSettings | None = None,
+        *,
+        stop_at_defects: bool = True,
+    ) -> tuple[Seeds | None, Hyperstreamlines]:
+        """Seeds (None for methods that place lines themselves) and lines of snapshot k."""
+        k = self.index_of(k)
+        trace = trace or TraceSettings()
+        cores = self.cores(k) if stop_at_defects else None
+        m = get_method(method)
+        if m.traces:
+            s = settings.resolved(self.ctx)
+            lines = m.place(
+                self.trace_field(k), s.spacing, settings=trace, cores=cores, time=self.times[k]
+            )
+            return None, lines
+        seeds = self.seeds(k, method, settings)
+        return seeds, self.trace_seeds(k, seeds, trace, stop_at_defects=stop_at_defects)
+
+    def trace_seeds(
+        self,
+        k: int,
+        seeds: Seeds | np.ndarray,
+        trace: TraceSettings | None = None,
+        *,
+        stop_at_defects: bool = True,
+        on_outside: str = "warn",
+    ) -> Hyperstreamlines:
+        """Lines from given seeds (a Seeds result or an (N, 2) array) of snapshot k.
+
+        Seeds outside the domain are skipped with a warning naming them
+        (``on_outside="raise"``: an error); line ``seed`` indices refer to the seeds given.
+        """
+        k = self.index_of(k)
+        f = self.trace_field(k)
+        if isinstance(seeds, Seeds):
+            pts, starts, dirs = seeds.points, seeds.start_vector, seeds.direction
+        else:
+            pts = np.asarray(seeds, dtype=float)
+            if pts.ndim != 2 or pts.shape[1] != 2:
+                raise ParameterError(
+                    f"seeds must be a Seeds result or an (N, 2) array; got shape {pts.shape}."
+                )
+            starts = dirs = None
+        ok = f.inside_points(pts)
+        if not ok.all():
+            bad = np.nonzero(~ok)[0]
+            msg = (
+                f"{bad.size} of {len(pts)} seeds lie outside the domain (indices "
+                f"{bad[:10].tolist()}{'...' if bad.size > 10 else ''}); "
+            )
+            if on_outside == "raise":
+                raise ParameterError(msg + "move them inside or pass on_outside='warn'.")
+            warnings.warn(msg + "they are skipped.", HyperseedWarning, stacklevel=3)
+        idx = np.nonzero(ok)[0]
+        lines = trace_arrays(
+            f,
+            pts[idx],
+            None if starts is None else starts[idx],
+            None if dirs is None else dirs[idx],
+            settings=trace or TraceSettings(),
+            cores=self.cores(k) if stop_at_defects else None,
+            time=self.times[k],
+        )
+        if idx.size == len(pts):
+            return lines
+        return Hyperstreamlines(
+            lines.points,
+            lines.offsets,
+            lines.eigenvalues,
+            lines.n,
+            lines.m,
+            lines.l,
+            idx[lines.seed],
+            lines.stop_start,
+            lines.stop_end,
+            lines.step,
+            lines.time,
+        )
+
+    def frame(self, k: int, method: str, settings: SeedSettings) -> Frame:
+        """Defects, template, seeds and lines of snapshot k, with the time per stage."""
+        k = self.index_of(k)
+        s = settings.resolved(self.ctx)
+        t: dict[str, float] = {}
         t0 = _time.perf_counter()
         d = self.defects(k)
-        tpl = self.template(k, opts.vertex_radius)
+        tpl = self.template(k, s.vertex_radius, s.include_boundary)
         t["defects+template"] = _time.perf_counter() - t0
-        f = self.trace_field(k)
-        seeds = lines = glyph_pts = None
         t0 = _time.perf_counter()
-        if opts.method == "glyphs":
-            from .seeding import _random_points
-
-            x0, x1, y0, y1 = self.grid.bounds
-            area = (x1 - x0) * (y1 - y0) * (np.mean(self.mask) if self.mask is not None else 1)
-            count = int(np.clip(area / (1.5 * opts.spacing) ** 2, 4, 20000))
-            glyph_pts = _random_points(self.domain, count, opts.rng)
-            t["seeds"] = _time.perf_counter() - t0
-        elif opts.method == "evenly":
-            from .evenly import evenly_spaced
-
+        if get_method(method).traces:
+            seeds = None
             t["seeds"] = 0.0
-            t0 = _time.perf_counter()
-            lines = evenly_spaced(f, opts.spacing, cores=self._cores(d), time=self.times[k])
-            t["lines"] = _time.perf_counter() - t0
+            _, lines = self.lines(k, method, s)
         else:
-            seeds = seeds_for(
-                self._arrays[k],
-                self.domain,
-                opts.spacing,
-                method=opts.method,
-                template=tpl,
-                edge_ratio=opts.edge_ratio,
-                rng=opts.rng,
-                interp=self.interp(k),
-                time=self.times[k],
-            )
+            seeds = self.seeds(k, method, s)
             t["seeds"] = _time.perf_counter() - t0
             t0 = _time.perf_counter()
-            lines = trace_arrays(
-                f,
-                seeds.points,
-                seeds.start_vector,
-                seeds.direction,
-                cores=self._cores(d),
-                time=self.times[k],
-            )
-            t["lines"] = _time.perf_counter() - t0
-        return Frame(d, tpl, seeds, lines, glyph_pts, k, t)
-
-    def meshes(self, frame: Frame, opts: ViewOptions) -> dict[str, tuple[Any, dict]]:
-        """pyvista meshes of a frame: name -> (mesh or None, add_mesh keyword arguments)."""
-        import pyvista as pv
-
-        from .geometry import box_glyphs, defect_markers, elliptic_tubes, seed_markers, tube_scale
-
-        opts = self.resolve(opts)
-        out: dict[str, tuple[Any, dict]] = {}
-        t0 = _time.perf_counter()
-        cmap = "viridis"
-        label = {
-            "lambda1": "major eigenvalue of D",
-            "S": "S",
-            "c_l": "c_l",
-            "c_p": "c_p",
-            "biaxiality": "biaxiality",
-        }[opts.color_by]
-        L = frame.lines
-        if L is not None and len(L):
-            scale = opts.tube_scale * tube_scale(L, opts.spacing)
-            # rings are placed adaptively (dense at bends and cores, sparse where straight)
-            tubes = elliptic_tubes(
-                L, scale=scale, sides=opts.sides, scalars=scalars_of(L.eigenvalues, opts.color_by)
-            )
-            tubes.point_data[label] = tubes.point_data.pop("scalars")
-            out["tubes"] = (
-                tubes,
-                dict(
-                    scalars=label,
-                    cmap=cmap,
-                    clim=_colour_range(tubes.point_data[label]),
-                    smooth_shading=True,
-                    scalar_bar_args=_bar_args(label, tubes.point_data[label]),
-                ),
-            )
-        else:
-            out["tubes"] = (None, {})
-        k_glyph = frame.glyph_points
-        if k_glyph is None and opts.glyph_overlay:
-            from .seeding import _lattice
-
-            k_glyph = _lattice(self.domain, 2 * opts.spacing)
-        if k_glyph is not None and len(k_glyph):
-            Qp = self.trace_field(frame.index).tensor(k_glyph)
-            lam_d = eigh3(Qp)[0] + 1.0 / 3.0
-            g = box_glyphs(
-                k_glyph, Qp, scale=0.4 * opts.spacing * opts.tube_scale / float(lam_d[:, 0].max())
-            )
-            vals = np.repeat(scalars_of(lam_d, opts.color_by), 24)  # 24 vertices per box
-            g.point_data[label] = vals
-            out["glyphs"] = (
-                g,
-                dict(
-                    scalars=label,
-                    cmap=cmap,
-                    clim=_colour_range(vals),
-                    show_scalar_bar=L is None,
-                    scalar_bar_args=_bar_args(label, vals),
-                ),
-            )
-        else:
-            out["glyphs"] = (None, {})
-        d = frame.defects
-        r_mark = 0.6 * (self.l_n or opts.spacing / 2)
-        if opts.show_defects and len(d):
-            mk = defect_markers(d, radius=r_mark)
-            out["defects"] = (
-                mk,
-                dict(
-                    scalars="charge",
-                    cmap=["#3b4cc0", "#b40426"],
-                    clim=[-0.5, 0.5],
-                    show_scalar_bar=False,
-                ),
-            )
-        else:
-            out["defects"] = (None, {})
-        if opts.show_template and frame.template is not None and frame.template.curves:
-            out["template"] = (frame.template.to_pyvista(), dict(color="orange", line_width=2))
-        else:
-            out["template"] = (None, {})
-        if opts.show_seeds and frame.seeds is not None and len(frame.seeds):
-            out["seeds"] = (seed_markers(frame.seeds, radius=0.5 * r_mark), dict(color="red"))
-        else:
-            out["seeds"] = (None, {})
-        if opts.show_outline:
-            pts, lines, off = [], [], 0
-            for p, closed in self.domain.boundary_curves():
-                p = np.vstack([p, p[:1]]) if closed else p
-                pts.append(np.column_stack([p, np.zeros(len(p))]))
-                lines.append(np.concatenate([[len(p)], off + np.arange(len(p))]))
-                off += len(p)
-            out["outline"] = (
-                pv.PolyData(np.vstack(pts), lines=np.concatenate(lines)),
-                dict(color="gray", line_width=1),
-            )
-        else:
-            out["outline"] = (None, {})
-        frame.timings["meshes"] = _time.perf_counter() - t0
-        return out
+            lines = self.trace_seeds(k, seeds)
+        t["lines"] = _time.perf_counter() - t0
+        return Frame(d, tpl, seeds, lines, k, None, t)

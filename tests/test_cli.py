@@ -8,7 +8,7 @@ import pytest
 import hyperseed_nb as hs
 from hyperseed_nb import datasets
 from hyperseed_nb.cli import CASES, main
-from hyperseed_nb.report import REPORT_METHODS
+from hyperseed_nb.evaluate.report import REPORT_METHODS
 
 
 def _ink(path):

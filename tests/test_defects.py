@@ -3,9 +3,14 @@ import pytest
 
 import hyperseed_nb as hs
 from hyperseed_nb import datasets
-from hyperseed_nb.defects import Defects, defects, find_defects
+from hyperseed_nb.topology.defects import Defects, DefectSettings, find_defects
 
-from .winding import count_defects
+from .winding import circle_charge, count_defects
+
+
+def defects(ds, **options):
+    return ds.hyperseed.defects(**options)
+
 
 POS = [(0.3, 0.5), (0.7, 0.52), (0.5, 0.21), (0.45, 0.8)]
 CH = [0.5, -0.5, 0.5, -0.5]
@@ -113,10 +118,37 @@ def test_datasets_match_independent_count(maker):
         assert found.time == float(ds["t"].values[k])
 
 
+def _circle_inside(ds, p, r):
+    x, y = ds.x.values, ds.y.values
+    if bool(ds.attrs.get("periodic", 0)):
+        return True
+    if not (x[0] + r < p[0] < x[-1] - r and y[0] + r < p[1] < y[-1] - r):
+        return False
+    if "mask" not in ds:
+        return True
+    phi = np.linspace(0, 2 * np.pi, 64)
+    c = p + r * np.column_stack([np.cos(phi), np.sin(phi)])
+    j = np.rint((c[:, 0] - x[0]) / (x[1] - x[0])).astype(int)
+    i = np.rint((c[:, 1] - y[0]) / (y[1] - y[0])).astype(int)
+    return bool(ds["mask"].values[i, j].all())
+
+
+def test_circle_reference_on_analytic_charges():
+    """The independent reference itself: circles around analytic +-1/2 and +-1 defects."""
+    for q in (0.5, -0.5, 1.0, -1.0):
+        ds = datasets.analytic_defects([(0.5, 0.5)], [q], n=64, l_n=0.02)
+        assert circle_charge(ds, (0.5, 0.5), 0.2) == q
+        assert circle_charge(ds, (0.15, 0.15), 0.1) == 0.0
+
+
 def test_find_defects_bad_threshold():
     ds = datasets.analytic_defects(n=32)
     with pytest.raises(ValueError, match="threshold"):
-        find_defects(ds["Q"].values, ds.x.values, ds.y.values, threshold=1.5)
+        find_defects(ds["Q"].values, ds.hyperseed.context, DefectSettings(threshold=1.5))
+    with pytest.raises(ValueError, match="threshold"):
+        ds.hyperseed.defects(threshold=0.0)
+    with pytest.raises(TypeError, match="threshold"):
+        ds.hyperseed.defects(treshold=0.4)  # a typo names the valid keyword
 
 
 def test_defects_dataclass_validation():

@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import hyperseed_nb as hs
 from hyperseed_nb import datasets
 
 REFERENCE = Path(__file__).parent / "data" / "digest.npz"

@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 
 import hyperseed_nb as hs
 from hyperseed_nb import datasets
-from hyperseed_nb.eigen import biaxiality_of, eigh3, westin_from_eigenvalues
+from hyperseed_nb.field.eigen import biaxiality_of, eigh3, westin_from_eigenvalues
 
 BACKENDS = ["closed", "jacobi", "numpy"]
 

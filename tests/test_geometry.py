@@ -5,7 +5,7 @@ from hyperseed_nb import datasets
 from hyperseed_nb.tracing import Hyperstreamlines
 
 pv = pytest.importorskip("pyvista")
-from hyperseed_nb.geometry import (  # noqa: E402
+from hyperseed_nb.render.geometry import (  # noqa: E402
     box_glyphs,
     defect_markers,
     elliptic_tubes,

@@ -240,7 +240,7 @@ def test_vti_roundtrip_field_and_meshes(tmp_path):
     assert back.attrs["l_n"] == ds.attrs["l_n"] and back.attrs["domain"] == "disk"
     snap = ds.isel(t=-1)
     lines = snap.hyperseed.hyperstreamlines(spacing=0.05)
-    from hyperseed_nb.geometry import box_glyphs, elliptic_tubes
+    from hyperseed_nb.render.geometry import box_glyphs, elliptic_tubes
 
     tubes = elliptic_tubes(lines, spacing=0.05)
     glyphs = box_glyphs(np.array([[0.0, 0.0], [0.1, 0.2]]), snap["Q"].values[:2, 0], scale=0.02)

@@ -60,8 +60,8 @@ def test_adaptive_rings_draw_the_same_picture(disk):
     """Tubes with adaptive rings look like tubes with a ring at every traced point."""
     import pyvista as pv
 
-    from hyperseed_nb.figures import prepare_offscreen
-    from hyperseed_nb.geometry import elliptic_tubes
+    from hyperseed_nb.render.figures import prepare_offscreen
+    from hyperseed_nb.render.geometry import elliptic_tubes
 
     prepare_offscreen()
     lines = disk.hyperseed.hyperstreamlines(spacing=0.06)

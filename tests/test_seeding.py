@@ -6,11 +6,11 @@ from scipy import integrate
 
 import hyperseed_nb as hs
 from hyperseed_nb import datasets
-from hyperseed_nb.defects import Defects
-from hyperseed_nb.domain import Domain
-from hyperseed_nb.interpolate import TensorInterpolator
+from hyperseed_nb.field.interpolate import TensorInterpolator
 from hyperseed_nb.seeding import cumulative_weights, distribute, weighted_length
-from hyperseed_nb.template import Curve
+from hyperseed_nb.topology.defects import Defects
+from hyperseed_nb.topology.domain import Domain
+from hyperseed_nb.topology.template import Curve
 
 LS = 0.05
 

@@ -7,7 +7,8 @@ from hyperseed_nb.errors import HyperseedWarning, ParameterError
 
 from .winding import count_defects
 
-sim = importlib.import_module("hyperseed_nb.simulate")  # the module (hs.simulate is the function)
+sim = importlib.import_module("hyperseed_nb.sources.simulate")  # (hs.simulate: the function)
+ldg = importlib.import_module("hyperseed_nb.sources.ldg")  # the model and its kernels
 
 
 def test_parameters_closed_form():
@@ -169,5 +170,5 @@ def test_explicit_reference_agrees_with_bulk_kernel():
     q = 0.3 * rng.standard_normal((5, 6, 7))
     p = sim.LdGParameters()
     out = np.empty_like(q)
-    sim._bulk_rhs(q, out, p.a, p.b, p.c, p.Gamma, 0.0)
-    np.testing.assert_allclose(-out, p.Gamma * sim.bulk_force(q, p), atol=1e-14)
+    ldg._bulk_rhs(q, out, p.a, p.b, p.c, p.Gamma, 0.0)
+    np.testing.assert_allclose(-out, p.Gamma * ldg.bulk_force(q, p), atol=1e-14)

@@ -3,9 +3,9 @@ import pytest
 
 import hyperseed_nb as hs
 from hyperseed_nb import datasets
-from hyperseed_nb.defects import Defects
-from hyperseed_nb.domain import Domain, contour
-from hyperseed_nb.template import Curve, build_template, graph_edges
+from hyperseed_nb.topology.defects import Defects
+from hyperseed_nb.topology.domain import Domain, contour
+from hyperseed_nb.topology.template import Curve, build_template, graph_edges
 
 LN = 0.02
 R = 2.5 * LN
@@ -142,8 +142,10 @@ def test_bad_inputs():
     ds = _square(21)
     no_ln = ds.copy()
     del no_ln.attrs["l_n"]
-    with pytest.raises(hs.FieldError, match="vertex_radius"):
-        no_ln.hyperseed.template()
+    # without l_n: l_n is 2 grid cells, the same default for every stage
+    h = float(ds.x[1] - ds.x[0])
+    assert no_ln.hyperseed.template().vertex_radius == pytest.approx(2.5 * 2 * h)
+    assert no_ln.hyperseed.context.l_n == pytest.approx(2 * h)
     with pytest.raises(hs.ParameterError, match="vertex_radius"):
         ds.hyperseed.template(vertex_radius=0.0)
     with pytest.raises(hs.ParameterError, match="vertex_radius"):
@@ -178,8 +180,11 @@ def test_plot_and_pyvista():
     matplotlib.use("Agg")
     ds = datasets.two_defect_disk().isel(t=-1)
     T = ds.hyperseed.template()
-    ax = T.plot(ds)
+    ax = hs.plot_template(T, ds)
     assert len(ax.lines) >= 3
     pv = pytest.importorskip("pyvista")
-    poly = T.to_pyvista()
+    from hyperseed_nb.render import to_pyvista
+
+    poly = to_pyvista(T)
     assert isinstance(poly, pv.PolyData) and poly.n_cells == len(T.curves)
+    assert len(repr(T)) < 200 and "circle: 2" in repr(T)  # a short repr, not every point

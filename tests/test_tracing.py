@@ -183,7 +183,9 @@ def test_result_layout_and_pyvista():
     d = np.diff(L.line(0), axis=0)
     assert np.all(np.einsum("ij,ij->i", d, L.n[L.offsets[0] : L.offsets[1] - 1]) > 0)
     pv = pytest.importorskip("pyvista")
-    poly = L.to_pyvista()
+    from hyperseed_nb.render import to_pyvista
+
+    poly = to_pyvista(L)
     assert isinstance(poly, pv.PolyData) and poly.n_lines == len(L)
     assert poly.point_data["eigenvalues"].shape == (P, 3)
 
@@ -248,11 +250,11 @@ def test_property_rotating_field_and_seed_rotates_the_line(alpha):
 
 
 def test_defects_detected_once_and_evenly_stops_at_cores(monkeypatch):
-    import hyperseed_nb.defects as dmod
+    import hyperseed_nb.pipeline as pmod
 
     calls = []
-    real = dmod.defects
-    monkeypatch.setattr(dmod, "defects", lambda ds, **kw: calls.append(1) or real(ds, **kw))
+    real = pmod.find_defects
+    monkeypatch.setattr(pmod, "find_defects", lambda *a, **kw: calls.append(1) or real(*a, **kw))
     ds = datasets.two_defect_disk().isel(t=-1)
     ds.hyperseed.hyperstreamlines(spacing=0.04)
     assert len(calls) == 1  # seeding and the core stops share one detection

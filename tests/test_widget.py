@@ -36,7 +36,7 @@ def test_spacing_change_replaces_the_lines_actor(square):
     ex = Explorer(square, time=-1, window_size=(300, 300))
     before = _mesh(ex, "tubes")
     n_before = len(ex.frames[0].lines)
-    ex.set(spacing=0.5 * ex.pipeline.default_spacing())
+    ex.set(spacing=0.5 * ex.pipeline.ctx.default_spacing)
     after = _mesh(ex, "tubes")
     assert after is not before and after.n_points != before.n_points
     assert len(ex.frames[0].lines) > n_before
@@ -95,7 +95,7 @@ def test_exports_and_static_fallback(square, tmp_path):
 def test_widget_controls_drive_the_scene(square):
     ex = Explorer(square, time=-1, window_size=(300, 300))
     w = ex.widget()
-    c = ex._controls
+    c = ex.controls
     assert {"method", "spacing", "time", "play", "color_by", "status"} <= set(c)
     n = len(ex.frames[0].lines)
     c["spacing"].value = c["spacing"].value / 2
@@ -103,8 +103,8 @@ def test_widget_controls_drive_the_scene(square):
     c["method"].value = "glyphs"
     assert ex.options.method == "glyphs"
     assert re.search(r"glyphs", c["status"].value)
-    assert w.children and ex._viewer is not None
-    assert ex._viewer.src.startswith("http")
+    assert w.children and ex.view_url is not None
+    assert ex.view_url.startswith("http")
     ex.close()
 
 
@@ -138,7 +138,7 @@ def test_no_server_left_after_kernel_shutdown(tmp_path):
         from hyperseed_nb.widget import Explorer
         ex = Explorer(datasets.two_defect_disk(), window_size=(200, 200))
         w = ex.widget()
-        print("PORT", re.search(r":(\\d+)/", ex._viewer.src).group(1))
+        print("PORT", re.search(r":(\\d+)/", ex.view_url).group(1))
     """)
     kc.execute(code)
     port = None

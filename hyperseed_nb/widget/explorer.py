@@ -27,7 +27,9 @@ import xarray as xr
 
 from .._validation import require
 from ..errors import MissingDependencyError
-from ..pipeline import COLOR_BY, METHODS, Pipeline, ViewOptions
+from ..pipeline import Pipeline
+from ..render.figures import add_frame, prepare_offscreen, set_camera
+from ..render.scene import COLOR_BY, ViewOptions, view_methods
 
 _TOGGLES = {
     "show_defects": "defects",
@@ -62,8 +64,6 @@ def proxy_settings(server_proxy: bool | str | None = None) -> tuple[bool, str | 
 
 
 def _prepare_environment() -> None:
-    from ..figures import prepare_offscreen
-
     prepare_offscreen()
     # trame-vtklocal tries to download VTK.wasm at server start: point it at a folder
     if not os.environ.get("VTK_WASM_DIR_OVERRIDE"):
@@ -107,11 +107,11 @@ class Explorer:
     ) -> None:
         _prepare_environment()
         self._pv = require("pyvista", extra="viz", purpose="The explorer")
-        self.pipeline = Pipeline(ds)
+        self.pipeline = Pipeline(ds, what="The explorer")
         self.options = ViewOptions(method=method, **options).checked()
         self.compare = compare
-        if compare is not None and compare not in METHODS:
-            raise ValueError(f"compare must be one of {METHODS}; got {compare!r}")
+        if compare is not None and compare not in view_methods():
+            raise ValueError(f"compare must be one of {view_methods()}; got {compare!r}")
         self.time_index = int(time) % self.pipeline.n_times
         self.window_size = tuple(window_size)
         self.server_proxy = proxy_settings(server_proxy)
@@ -141,16 +141,12 @@ class Explorer:
             self.plotter.link_views()
 
     def _reset_camera(self) -> None:
-        from ..figures import _camera
-
         for i in range(len(self.plotter.renderers)):
             self.plotter.subplot(0, i)
-            _camera(self.plotter, self.pipeline)
+            set_camera(self.plotter, self.pipeline)
 
     def update(self) -> dict[str, float]:
         """Recompute the stages of the current options/time and replace the actors."""
-        from ..figures import add_frame
-
         t0 = _time.perf_counter()
         methods = [self.options.method] + ([self.compare] if self.compare else [])
         self.frames = []
@@ -195,6 +191,17 @@ class Explorer:
         if self._viewer is None and self._widget is not None:
             self._attach_viewer()
         return out
+
+    @property
+    def controls(self) -> dict[str, Any]:
+        """The ipywidgets controls by name, once :meth:`widget` has built them (setting a
+        control's ``value`` drives the scene as a click would)."""
+        return dict(self._controls)
+
+    @property
+    def view_url(self) -> str | None:
+        """The URL the 3-D view's iframe loads (None before :meth:`widget`)."""
+        return None if self._viewer is None else self._viewer.src
 
     @property
     def status(self) -> str:
@@ -258,13 +265,16 @@ class Explorer:
         w = require("ipywidgets", extra="widget", purpose="The explorer widget")
         require("trame", extra="widget", purpose="The explorer widget")
         require("trame_pyvista", extra="widget", purpose="The explorer widget")
-        ln = self.pipeline.l_n or self.pipeline.default_spacing() / 2
-        unit = "l_n" if self.pipeline.l_n else "L/100"  # without l_n: 1/100 of the domain
-        o = self.pipeline.resolve(self.options)
+        ctx = self.pipeline.ctx
+        ln = ctx.l_n
+        unit = "l_n" if ctx.l_n_given else f"{ctx.l_n / ctx.h:g}h"  # l_n by default: 2 cells
+        o = self.options.resolved(self.pipeline)
         c = self._controls
-        c["method"] = w.Dropdown(options=list(METHODS), value=o.method, description="method")
+        c["method"] = w.Dropdown(options=list(view_methods()), value=o.method, description="method")
         c["compare"] = w.Dropdown(
-            options=["none"] + list(METHODS), value=self.compare or "none", description="compare"
+            options=["none"] + list(view_methods()),
+            value=self.compare or "none",
+            description="compare",
         )
         c["spacing"] = w.FloatSlider(
             value=o.spacing / ln,

@@ -18,8 +18,9 @@ from typing import Any
 
 import xarray as xr
 
+from ..pipeline import Pipeline
+from ..seeding import SeedSettings
 from .metrics import METRICS, placement_metrics
-from .pipeline import Pipeline, ViewOptions
 
 REPORT_METHODS = ("uniform", "boundary", "topological", "evenly")
 
@@ -64,18 +65,18 @@ def compare_methods(
         ``{"method", "spacing", "seconds", **metrics}``; ``mean_spacing`` is in
         units of l_s.
     """
-    pipe = Pipeline(ds)
-    k = time % pipe.n_times
+    pipe = Pipeline(ds, what="compare_methods()")
+    k = pipe.index_of(time)
     snap = ds.isel(t=k) if "t" in ds["Q"].dims else ds
+    settings = SeedSettings(spacing or pipe.ctx.default_spacing)
     rows = []
     for m in methods:
-        opts = pipe.resolve(ViewOptions(method=m, spacing=spacing))
         t0 = _time.perf_counter()
-        frame = pipe.frame(k, opts)
+        frame = pipe.frame(k, m, settings)
         elapsed = _time.perf_counter() - t0
-        row = placement_metrics(frame.lines, snap, opts.spacing, defects=frame.defects)
-        row["mean_spacing"] = row["mean_spacing"] / opts.spacing
-        rows.append({"method": m, "spacing": opts.spacing, "seconds": elapsed, **row})
+        row = placement_metrics(frame.lines, snap, settings.spacing, defects=frame.defects)
+        row["mean_spacing"] = row["mean_spacing"] / settings.spacing
+        rows.append({"method": m, "spacing": settings.spacing, "seconds": elapsed, **row})
     return rows
 
 

@@ -15,6 +15,15 @@ from .eigen import eigh3
 _PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2))
 
 
+def fill_outside(Q: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """Q with every node outside ``inside`` set to its nearest inside node, so that
+    interpolation near a wall never reads NaN or the values beyond it."""
+    if inside.all():
+        return Q
+    _, (iy, ix) = ndimage.distance_transform_edt(~inside, return_indices=True)
+    return Q[iy, ix]
+
+
 class TensorInterpolator:
     """Cubic B-spline interpolation of Q (ny, nx, 3, 3) on the grid (x, y).
 
@@ -29,9 +38,7 @@ class TensorInterpolator:
         ok = np.isfinite(Q).all(axis=(-1, -2))
         if mask is not None:
             ok &= np.asarray(mask, bool)
-        if not ok.all():
-            _, (iy, ix) = ndimage.distance_transform_edt(~ok, return_indices=True)
-            Q = Q[iy, ix]
+        Q = fill_outside(Q, ok)
         self.x0, self.y0 = float(x[0]), float(y[0])
         self.dx = float((x[-1] - x[0]) / (len(x) - 1))
         self.dy = float((y[-1] - y[0]) / (len(y) - 1))

@@ -8,7 +8,7 @@ import numpy as np
 import xarray as xr
 from scipy import ndimage
 
-from .field import domain_mask, grid_of, is_periodic
+from ..field.context import FieldContext, inside_points
 
 
 @dataclass(frozen=True)
@@ -21,11 +21,18 @@ class Domain:
     periodic: bool = False
 
     @classmethod
+    def from_context(cls, ctx: FieldContext) -> Domain:
+        """The domain of a field."""
+        return cls(ctx.x, ctx.y, ctx.mask, ctx.periodic)
+
+    @classmethod
     def from_dataset(cls, ds: xr.Dataset) -> Domain:
-        """The domain of a validated field."""
-        g = grid_of(ds)
-        mask = domain_mask(ds) if "mask" in ds.variables else None
-        return cls(g.x, g.y, mask, is_periodic(ds))
+        """The domain of a validated field (through its :class:`FieldContext`)."""
+        return cls.from_context(FieldContext.from_dataset(ds))
+
+    def __repr__(self) -> str:
+        frac = "" if self.mask is None else f", inside {self.mask.mean():.0%}"
+        return f"Domain({self.x.size}x{self.y.size}{frac}, periodic={self.periodic})"
 
     @property
     def h(self) -> float:
@@ -38,27 +45,9 @@ class Domain:
     def inside(self, points: np.ndarray) -> np.ndarray:
         """Boolean (N,): the points lie in the rectangle and, with a mask, in a masked cell.
 
-        A point belongs to the cell of its nearest grid node.
+        A point belongs to the cell of its nearest grid node (the tracer's rule).
         """
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
-        x0, x1, y0, y1 = self.bounds
-        eps = 1e-9 * max(x1 - x0, y1 - y0)
-        ok = (p[:, 0] >= x0 - eps) & (p[:, 0] <= x1 + eps)
-        ok &= (p[:, 1] >= y0 - eps) & (p[:, 1] <= y1 + eps)
-        ok &= np.isfinite(p).all(axis=1)
-        if self.mask is not None and ok.any():
-            nx, ny = self.x.size, self.y.size
-            # nearest node, halves rounded up: the same rule as the compiled tracer
-            idx = 1.0 / ((x1 - x0) / (nx - 1))
-            idy = 1.0 / ((y1 - y0) / (ny - 1))
-            fj = np.floor((p[ok, 0] - x0) * idx + 0.5)
-            fi = np.floor((p[ok, 1] - y0) * idy + 0.5)
-            j = np.clip(fj, 0, nx - 1).astype(int)
-            i = np.clip(fi, 0, ny - 1).astype(int)
-            sub = ok.copy()
-            sub[ok] = self.mask[i, j]
-            ok = sub
-        return ok
+        return inside_points(points, self.x, self.y, self.mask)
 
     def boundary_curves(self) -> list[tuple[np.ndarray, bool]]:
         """Boundary polylines ``(points (m, 2), closed)``.

@@ -15,7 +15,20 @@ import math
 import numpy as np
 import xarray as xr
 
-from ._numba import HAVE_NUMBA, njit, prange
+from .._numba import HAVE_NUMBA, njit, prange
+
+
+@njit(cache=True)
+def _largest_positive(v0, v1, v2):  # pragma: no cover - compiled
+    """The sign convention: the component of largest magnitude is positive."""
+    big = v0
+    if abs(v1) > abs(big):
+        big = v1
+    if abs(v2) > abs(big):
+        big = v2
+    if big < 0.0:
+        return -v0, -v1, -v2
+    return v0, v1, v2
 
 
 @njit(cache=True)
@@ -88,20 +101,8 @@ def _eig3(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
         if l1 > l0:
             l0, l1 = l1, l0
             u0, u1, u2, v0, v1, v2 = v0, v1, v2, u0, u1, u2
-    big = u0
-    if abs(u1) > abs(big):
-        big = u1
-    if abs(u2) > abs(big):
-        big = u2
-    if big < 0.0:
-        u0, u1, u2 = -u0, -u1, -u2
-    big = v0
-    if abs(v1) > abs(big):
-        big = v1
-    if abs(v2) > abs(big):
-        big = v2
-    if big < 0.0:
-        v0, v1, v2 = -v0, -v1, -v2
+    u0, u1, u2 = _largest_positive(u0, u1, u2)
+    v0, v1, v2 = _largest_positive(v0, v1, v2)
     return l0, l1, l2, u0, u1, u2, v0, v1, v2
 
 
@@ -221,20 +222,8 @@ def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     else:
         l0, l1, l2 = nu_a, nu_b, nu_e
         u0, u1, u2, v0, v1, v2 = a0, a1, a2, d0, d1, d2
-    big = u0
-    if abs(u1) > abs(big):
-        big = u1
-    if abs(u2) > abs(big):
-        big = u2
-    if big < 0.0:
-        u0, u1, u2 = -u0, -u1, -u2
-    big = v0
-    if abs(v1) > abs(big):
-        big = v1
-    if abs(v2) > abs(big):
-        big = v2
-    if big < 0.0:
-        v0, v1, v2 = -v0, -v1, -v2
+    u0, u1, u2 = _largest_positive(u0, u1, u2)
+    v0, v1, v2 = _largest_positive(v0, v1, v2)
     return q + p * l0, q + p * l1, q + p * l2, u0, u1, u2, v0, v1, v2
 
 
@@ -343,8 +332,18 @@ def westin_from_eigenvalues(lam_d: np.ndarray) -> np.ndarray:
 
 def biaxiality_of(Q: np.ndarray) -> np.ndarray:
     """Biaxiality ``beta^2 = 1 - 6 (tr Q^3)^2 / (tr Q^2)^3`` in [0, 1] (0 where Q = 0)."""
-    q2 = np.einsum("...ij,...ji->...", Q, Q)
-    q3 = np.einsum("...ij,...jk,...ki->...", Q, Q, Q)
+    return _biaxiality(
+        np.einsum("...ij,...ji->...", Q, Q), np.einsum("...ij,...jk,...ki->...", Q, Q, Q)
+    )
+
+
+def biaxiality_from_eigenvalues(lam_d: np.ndarray) -> np.ndarray:
+    """The biaxiality of :func:`biaxiality_of` from eigenvalues of D (..., 3)."""
+    q = np.asarray(lam_d) - 1.0 / 3.0  # eigenvalues of Q
+    return _biaxiality(np.sum(q**2, axis=-1), np.sum(q**3, axis=-1))
+
+
+def _biaxiality(q2: np.ndarray, q3: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         b = 1.0 - 6.0 * q3**2 / q2**3
     b = np.where(q2 > 1e-300, b, 0.0)

@@ -6,14 +6,17 @@ The paper's three cases (``uniform_disk``, ``two_defect_disk``,
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from ._validation import check_choice, check_nonnegative, check_positive
-from .errors import ParameterError
-from .field import from_arrays, uniaxial_q
+from .._validation import check_choice, check_nonnegative, check_positive
+from ..errors import ParameterError
+from ..field.container import from_arrays, uniaxial_q
+from .simulate import simulate
 
 CORES = ("melted", "biaxial", "none")
 
@@ -158,9 +161,6 @@ def uniform_field(
 
 
 def _cache_dir(cache: Any):
-    import os
-    from pathlib import Path
-
     if cache is True:
         root = os.environ.get("HYPERSEED_NB_CACHE") or Path.home() / ".cache" / "hyperseed_nb"
         return Path(root)
@@ -207,7 +207,6 @@ def uniform_disk(*, n: int = 121, angle: float = 0.0, cache: Any = False) -> xr.
         Store/load the result as ``.npz`` (True: ``$HYPERSEED_NB_CACHE`` or
         ``~/.cache/hyperseed_nb``).
     """
-    from .simulate import simulate
 
     def make():
         return simulate(
@@ -230,7 +229,6 @@ def two_defect_disk(*, n: int = 121, cache: Any = False) -> xr.Dataset:
     Homeotropic (radial) anchoring imposes total charge +1, which splits into
     two +1/2 defects; they start at x = +-0.15 and relax to t = 50 (three snapshots).
     """
-    from .simulate import simulate
 
     def make():
         return simulate(
@@ -255,8 +253,6 @@ def many_defect_square(
     An in-plane isotropic quench (seeded by ``rng``) coarsening; the default
     snapshots t = 10, 20, 40, 80 hold 74, 36, 24 and 20 defects (half of each sign).
     """
-    from .simulate import simulate
-
     times = tuple(float(t) for t in np.atleast_1d(times))
 
     def make():

@@ -12,16 +12,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import xarray as xr
 from scipy.interpolate import CubicSpline
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
-from ._validation import check_positive, require
+from .._validation import check_positive
+from ..errors import ParameterError
 from .defects import Defects
-from .defects import defects as _detect
 from .domain import Domain
-from .errors import FieldError, ParameterError
-from .field import l_n_of
 
 KINDS = ("circle", "edge", "boundary")
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
@@ -78,6 +75,13 @@ class Curve:
         s = np.concatenate([[0.0], np.cumsum(ds)])
         object.__setattr__(self, "_spline", spline)
         object.__setattr__(self, "_table", (s, uu))
+
+    def __repr__(self) -> str:
+        shape = "closed" if self.closed else "open"
+        return (
+            f"Curve({self.kind}, {shape}, {len(self.points)} points, length={self.length:.4g}, "
+            f"defects={self.defects})"
+        )
 
     @property
     def length(self) -> float:
@@ -140,60 +144,12 @@ class Template:
         """The curves of one kind."""
         return [c for c in self.curves if c.kind == kind]
 
-    def plot(self, ds: xr.Dataset | None = None, *, ax: Any = None, background: str = "c_l"):
-        """Matplotlib figure of the template over a field image (like the paper's figure).
-
-        Parameters
-        ----------
-        ds : Dataset, optional
-            The field; its ``background`` (``"c_l"``, ``"c_p"`` or ``"S"``) is shown.
-        ax : matplotlib Axes, optional
-        """
-        plt = require("matplotlib.pyplot", extra="viz", purpose="Template.plot")
-        if ax is None:
-            _, ax = plt.subplots(figsize=(6, 6))
-        x0, x1, y0, y1 = self.domain.bounds
-        if ds is not None:
-            from .eigen import eigen, westin
-
-            src = eigen(ds)["S"] if background == "S" else westin(ds)[background]
-            img = np.asarray(src.values, dtype=float)
-            if self.domain.mask is not None:
-                img = np.where(self.domain.mask, img, np.nan)
-            im = ax.imshow(img, origin="lower", extent=(x0, x1, y0, y1), cmap="Greys_r")
-            ax.figure.colorbar(im, ax=ax, shrink=0.8, label=background)
-        colors = {"circle": "tab:orange", "edge": "tab:blue", "boundary": "tab:green"}
-        for c in self.curves:
-            pts = c.points if not c.closed else np.vstack([c.points, c.points[:1]])
-            ax.plot(pts[:, 0], pts[:, 1], color=colors[c.kind], lw=1.5)
-        for i, j in self.edges:
-            p = self.vertices[[i, j]]
-            ax.plot(p[:, 0], p[:, 1], color="tab:blue", lw=0.6, ls=":")
-        if len(self.vertices):
-            col = np.where(self.charges > 0, "tab:red", "tab:purple")
-            ax.scatter(self.vertices[:, 0], self.vertices[:, 1], c=col, s=30, zorder=3)
-        ax.set_xlim(x0, x1)
-        ax.set_ylim(y0, y1)
-        ax.set_aspect("equal")
-        ax.set_title(f"template: {len(self.vertices)} defects, {len(self.curves)} curves")
-        return ax
-
-    def to_pyvista(self):
-        """A pyvista PolyData: the curves as lines (``kind`` cell array), z = 0."""
-        pv = require("pyvista", extra="viz", purpose="Template.to_pyvista")
-        pts, lines, kinds = [], [], []
-        off = 0
-        for c in self.curves:
-            p = c.points if not c.closed else np.vstack([c.points, c.points[:1]])
-            pts.append(np.column_stack([p, np.zeros(len(p))]))
-            lines.append(np.concatenate([[len(p)], off + np.arange(len(p))]))
-            kinds.append(KINDS.index(c.kind))
-            off += len(p)
-        if not pts:
-            return pv.PolyData()
-        poly = pv.PolyData(np.vstack(pts), lines=np.concatenate(lines))
-        poly.cell_data["kind"] = np.asarray(kinds)
-        return poly
+    def __repr__(self) -> str:
+        kinds = ", ".join(f"{k}: {len(self.curves_of(k))}" for k in KINDS if self.curves_of(k))
+        return (
+            f"Template(vertices={len(self.vertices)}, edges={len(self.edges)}, "
+            f"curves={len(self.curves)} ({kinds or 'none'}), r_v={self.vertex_radius:g})"
+        )
 
 
 def graph_edges(vertices: np.ndarray) -> np.ndarray:
@@ -299,59 +255,3 @@ def build_template(
         for pts, closed in domain.boundary_curves():
             curves.append(Curve(pts, "boundary", (), closed=closed))
     return Template(V.copy(), defects.charges.copy(), edges, curves, r, domain)
-
-
-def template(
-    ds: xr.Dataset,
-    defects: Defects | Any = None,
-    *,
-    vertex_radius: float | None = None,
-    include_boundary: bool = False,
-    **defect_options: Any,
-) -> Template | list[Template]:
-    """The topological template of a validated field.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        The field (with a ``t`` dim: one template per snapshot, as a list).
-    defects : Defects or (positions, charges), optional
-        Use these instead of detecting them.
-    vertex_radius : float, optional
-        Circle radius; default ``2.5 * attrs["l_n"]`` (the paper's value).
-    include_boundary : bool
-        Add the domain boundary even when there are defects (the paper uses it
-        only when there are none).
-    **defect_options
-        Passed to the detector (:func:`hyperseed_nb.defects.find_defects`).
-    """
-    if vertex_radius is None:
-        ln = l_n_of(ds, required=False)
-        if ln is None:
-            raise FieldError(
-                "template() needs a circle radius: the field has no attrs['l_n'] and no "
-                "vertex_radius was given. Pass vertex_radius=... (in units of x) or set "
-                "ds.attrs['l_n']."
-            )
-        vertex_radius = 2.5 * ln
-    vertex_radius = check_positive(vertex_radius, name="vertex_radius")
-    domain = Domain.from_dataset(ds)
-    if defects is None:
-        found = _detect(ds, **defect_options)
-    elif isinstance(defects, Defects) or (
-        isinstance(defects, list) and all(isinstance(d, Defects) for d in defects)
-    ):
-        found = defects
-    else:
-        pos, ch = defects
-        found = Defects(pos, ch)
-    if isinstance(found, list):
-        return [
-            build_template(
-                d, domain, vertex_radius=vertex_radius, include_boundary=include_boundary
-            )
-            for d in found
-        ]
-    return build_template(
-        found, domain, vertex_radius=vertex_radius, include_boundary=include_boundary
-    )

@@ -10,9 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from ._numba import njit, prange
-from ._validation import check_positive, require
-from .tracing import Hyperstreamlines
+from .._numba import njit, prange
+from .._validation import check_positive, require
+from ..field.eigen import eigh3, westin_from_eigenvalues
+from ..tracing import Hyperstreamlines
 
 
 def _pv():
@@ -220,8 +221,6 @@ def elliptic_tubes(
 
 
 def _glyph_frames(Q: np.ndarray):
-    from .eigen import eigh3
-
     lam, vec = eigh3(Q)
     return lam + 1.0 / 3.0, vec
 
@@ -264,8 +263,6 @@ def superquadric_glyphs(
 ) -> Any:
     """Kindlmann's superquadric tensor glyphs, shaped by the Westin metrics of D."""
     pv = _pv()
-    from .eigen import westin_from_eigenvalues
-
     p = np.asarray(points, float).reshape(-1, 2)
     lam, vec = _glyph_frames(np.asarray(Q, float).reshape(-1, 3, 3))
     cw = westin_from_eigenvalues(lam)

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import os
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from ._validation import require
-from .pipeline import Pipeline, ViewOptions
+from .._validation import require
+from ..pipeline import Pipeline
+from .scene import ViewOptions, compute_frame, frame_meshes
 
 
 def prepare_offscreen() -> None:
@@ -19,20 +19,12 @@ def prepare_offscreen() -> None:
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 
-def _options(**kw: Any) -> ViewOptions:
-    names = {f.name for f in fields(ViewOptions)}
-    unknown = set(kw) - names
-    if unknown:
-        raise TypeError(f"unknown view option(s) {sorted(unknown)}; valid: {sorted(names)}")
-    return ViewOptions(**kw)
-
-
 def add_frame(plotter: Any, pipeline: Pipeline, k: int, opts: ViewOptions):
     """Compute frame k and add its meshes to ``plotter`` as named actors (replacing those
     of the same name). Returns ``(frame, meshes)``, meshes: name -> mesh shown."""
-    frame = pipeline.frame(k, opts)
+    frame = compute_frame(pipeline, k, opts)
     shown = {}
-    for name, (mesh, kw) in pipeline.meshes(frame, opts).items():
+    for name, (mesh, kw) in frame_meshes(pipeline, frame, opts).items():
         if mesh is None or mesh.n_points == 0:
             # the current renderer only (Plotter.remove_actor would clear every subplot)
             plotter.renderer.remove_actor(name, reset_camera=False, render=False)
@@ -42,10 +34,11 @@ def add_frame(plotter: Any, pipeline: Pipeline, k: int, opts: ViewOptions):
     return frame, shown
 
 
-def _camera(plotter: Any, pipeline: Pipeline) -> None:
+def set_camera(plotter: Any, pipeline: Pipeline) -> None:
+    """Look down on the field's rectangle (parallel projection, a small margin)."""
     plotter.view_xy()
     plotter.enable_parallel_projection()
-    x0, x1, y0, y1 = pipeline.grid.bounds
+    x0, x1, y0, y1 = pipeline.ctx.bounds
     plotter.reset_camera()
     plotter.camera.focal_point = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0)
     plotter.camera.position = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 10.0 * max(x1 - x0, y1 - y0))
@@ -84,15 +77,15 @@ def plot(
     filename : path, optional
         Also save a PNG there.
     **view_options
-        Fields of :class:`hyperseed_nb.pipeline.ViewOptions` (color_by, show_template, ...).
+        Fields of :class:`hyperseed_nb.render.ViewOptions` (color_by, show_template, ...).
 
     Returns
     -------
     ndarray (H, W, 3)
         The image.
     """
-    pipe = Pipeline(ds)
-    opts = _options(method=method, spacing=spacing, **view_options)
+    pipe = Pipeline(ds, what="hs.plot")
+    opts = ViewOptions.of(method=method, spacing=spacing, **view_options)
     img, _, _ = render_frame(
         pipe,
         _time_index(pipe, time),
@@ -130,7 +123,7 @@ def render_frame(
     try:
         pl.set_background(background)
         frame, meshes = add_frame(pl, pipeline, k, opts)
-        _camera(pl, pipeline)
+        set_camera(pl, pipeline)
         img = pl.screenshot(filename, return_img=True)
     finally:
         pl.close()
@@ -151,7 +144,7 @@ def plot_comparison(
     """The paper-style panel figure: one panel per method, cameras linked."""
     prepare_offscreen()
     pv = require("pyvista", extra="viz", purpose="hs.plot_comparison")
-    pipe = Pipeline(ds)
+    pipe = Pipeline(ds, what="hs.plot_comparison")
     k = _time_index(pipe, time)
     pl = pv.Plotter(
         off_screen=True,
@@ -163,8 +156,8 @@ def plot_comparison(
         for i, m in enumerate(methods):
             pl.subplot(0, i)
             pl.add_text(m, font_size=10, color="black")
-            add_frame(pl, pipe, k, _options(method=m, spacing=spacing, **view_options))
-            _camera(pl, pipe)
+            add_frame(pl, pipe, k, ViewOptions.of(method=m, spacing=spacing, **view_options))
+            set_camera(pl, pipe)
         pl.link_views()
         img = pl.screenshot(filename, return_img=True)
     finally:

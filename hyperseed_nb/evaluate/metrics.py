@@ -34,8 +34,10 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from ._validation import check_positive
-from .errors import ParameterError
+from .._validation import check_positive
+from ..errors import ParameterError
+from ..field.eigen import eigh3
+from ..pipeline import Pipeline
 
 METRICS = (
     "lines",
@@ -318,34 +320,35 @@ def placement_metrics(
 
     Notes
     -----
-    A defect core is a disk of radius ``max(core_radius, l_n)`` (where lines
-    stop). A line end is "at a defect" within the core, the template circle
-    (``2.5 l_n``) and ``l_s / 2`` of a defect, and "at the boundary" within
-    ``l_s / 2`` of it; all other ends are interior terminations.
+    A defect core is a disk of radius ``max(core_radius, l_n)``, where lines stop
+    (:meth:`hyperseed_nb.pipeline.Pipeline.cores`). A line end is "at a defect"
+    within the core, the template circle (``2.5 l_n``) and ``l_s / 2`` of a defect,
+    and "at the boundary" within ``l_s / 2`` of it; all other ends are interior
+    terminations.
     """
-    from .defects import defects as detect
-    from .eigen import eigh3
-    from .field import domain_mask, l_n_of, validate_field
-    from .tracing import TraceField, core_stops
-
-    ds = validate_field(ds)
     spacing = check_positive(spacing, name="spacing")
+    pipe = Pipeline(ds, what="placement_metrics()")
+    if pipe.n_times != 1:
+        raise ParameterError(
+            f"placement_metrics measures one snapshot; the field has {pipe.n_times}. "
+            "Select one: ds.isel(t=k)."
+        )
+    if defects is not None:
+        pipe.use_defects(defects)
+    ctx = pipe.ctx
+    d = pipe.defects(0)
+    cores = pipe.cores(0)
     pts, off = np.asarray(lines.points), np.asarray(lines.offsets)
-    x, y = ds["x"].values, ds["y"].values
-    mask = domain_mask(ds)
-    l_n = l_n_of(ds, required=False) or spacing / 2
-    d = detect(ds) if defects is None else defects
-    h = float(min(x[1] - x[0], y[1] - y[0]))
-    stride = max(1, int(spacing / (4 * h)))
+    x, y, mask = ctx.x, ctx.y, ctx.inside
+    stride = max(1, int(spacing / (4 * ctx.h)))
     X, Y = np.meshgrid(x[::stride], y[::stride])
     dom = np.column_stack([X[mask[::stride, ::stride]], Y[mask[::stride, ::stride]]])
-    cores = core_stops(d, l_n)
     samples, lid, w = resample(pts, off, spacing / 10)
     near = nearest_other_line(samples, lid)
     mean_sp, cv = _spacing(near, w)
     mid = segment_midpoints(pts, off)
     if len(mid):
-        _, vec = eigh3(TraceField(ds["Q"].values, x, y, mask).tensor(mid))
+        _, vec = eigh3(pipe.trace_field(0).tensor(mid))
         n = vec[:, 0, :]
     else:
         n = np.zeros((0, 3))
@@ -366,7 +369,7 @@ def placement_metrics(
             boundary_distance_of(x, y, mask),
             margin=spacing / 2,
             defects=d.positions if len(d) else None,
-            defect_radius=core_r + 2.5 * l_n,
+            defect_radius=core_r + ctx.default_vertex_radius,
         ),
         "alignment_error": alignment_error(pts, off, n),
         "reversals": reversals(pts, off),

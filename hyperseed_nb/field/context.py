@@ -1,0 +1,209 @@
+"""The field context: everything about a field's geometry and scales, resolved once.
+
+Every stage takes a :class:`FieldContext` instead of re-reading the Dataset, so
+the grid spacing, the periodicity, the mask and the nematic correlation length
+``l_n`` (with its one default) are the same everywhere. The ``l_n`` attribute is read
+in :func:`FieldContext.from_dataset` and nowhere else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from .._validation import check_positive
+from ..errors import FieldError
+
+L_N_DEFAULT_CELLS = 2.0
+"""Without an ``l_n`` attribute, l_n is this many grid cells: the smallest core a grid resolves."""
+
+
+def check_time_dims(Q: xr.DataArray, what: str) -> tuple[str, ...]:
+    """The leading dims of Q, which must be () or ("t",); otherwise a FieldError with the fix."""
+    lead = tuple(Q.dims[:-4])
+    if lead in ((), ("t",)):
+        return lead
+    if "z" in lead:
+        raise FieldError(
+            f"{what} works on 2-D fields; this one is 3-D (Q dims {Q.dims}). Take a plane "
+            "with hs.io.zslice(ds) (the middle one), hs.io.zslice(ds, z=value) or ds.isel(z=k)."
+        )
+    fix = (
+        f"rename it: ds.rename({{{lead[0]!r}: 't'}})"
+        if len(lead) == 1
+        else f"select one value of the others, e.g. ds.isel({lead[0]}=0)"
+    )
+    raise FieldError(
+        f"{what} handles Q with dims (t, y, x, i, j) or (y, x, i, j); got leading dims {lead}. "
+        f"Time must be called 't': {fix}."
+    )
+
+
+def l_n_of(ds: xr.Dataset) -> float | None:
+    """The field's ``l_n`` attribute as a positive float, or None when it has none.
+
+    The only place the attribute is read; every stage gets l_n (with its default)
+    from :class:`FieldContext`.
+    """
+    value = ds.attrs.get("l_n")
+    return None if value is None else check_positive(value, name="the field's l_n attribute")
+
+
+def is_periodic(ds: xr.Dataset) -> bool:
+    """``attrs["periodic"]`` read leniently (1, True, "true", "yes"; files store ints)."""
+    v = ds.attrs.get("periodic", False)
+    if isinstance(v, str):
+        return v.strip().lower() in ("1", "true", "yes", "y", "on")
+    return bool(np.asarray(v).any())
+
+
+def domain_mask(ds: xr.Dataset) -> np.ndarray:
+    """Boolean (ny, nx) array: the mask, or all True."""
+    if "mask" in ds.variables:
+        return np.asarray(ds["mask"].values, dtype=bool)
+    return np.ones((ds.sizes["y"], ds.sizes["x"]), dtype=bool)
+
+
+@dataclass(frozen=True, eq=False)
+class FieldContext:
+    """Geometry and length scales of one validated 2-D field (all its snapshots).
+
+    Attributes
+    ----------
+    x, y : ndarray
+        The uniform node coordinates.
+    mask : ndarray (ny, nx) of bool or None
+        True inside the domain; None for the whole rectangle.
+    periodic : bool
+        The field wraps across its edges (``attrs["periodic"]``).
+    l_n : float
+        The nematic correlation length: the field's ``l_n`` attribute, or
+        :data:`L_N_DEFAULT_CELLS` grid cells when the field has none.
+    l_n_given : bool
+        Whether ``l_n`` came from the field.
+    times : tuple
+        One entry per snapshot: its ``t`` value, or ``(None,)`` without a ``t`` dim
+        (a scalar ``t`` coordinate of a selected snapshot is kept).
+    has_time : bool
+        Q has a leading ``t`` dim.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    mask: np.ndarray | None
+    periodic: bool
+    l_n: float
+    l_n_given: bool
+    times: tuple
+    has_time: bool
+
+    @classmethod
+    def from_dataset(cls, ds: xr.Dataset, what: str = "This step") -> FieldContext:
+        """The context of a validated field (leading dims must be () or ("t",))."""
+        lead = check_time_dims(ds["Q"], what)
+        x = np.asarray(ds["x"].values, dtype=float)
+        y = np.asarray(ds["y"].values, dtype=float)
+        h = float(min((x[-1] - x[0]) / (x.size - 1), (y[-1] - y[0]) / (y.size - 1)))
+        read = l_n_of(ds)
+        given = read is not None
+        l_n = read if given else L_N_DEFAULT_CELLS * h
+        if lead:
+            times = tuple(float(t) for t in ds["t"].values)
+        elif "t" in ds.coords and ds["t"].ndim == 0:
+            times = (float(ds["t"]),)
+        else:
+            times = (None,)
+        mask = domain_mask(ds) if "mask" in ds.variables else None
+        return cls(x, y, mask, is_periodic(ds), l_n, given, times, bool(lead))
+
+    # ------------------------------------------------------------ grid
+    @property
+    def nx(self) -> int:
+        return int(self.x.size)
+
+    @property
+    def ny(self) -> int:
+        return int(self.y.size)
+
+    @property
+    def dx(self) -> float:
+        return float((self.x[-1] - self.x[0]) / (self.nx - 1))
+
+    @property
+    def dy(self) -> float:
+        return float((self.y[-1] - self.y[0]) / (self.ny - 1))
+
+    @property
+    def h(self) -> float:
+        """The smaller grid spacing."""
+        return min(self.dx, self.dy)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax)."""
+        return float(self.x[0]), float(self.x[-1]), float(self.y[0]), float(self.y[-1])
+
+    @property
+    def n_times(self) -> int:
+        return len(self.times)
+
+    @property
+    def inside(self) -> np.ndarray:
+        """The mask, or all True."""
+        return np.ones((self.ny, self.nx), bool) if self.mask is None else self.mask
+
+    # ------------------------------------------------------------ derived lengths
+    @property
+    def default_spacing(self) -> float:
+        """l_s = 2 l_n, the paper's choice."""
+        return 2.0 * self.l_n
+
+    @property
+    def default_vertex_radius(self) -> float:
+        """The template circle radius r_v = 2.5 l_n (the paper's value)."""
+        return 2.5 * self.l_n
+
+    @property
+    def min_core_radius(self) -> float:
+        """Lines stop within max(core radius, l_n) of a defect."""
+        return self.l_n
+
+    def __repr__(self) -> str:
+        src = "" if self.l_n_given else f" (default: {L_N_DEFAULT_CELLS:g} cells)"
+        return (
+            f"FieldContext({self.nx}x{self.ny}, h={self.h:.4g}, l_n={self.l_n:.4g}{src}, "
+            f"snapshots={self.n_times}, periodic={self.periodic}, "
+            f"mask={'yes' if self.mask is not None else 'no'})"
+        )
+
+
+def inside_points(
+    points: np.ndarray, x: np.ndarray, y: np.ndarray, mask: np.ndarray | None
+) -> np.ndarray:
+    """Boolean (N,): in the rectangle of the nodes ``x, y`` and, with a mask, in a cell
+    that is True. A point belongs to the cell of its nearest node, halves rounded up
+    (the compiled tracer's rule)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    x0, x1, y0, y1 = float(x[0]), float(x[-1]), float(y[0]), float(y[-1])
+    eps = 1e-9 * max(x1 - x0, y1 - y0)
+    ok = (p[:, 0] >= x0 - eps) & (p[:, 0] <= x1 + eps)
+    ok &= (p[:, 1] >= y0 - eps) & (p[:, 1] <= y1 + eps)
+    ok &= np.isfinite(p).all(axis=1)
+    if mask is not None and ok.any():
+        nx, ny = x.size, y.size
+        idx = 1.0 / ((x1 - x0) / (nx - 1))
+        idy = 1.0 / ((y1 - y0) / (ny - 1))
+        j = np.clip(np.floor((p[ok, 0] - x0) * idx + 0.5), 0, nx - 1).astype(int)
+        i = np.clip(np.floor((p[ok, 1] - y0) * idy + 0.5), 0, ny - 1).astype(int)
+        sub = ok.copy()
+        sub[ok] = mask[i, j]
+        ok = sub
+    return ok
+
+
+def snapshot(ds: xr.Dataset, k: int) -> np.ndarray:
+    """Q of snapshot ``k`` as a numpy array (ny, nx, 3, 3); loads only that snapshot."""
+    Q = ds["Q"]
+    return np.asarray((Q.isel(t=k) if Q.ndim == 5 else Q).values)

@@ -1,0 +1,178 @@
+"""Validation of Q-tensor field Datasets against the conventions (see the README).
+
+* ``Q`` has dims ``(..., "y", "x", "i", "j")``; ``i`` and ``j`` have size 3 and
+  index the Cartesian components (0, 1, 2) = (x, y, z). Leading dims are free;
+  ``"t"`` is the name used for time.
+* ``x`` and ``y`` are 1-D, strictly increasing, uniformly spaced coordinates.
+* ``mask`` (optional) is a boolean variable of dims ``("y", "x")``, True inside
+  the domain. Outside it Q may hold anything, NaN included.
+* the ``l_n`` attribute (optional) is the nematic correlation length in units of x;
+  it is read by :class:`~hyperseed_nb.field.context.FieldContext` only.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..errors import FieldError, FieldTypeError, HyperseedWarning
+from .context import l_n_of
+
+SPATIAL_DIMS = ("y", "x")
+TENSOR_DIMS = ("i", "j")
+Q_TAIL = SPATIAL_DIMS + TENSOR_DIMS
+DEFAULT_TOL = 1e-6
+
+
+def _check_coord(ds: xr.Dataset, name: str) -> None:
+    if name not in ds.coords:
+        raise FieldError(
+            f"The field has no coordinate {name!r}; expected 1-D uniform coordinates x and y. "
+            f"Add them with ds.assign_coords({name}=np.linspace(0, 1, ds.sizes[{name!r}]))."
+        )
+    c = ds.coords[name]
+    if c.dims != (name,):
+        raise FieldError(f"Coordinate {name!r} must be 1-D along dim {name!r}; got dims {c.dims}.")
+    v = np.asarray(c.values)
+    if not np.issubdtype(v.dtype, np.number):
+        raise FieldError(f"Coordinate {name!r} must be numeric; got dtype {v.dtype}.")
+    if v.size < 2:
+        raise FieldError(
+            f"The domain is empty along {name!r}: {v.size} point(s); at least 2 are needed."
+        )
+    v = v.astype(float)
+    if not np.all(np.isfinite(v)):
+        raise FieldError(f"Coordinate {name!r} contains non-finite values.")
+    d = np.diff(v)
+    if np.any(d <= 0):
+        hint = f"ds.sortby({name!r})" if np.all(d < 0) else "sort and de-duplicate it"
+        raise FieldError(
+            f"Coordinate {name!r} must be strictly increasing; got a non-monotonic sequence "
+            f"(first bad step at index {int(np.argmax(d <= 0))}). Fix: {hint}."
+        )
+    mean = (v[-1] - v[0]) / (v.size - 1)
+    dev = np.max(np.abs(d - mean))
+    if dev > 1e-3 * mean:
+        raise FieldError(
+            f"Coordinate {name!r} must be uniformly spaced; spacings range from {d.min():.6g} to "
+            f"{d.max():.6g}. Interpolate onto a uniform grid first, e.g. "
+            f"ds.interp({name}=np.linspace({v[0]:.6g}, {v[-1]:.6g}, {v.size}))."
+        )
+
+
+def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) -> xr.Dataset:
+    """Check a field Dataset against the conventions; return it (or a projected copy).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The candidate field.
+    project : bool
+        If Q is not symmetric-traceless within ``tol``, return a copy with
+        ``Q <- (Q + Q^T)/2 - tr(Q) I / 3`` and warn, instead of raising.
+    tol : float
+        Tolerance relative to ``max |Q|`` inside the mask.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``ds`` itself when valid; never modified in place.
+
+    Raises
+    ------
+    FieldTypeError
+        ``ds`` is not a Dataset.
+    FieldError
+        Any violated convention; the message says what was expected and how to fix it.
+    """
+    if isinstance(ds, xr.DataArray):
+        raise FieldTypeError(
+            "Expected an xarray.Dataset with a variable 'Q'; got a DataArray. "
+            "Use ds = da.to_dataset(name='Q')."
+        )
+    if not isinstance(ds, xr.Dataset):
+        raise FieldTypeError(
+            f"Expected an xarray.Dataset with a variable 'Q'; got {type(ds).__name__}. "
+            "Build one with hs.from_arrays(Q, x=..., y=...)."
+        )
+    if "Q" not in ds.data_vars:
+        raise FieldError(
+            f"The Dataset has no variable 'Q' (variables: {list(ds.data_vars)}). "
+            "Rename yours, e.g. ds.rename({'Qtensor': 'Q'}), or build it with hs.from_components."
+        )
+    Q = ds["Q"]
+    if Q.ndim < 4 or Q.dims[-4:] != Q_TAIL:
+        raise FieldError(
+            f"Expected Q dims (..., 'y', 'x', 'i', 'j'); got {Q.dims}. "
+            "Use ds.transpose(..., 'y', 'x', 'i', 'j') or rename the dims."
+        )
+    if Q.shape[-2:] != (3, 3):
+        raise FieldError(
+            f"The trailing tensor dims ('i', 'j') must be 3 x 3; got {Q.shape[-2]} x "
+            f"{Q.shape[-1]}. A 2-D Q (2 x 2) can be embedded: see hs.from_components with "
+            "Qxz = Qyz = 0."
+        )
+    if not np.issubdtype(Q.dtype, np.floating):
+        raise FieldError(f"Q must be floating point; got dtype {Q.dtype}. Use Q.astype(float).")
+    for name in ("x", "y"):
+        _check_coord(ds, name)
+    l_n_of(ds)  # (refuses a non-positive l_n)
+
+    mask = None
+    if "mask" in ds.variables:
+        mv = ds["mask"]
+        if mv.dims != SPATIAL_DIMS:
+            raise FieldError(
+                f"mask must have dims ('y', 'x'); got {mv.dims}. "
+                "Use ds['mask'] = ds['mask'].transpose('y', 'x')."
+            )
+        if mv.dtype != bool:
+            raise FieldError(
+                f"mask must be boolean (True inside the domain); got dtype {mv.dtype}. "
+                "Use ds['mask'] = ds['mask'] != 0 or ds['mask'].astype(bool)."
+            )
+        mask = np.asarray(mv.values)
+        if not mask.any():
+            raise FieldError(
+                "The mask is False everywhere: the domain is empty. Set True where the material is."
+            )
+
+    if Q.chunks is not None:  # lazy data: skip value checks that would load it
+        return ds
+    q = np.asarray(Q.values)
+    inside = q if mask is None else q[..., mask, :, :]
+    if not np.all(np.isfinite(inside)):
+        nbad = int(np.sum(~np.isfinite(inside).all(axis=(-1, -2))))
+        where = "inside the mask" if mask is not None else "(no mask is set)"
+        raise FieldError(
+            f"Q has {nbad} non-finite tensor(s) {where}. Fill them (ds.fillna(0)) or "
+            "exclude them with a boolean 'mask' variable (False there)."
+        )
+    scale = max(float(np.max(np.abs(inside))) if inside.size else 0.0, 1e-300)
+    asym = float(np.max(np.abs(inside - np.swapaxes(inside, -1, -2)))) / scale
+    trace = float(np.max(np.abs(np.trace(inside, axis1=-2, axis2=-1)))) / scale
+    if asym > tol or trace > tol:
+        what = f"asymmetry {asym:.3g}" if asym > tol else ""
+        what += (", " if what and trace > tol else "") + (
+            f"trace {trace:.3g}" if trace > tol else ""
+        )
+        if not project:
+            raise FieldError(
+                f"Q must be symmetric and traceless; relative {what} exceeds tol={tol:g}. "
+                "If Q is a full tensor of another convention, pass project=True to project "
+                "it onto symmetric-traceless tensors, or check the component order."
+            )
+        warnings.warn(
+            f"Q was not symmetric-traceless ({what}); projected onto symmetric-traceless tensors.",
+            HyperseedWarning,
+            stacklevel=2,
+        )
+        sym = 0.5 * (q + np.swapaxes(q, -1, -2))
+        tr = np.trace(sym, axis1=-2, axis2=-1)[..., None, None]
+        out = ds.copy()
+        out["Q"] = (Q.dims, sym - tr * np.eye(3) / 3.0)
+        return out
+    return ds

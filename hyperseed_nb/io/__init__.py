@@ -1,0 +1,92 @@
+"""Files in and out: netCDF/zarr (xarray), VTK (pyvista), open-Qmin text output.
+
+Readers return a validated field Dataset (see :mod:`hyperseed_nb.field`). A 3-D
+lattice keeps its ``z`` dimension (Q dims ``(..., z, y, x, i, j)`` and a boolean
+``inside`` of dims ``(z, y, x)``); :func:`zslice` takes one plane of it for the
+2-D method. Writers put fields in ``.nc``/``.zarr``/``.vti`` files and lines,
+tubes and glyphs in ``.vtp`` files, which ParaView opens.
+
+=============  =========================================  ==================
+format         extensions                                 needs
+=============  =========================================  ==================
+netCDF         ``.nc`` ``.nc4`` ``.cdf`` ``.h5``          netCDF4 or h5netcdf
+zarr           ``.zarr`` (a folder)                       zarr
+VTK            ``.vti`` ``.vtr`` ``.vtk`` (legacy)        pyvista
+open-Qmin      ``.txt`` ``.dat`` (``.gz``), rank files,   (numpy only)
+               a prefix, a folder
+=============  =========================================  ==================
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import xarray as xr
+
+from ..errors import ParameterError
+from ..field.slicing import zslice
+from .attrs import decode_attrs, encode_attrs
+from .formats import FORMATS, format_of
+from .netcdf import read_netcdf, read_zarr
+from .openqmin import read_openqmin, write_openqmin
+from .vtk import read_vtk
+from .writers import write_field, write_vtk, write_vtp
+
+
+def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) -> xr.Dataset:  # noqa: A001
+    """Open a field file, dispatching on its format.
+
+    Parameters
+    ----------
+    path : str or path
+        A file; for open-Qmin also one rank file of a multi-rank save, a prefix
+        (``<prefix>`` of ``<prefix>_x#y#z#.txt`` or ``<prefix>_t#_x#y#z#.txt``),
+        a glob pattern or a folder.
+    format : str, optional
+        One of :data:`FORMATS` (default: from the extension).
+    **options
+        Passed to the reader: ``l_n`` for all; ``array`` (VTK); ``mask`` (netCDF,
+        zarr); ``spacing``, ``snapshots`` (open-Qmin).
+
+    Returns
+    -------
+    xarray.Dataset
+        A validated field.
+    """
+    p = Path(path)
+    fmt = format_of(p) if format is None else format
+    readers = {
+        "netcdf": read_netcdf,
+        "zarr": read_zarr,
+        "vtk": read_vtk,
+        "openqmin": read_openqmin,
+    }
+    if fmt not in readers:
+        raise ParameterError(f"format must be one of {sorted(readers)}; got {fmt!r}.")
+    if fmt != "openqmin" and not p.exists():
+        raise FileNotFoundError(f"No such file: {p}")
+    return readers[fmt](p, **options)
+
+
+open_field = open
+
+
+__all__ = [
+    "FORMATS",
+    "decode_attrs",
+    "encode_attrs",
+    "format_of",
+    "open",
+    "open_field",
+    "read_netcdf",
+    "read_openqmin",
+    "read_vtk",
+    "read_zarr",
+    "write_field",
+    "write_openqmin",
+    "write_vtk",
+    "write_vtp",
+    "zslice",
+]

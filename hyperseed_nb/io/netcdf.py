@@ -1,0 +1,144 @@
+"""netCDF and zarr (through xarray): fields with Q or its five components, attrs kept."""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+
+import xarray as xr
+
+from .._validation import require
+from ..errors import FieldError
+from ..field.container import from_components
+from ..field.validation import validate_field
+from .attrs import decode_attrs, encode_attrs
+
+COMPONENT_NAMES = (
+    ("Qxx", "Qxy", "Qxz", "Qyy", "Qyz"),
+    ("Q_xx", "Q_xy", "Q_xz", "Q_yy", "Q_yz"),
+    ("qxx", "qxy", "qxz", "qyy", "qyz"),
+    ("Q11", "Q12", "Q13", "Q22", "Q23"),
+    ("Q00", "Q01", "Q02", "Q11", "Q12"),
+)
+
+
+def _from_xarray(
+    ds: xr.Dataset, *, l_n: float | None, mask: str | None, source: str, project: bool = True
+) -> xr.Dataset:
+    """A Dataset with either ``Q`` or the five components -> a validated field.
+
+    A time dim called ``time`` is renamed ``t`` (the convention); with ``project``
+    a Q that is not symmetric-traceless to the tolerance (round-off of another
+    code) is projected with a warning instead of refused.
+    """
+    if "time" in ds.dims and "t" not in ds.dims:
+        ds = ds.rename({"time": "t"})
+    attrs = decode_attrs(dict(ds.attrs))
+    attrs.setdefault("source", source)
+    if l_n is not None:
+        attrs["l_n"] = float(l_n)
+    if "Q" in ds.data_vars:
+        out = ds.assign_attrs(attrs)
+        tail = ("y", "x", "i", "j")
+        if set(tail) <= set(out["Q"].dims) and out["Q"].dims[-4:] != tail:
+            out["Q"] = out["Q"].transpose(..., *tail)  # files often store (x, y, ...)
+        for name in ("mask", "inside"):
+            if name in out and out[name].dtype != bool:
+                out[name] = out[name] != 0
+        if "mask" not in out and "inside" in out and set(out["inside"].dims) == {"x", "y"}:
+            out = out.rename({"inside": "mask"})
+        if "mask" in out and set(out["mask"].dims) == {"x", "y"}:
+            out["mask"] = out["mask"].transpose("y", "x")
+        return validate_field(out, project=project)
+    for names in COMPONENT_NAMES:
+        if all(n in ds.data_vars for n in names):
+            comps = [ds[n] for n in names]
+            lead = [d for d in comps[0].dims if d not in ("x", "y")]
+            if set(lead) - {"t"}:
+                raise FieldError(
+                    f"{source}: the components have dims {comps[0].dims}; expected (y, x) "
+                    "or (t, y, x). Select one value of the others (ds.isel(z=0)) first."
+                )
+            order = tuple(lead) + ("y", "x")
+            comps = [c.transpose(*order) for c in comps]
+            t = ds["t"].values if "t" in lead else None
+            mvar = mask or next((m for m in ("mask", "inside", "domain") if m in ds), None)
+            mval = None if mvar is None else (ds[mvar].transpose("y", "x").values != 0)
+            return from_components(
+                *[c.values for c in comps],
+                x=ds["x"].values,
+                y=ds["y"].values,
+                t=t,
+                mask=mval,
+                l_n=attrs.pop("l_n", None),
+                attrs=attrs,
+            )
+    raise FieldError(
+        f"{source}: the file has neither a variable 'Q' (dims ..., y, x, i, j) nor the five "
+        f"components Qxx, Qxy, Qxz, Qyy, Qyz; its variables are {list(ds.data_vars)}. Rename "
+        "them, e.g. ds.rename({'q11': 'Qxx', ...}), and use hs.from_components."
+    )
+
+
+def read_netcdf(
+    path: str | os.PathLike,
+    *,
+    l_n: float | None = None,
+    mask: str | None = None,
+    project: bool = True,
+) -> xr.Dataset:
+    """A field from a netCDF file (``Q`` or the five components; attrs restored).
+
+    ``mask`` names the mask variable (default: ``mask``, ``inside`` or ``domain``);
+    ``project=False`` refuses a Q that is not symmetric-traceless instead of
+    projecting it with a warning.
+    """
+    try:
+        with xr.open_dataset(path) as ds:
+            ds = ds.load()
+    except (OSError, ValueError) as e:
+        raise FieldError(f"{path}: not a readable netCDF file ({e}).") from e
+    return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path), project=project)
+
+
+def read_zarr(
+    path: str | os.PathLike,
+    *,
+    l_n: float | None = None,
+    mask: str | None = None,
+    project: bool = True,
+) -> xr.Dataset:
+    """A field from a zarr store (as :func:`read_netcdf`)."""
+    require("zarr", extra="io", purpose="Reading zarr stores")
+    try:
+        ds = xr.open_zarr(path).load()
+    except (OSError, ValueError, KeyError) as e:
+        raise FieldError(f"{path}: not a readable zarr store ({e}).") from e
+    return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path), project=project)
+
+
+def _encoded(ds: xr.Dataset) -> xr.Dataset:
+    out = ds.copy()
+    for name in ("mask", "inside"):
+        if name in out and out[name].dtype == bool:
+            out[name] = out[name].astype("int8")
+    out.attrs = encode_attrs(dict(ds.attrs))
+    for v in out.variables.values():
+        v.attrs = encode_attrs(dict(v.attrs))
+    return out
+
+
+def write_netcdf(ds: xr.Dataset, p: Path) -> list[Path]:
+    """A field to a netCDF file (bool masks as int8, attrs encoded)."""
+    _encoded(ds).to_netcdf(p)
+    return [p]
+
+
+def write_zarr(ds: xr.Dataset, p: Path) -> list[Path]:
+    """A field to a zarr store."""
+    require("zarr", extra="io", purpose="Writing zarr stores")
+    with warnings.catch_warnings():  # zarr 3's note on consolidated metadata
+        warnings.filterwarnings("ignore", message=".*[Cc]onsolidated metadata.*")
+        _encoded(ds).to_zarr(p, mode="w")
+    return [p]

@@ -1,0 +1,359 @@
+"""open-Qmin text output: rank files of MPI runs, snapshot series, latticeSkip saves."""
+
+from __future__ import annotations
+
+import builtins
+import glob
+import gzip
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..errors import FieldError, ParameterError
+from ..field.validation import validate_field
+from .lattice import field_3d
+
+open_text = builtins.open  # (the package's own open() reads fields)
+
+_RANK = re.compile(r"^(?P<base>.*)_x(?P<x>\d+)y(?P<y>\d+)z(?P<z>\d+)\.txt(?P<gz>\.gz)?$")
+_SNAP = re.compile(r"^(?P<prefix>.*)_t(?P<it>\d+)$")
+_QMIN_COLUMNS = "x y z Qxx Qxy Qxz Qyy Qyz t d"
+
+
+def rank_files(p: Path) -> list[Path]:
+    """Rank files of an open-Qmin prefix ``p`` (``p_x#y#z#.txt`` or ``p_t#_x#y#z#.txt``)."""
+    pat = glob.escape(str(p))
+    found = [f for ext in (".txt", ".txt.gz") for f in glob.glob(pat + "_x*y*z*" + ext)]
+    found += [f for ext in (".txt", ".txt.gz") for f in glob.glob(pat + "_t*_x*y*z*" + ext)]
+    return sorted(Path(f) for f in found if _RANK.match(Path(f).name))
+
+
+def _openqmin_sets(path: Path, snapshots: bool | None) -> list[tuple[int | None, list[Path]]]:
+    """(iteration, rank files) of every snapshot that ``path`` names."""
+    if path.is_dir():
+        files = sorted(f for f in path.glob("*.txt*") if _RANK.match(f.name))
+        if not files:
+            files = sorted(f for f in path.glob("*") if f.name.endswith((".txt", ".txt.gz")))
+        if not files:
+            raise FieldError(f"{path}: the folder holds no open-Qmin .txt files.")
+    elif any(c in str(path) for c in "*?["):
+        files = sorted(Path(f) for f in glob.glob(str(path)))
+        if not files:
+            raise FileNotFoundError(f"No files match {path}")
+    elif path.exists():
+        m = _RANK.match(path.name)
+        if m is None:  # one plain (possibly concatenated) file
+            return [(None, [path])]
+        files = rank_files(path.with_name(m["base"]))
+        sm = _SNAP.match(m["base"])
+        if snapshots and sm is not None:  # every snapshot of this prefix
+            files = rank_files(path.with_name(sm["prefix"]))
+    else:
+        files = rank_files(path)
+        if not files:
+            raise FileNotFoundError(
+                f"No such file: {path} (nor open-Qmin rank files {path}_x#y#z#.txt or "
+                f"{path}_t#_x#y#z#.txt)."
+            )
+    groups: dict[str, list[Path]] = {}
+    plain = []
+    for f in files:
+        m = _RANK.match(f.name)
+        if m is None:
+            plain.append(f)
+        else:
+            groups.setdefault(m["base"], []).append(f)
+    if plain and groups:
+        raise FieldError(
+            f"{path}: mixes rank files (*_x#y#z#.txt) with other .txt files "
+            f"({plain[0].name}); open one set at a time."
+        )
+    if plain:
+        return [(None, plain)] if len(plain) == 1 else [(k, [f]) for k, f in enumerate(plain)]
+    sets = []
+    for base, fs in groups.items():
+        sm = _SNAP.match(base)
+        sets.append((int(sm["it"]) if sm else None, fs))
+    if len(sets) > 1 and any(it is None for it, _ in sets):
+        names = sorted(groups)
+        raise FieldError(
+            f"{path}: found several sets of rank files ({', '.join(names[:4])}); "
+            "snapshots must be named <prefix>_t<iteration>_x#y#z#.txt. Open one prefix."
+        )
+    sets.sort(key=lambda s: s[0])
+    _check_ranks(sets)
+    return sets
+
+
+def _check_ranks(sets: list[tuple[int | None, list[Path]]]) -> None:
+    """Every snapshot has the full box of rank files x0..X, y0..Y, z0..Z.
+
+    (A missing file of the highest rank in every direction cannot be told from
+    the names; the stitched lattice is then smaller than the run's.)
+    """
+    ref = None
+    for _, files in sets:
+        ranks = {}
+        for f in files:
+            m = _RANK.match(f.name)
+            ranks[(int(m["x"]), int(m["y"]), int(m["z"]))] = f
+        box = [max(r[a] for r in ranks) + 1 for a in range(3)]
+        want = {(i, j, k) for i in range(box[0]) for j in range(box[1]) for k in range(box[2])}
+        missing = sorted(want - set(ranks))
+        base = _RANK.match(files[0].name)["base"]
+        if missing:
+            gz = _RANK.match(files[0].name)["gz"] or ""
+            names = [f"{base}_x{i}y{j}z{k}.txt{gz}" for i, j, k in missing]
+            raise FieldError(
+                f"open-Qmin save {base}: rank file(s) missing: {', '.join(names[:6])}"
+                f"{' ...' if len(names) > 6 else ''} (found {len(ranks)} of "
+                f"{len(want)} for a {box[0]}x{box[1]}x{box[2]} rank grid). Copy every "
+                "rank's file into the folder."
+            )
+        if ref is not None and set(ranks) != ref:
+            raise FieldError(
+                f"open-Qmin snapshot {base} has ranks {sorted(ranks)}; the first snapshot "
+                f"has {sorted(ref)}. Every snapshot needs the same rank files."
+            )
+        ref = set(ranks)
+
+
+def _load_table(path: Path) -> np.ndarray:
+    """The numeric table of one open-Qmin file; a malformed line gives its number."""
+    try:
+        data = np.loadtxt(path, ndmin=2, comments="#")
+    except ValueError:
+        data = None
+    if data is not None and data.size and data.shape[1] in (8, 9, 10):
+        return data
+    # find the first bad line, for the message
+    expected = None
+    opener = gzip.open if path.suffix.lower() == ".gz" else open_text
+    with opener(path, "rt") as fh:
+        for lineno, line in enumerate(fh, 1):
+            s = line.split("#", 1)[0].split()
+            if not s:
+                continue
+            try:
+                [float(v) for v in s]
+            except ValueError:
+                raise FieldError(
+                    f"{path}, line {lineno}: not numbers: {line.strip()[:80]!r}. Expected "
+                    f"the columns {_QMIN_COLUMNS}."
+                ) from None
+            if expected is None:
+                expected = len(s)
+                if expected not in (8, 9, 10):
+                    raise FieldError(
+                        f"{path}, line {lineno}: {expected} columns; expected 10 "
+                        f"({_QMIN_COLUMNS}), or 8 without t and d."
+                    )
+            elif len(s) != expected:
+                raise FieldError(
+                    f"{path}, line {lineno}: {len(s)} columns where the file has "
+                    f"{expected} ({_QMIN_COLUMNS}); the line is truncated or corrupt: "
+                    f"{line.strip()[:80]!r}."
+                )
+    raise FieldError(f"{path}: no data lines; expected lines of {_QMIN_COLUMNS}.")
+
+
+def _lattice_axis(v: np.ndarray, axis: str, source: str) -> tuple[np.ndarray, np.ndarray]:
+    """Unique lattice positions along one axis (uniform step) and each row's index."""
+    r = np.rint(v)
+    bad = np.abs(v - r) > 1e-6
+    if bad.any():
+        raise FieldError(
+            f"{source}: {axis} = {v[bad][0]!r} is not a lattice position (open-Qmin writes "
+            "integer site coordinates)."
+        )
+    u, idx = np.unique(r.astype(np.int64), return_inverse=True)
+    if len(u) > 2:
+        d = np.diff(u)
+        if np.any(d != d[0]):
+            i = int(np.argmax(d != d[0]))
+            raise FieldError(
+                f"{source}: the lattice is not uniform along {axis}: step {d[0]} but a gap "
+                f"of {d[i]} between {axis} = {u[i]} and {u[i + 1]} (a rank file or lines "
+                "are missing?)."
+            )
+    return u, idx
+
+
+def _read_openqmin_set(files: list[Path]) -> tuple[np.ndarray, ...]:
+    """Stitch the rank files of one snapshot: (xs, ys, zs, comps (5, nz, ny, nx), types)."""
+    tables = [_load_table(f) for f in files]
+    ncols = {t.shape[1] for t in tables}
+    if len(ncols) > 1:
+        raise FieldError(
+            f"{files[0].parent}: the rank files have different column counts {sorted(ncols)}."
+        )
+    data = np.vstack(tables)
+    source = files[0].name if len(files) == 1 else f"{files[0].name} (+{len(files) - 1} ranks)"
+    xs, ix = _lattice_axis(data[:, 0], "x", source)
+    ys, iy = _lattice_axis(data[:, 1], "y", source)
+    zs, iz = _lattice_axis(data[:, 2], "z", source)
+    nx, ny, nz = len(xs), len(ys), len(zs)
+    flat = (iz * ny + iy) * nx + ix
+    counts = np.bincount(flat, minlength=nx * ny * nz)
+    if np.any(counts > 1):
+        k = int(np.argmax(counts > 1))
+        raise FieldError(
+            f"{source}: the site ({xs[k % nx]}, {ys[(k // nx) % ny]}, {zs[k // (nx * ny)]}) "
+            "appears more than once (the same rank file given twice?)."
+        )
+    if np.any(counts == 0):
+        k = int(np.argmax(counts == 0))
+        raise FieldError(
+            f"{source}: {int(np.sum(counts == 0))} of {nx * ny * nz} lattice sites are "
+            f"missing, e.g. ({xs[k % nx]}, {ys[(k // nx) % ny]}, {zs[k // (nx * ny)]}); a "
+            "file is truncated or a rank file is missing."
+        )
+    comps = np.empty((5, nz * ny * nx))
+    comps[:, flat] = data[:, 3:8].T
+    types = np.zeros(nz * ny * nx, np.int64)
+    if data.shape[1] >= 9:
+        types[flat] = np.rint(data[:, 8]).astype(np.int64)
+    return xs, ys, zs, comps.reshape(5, nz, ny, nx), types.reshape(nz, ny, nx)
+
+
+def read_openqmin(
+    path: str | os.PathLike,
+    *,
+    spacing: float = 1.0,
+    l_n: float | None = None,
+    snapshots: bool | None = None,
+) -> xr.Dataset:
+    """An open-Qmin save: lines ``x y z Qxx Qxy Qxz Qyy Qyz t d``.
+
+    ``x y z`` are global lattice sites (a ``latticeSkip`` save keeps every k-th);
+    ``t`` is the site type: 0 bulk, > 0 boundary sites (both inside the material),
+    < 0 sites inside an object, which become the mask (False). Each MPI rank writes
+    ``<prefix>_x#y#z#.txt``; they are stitched together. Snapshots
+    ``<prefix>_t<iteration>_x#y#z#.txt`` become a time axis ``t`` (the iteration).
+    A lattice with several z planes keeps ``z`` (see :func:`zslice`).
+
+    Parameters
+    ----------
+    path : str or path
+        One rank file (its snapshot, all ranks), a prefix (all snapshots), a
+        folder, a glob pattern, or a plain single file.
+    spacing : float
+        Lattice spacing: coordinates are ``spacing * site``.
+    l_n : float, optional
+        Nematic correlation length in the units of the coordinates.
+    snapshots : bool, optional
+        With a rank file of a snapshot: True reads every snapshot of its prefix.
+    """
+    spacing = float(spacing)
+    if not spacing > 0:
+        raise ParameterError(f"spacing must be > 0; got {spacing!r}.")
+    p = Path(path)
+    sets = _openqmin_sets(p, snapshots)
+    parts = [_read_openqmin_set(files) for _, files in sets]
+    xs, ys, zs, _, types = parts[0]
+    for (_, files), part in zip(sets[1:], parts[1:]):
+        if any(not np.array_equal(a, b) for a, b in zip(part[:3], (xs, ys, zs))):
+            raise FieldError(
+                f"{files[0].name}: the lattice differs from the first snapshot's "
+                f"({len(part[0])}x{len(part[1])}x{len(part[2])} vs {len(xs)}x{len(ys)}x{len(zs)})."
+            )
+    inside = types >= 0
+    if not inside.any():
+        raise FieldError(f"{p}: every site has a negative type (inside an object): no material.")
+    comps = np.stack([part[3] for part in parts])  # (nt, 5, nz, ny, nx)
+    comps = np.where(inside[None, None], comps, 0.0)
+    xx, xy, xz, yy, yz = (comps[:, c] for c in range(5))
+    Q = np.stack(
+        [
+            np.stack([xx, xy, xz], -1),
+            np.stack([xy, yy, yz], -1),
+            np.stack([xz, yz, -xx - yy], -1),
+        ],
+        -2,
+    )
+    iters = [it for it, _ in sets]
+    has_t = len(sets) > 1 or iters[0] is not None
+    attrs: dict[str, Any] = {
+        "source": str(p),
+        "lattice_spacing": spacing,
+        "lattice_stride": int(xs[1] - xs[0]) if len(xs) > 1 else 1,
+    }
+    if has_t:
+        attrs["t_units"] = "iteration"
+    if l_n is not None:
+        attrs["l_n"] = float(l_n)
+    t = np.array([it if it is not None else k for k, it in enumerate(iters)]) if has_t else None
+    return field_3d(
+        Q if has_t else Q[0],
+        spacing * xs.astype(float),
+        spacing * ys.astype(float),
+        spacing * zs.astype(float),
+        inside,
+        attrs,
+        t=t,
+        extra={"site_type": (("z", "y", "x"), types.astype(np.int8))},
+        project=True,
+    )
+
+
+def write_openqmin(
+    ds: xr.Dataset, prefix: str | os.PathLike, *, ranks: tuple[int, int, int] = (1, 1, 1)
+) -> list[Path]:
+    """Write a (2-D or 3-D, single-time) field as open-Qmin rank files.
+
+    Sites are ``rint(coordinate / h)`` with the grid spacing h (x, y and z
+    spacings must agree), the site type 0 inside the mask and -1 outside, and
+    ``d`` the largest eigenvalue of Q. ``ranks`` splits the lattice into that
+    many blocks along x, y, z, one file ``<prefix>_x#y#z#.txt`` each.
+    """
+    ds = validate_field(ds)
+    if "t" in ds["Q"].dims:
+        raise FieldError("write_openqmin writes one snapshot; select one with ds.isel(t=k).")
+    Q = ds["Q"].values
+    if "z" not in ds["Q"].dims:
+        Q = Q[None]
+    nz, ny, nx = Q.shape[:3]
+    x, y = ds["x"].values, ds["y"].values
+    h = float(x[1] - x[0])
+    ii = np.rint(x / h).astype(int)
+    jj = np.rint(y / h).astype(int)
+    kk = np.rint(ds["z"].values / h).astype(int) if "z" in ds["Q"].dims else np.zeros(1, int)
+    if "inside" in ds:
+        inside = ds["inside"].values
+    elif "mask" in ds:
+        inside = np.broadcast_to(ds["mask"].values, (nz, ny, nx))
+    else:
+        inside = np.ones((nz, ny, nx), bool)
+    lam = np.linalg.eigvalsh(Q)[..., -1]
+    K, J, I = np.meshgrid(kk, jj, ii, indexing="ij")
+    cols = np.column_stack(
+        [
+            I.ravel(),
+            J.ravel(),
+            K.ravel(),
+            Q[..., 0, 0].ravel(),
+            Q[..., 0, 1].ravel(),
+            Q[..., 0, 2].ravel(),
+            Q[..., 1, 1].ravel(),
+            Q[..., 1, 2].ravel(),
+            np.where(inside, 0, -1).ravel(),
+            np.where(inside, lam, 0.0).ravel(),
+        ]
+    )
+    rx, ry, rz = (int(r) for r in ranks)
+    blocks = [np.array_split(np.arange(n), r) for n, r in ((nx, rx), (ny, ry), (nz, rz))]
+    flat = np.arange(nz * ny * nx).reshape(nz, ny, nx)
+    out = []
+    fmt = "%i\t%i\t%i\t%.9g\t%.9g\t%.9g\t%.9g\t%.9g\t%i\t%.9g"
+    for a, bx in enumerate(blocks[0]):
+        for b, by in enumerate(blocks[1]):
+            for c, bz in enumerate(blocks[2]):
+                rows = flat[np.ix_(bz, by, bx)].ravel()
+                f = Path(f"{prefix}_x{a}y{b}z{c}.txt")
+                np.savetxt(f, cols[rows], fmt=fmt)
+                out.append(f)
+    return out

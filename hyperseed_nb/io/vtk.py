@@ -1,0 +1,186 @@
+"""VTK image data, rectilinear and axis-aligned structured grids (through pyvista)."""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from .._validation import require
+from ..errors import FieldError
+from .attrs import decode_attrs, encode_attrs
+from .lattice import field_3d
+
+
+def _tensor_from_columns(a: np.ndarray, source: str, array: str) -> np.ndarray:
+    """(..., 9 | 6 | 5) columns -> (..., 3, 3)."""
+    c = a.shape[-1]
+    if c == 9:
+        return a.reshape(a.shape[:-1] + (3, 3))
+    if c == 6:  # VTK's symmetric order: xx, yy, zz, xy, yz, xz
+        xx, yy, zz, xy, yz, xz = (a[..., i] for i in range(6))
+    elif c == 5:  # Qxx, Qxy, Qxz, Qyy, Qyz
+        xx, xy, xz, yy, yz = (a[..., i] for i in range(5))
+        zz = -xx - yy
+    else:
+        raise FieldError(f"{source}: array {array!r} has {c} components; expected 9, 6 or 5.")
+    return np.stack(
+        [np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1), np.stack([xz, yz, zz], -1)], -2
+    )
+
+
+def _uniform(v: np.ndarray, axis: str, source: str) -> np.ndarray:
+    if len(v) > 2:
+        d = np.diff(v)
+        if np.any(np.abs(d - d[0]) > 1e-6 * max(abs(d[0]), 1e-300)):
+            i = int(np.argmax(np.abs(d - d[0])))
+            raise FieldError(
+                f"{source}: the {axis} coordinates are not uniform (step {d[0]:g}, but "
+                f"{d[i]:g} between {axis} = {v[i]:g} and {v[i + 1]:g}). Resample on a uniform "
+                "grid first (pyvista: mesh.sample(pv.ImageData(...)))."
+            )
+    return v
+
+
+def read_vtk(
+    path: str | os.PathLike, *, array: str | None = None, l_n: float | None = None
+) -> xr.Dataset:
+    """Q from a VTK image or rectilinear file (``.vti``, ``.vtr``, legacy ``.vtk``).
+
+    The tensor array holds 9 components (a full tensor), 6 (VTK's symmetric order
+    xx, yy, zz, xy, yz, xz) or 5 (Qxx, Qxy, Qxz, Qyy, Qyz). Point data are
+    preferred; cell data are read on the grid of the cell centres. A structured
+    (``.vts``-like) grid is accepted when its points form an axis-aligned uniform
+    lattice; curvilinear grids must be resampled first. A point array
+    ``mask`` (or ``inside``) marks the domain; field data written by
+    :func:`write_field` (``l_n``, parameters) come back as attrs. A grid with
+    more than one z plane gives a 3-D field (use :func:`zslice`).
+    """
+    pv = require("pyvista", extra="viz", purpose="Reading VTK files")
+    source = str(path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            mesh = pv.read(source)
+        except Exception as e:  # VTK raises many kinds
+            raise FieldError(f"{source}: not a readable VTK file ({e}).") from e
+    problems = [str(w.message) for w in caught if "error" in str(w.message).lower()]
+    if problems or mesh is None or mesh.n_points == 0:
+        detail = problems[0].splitlines()[-1].strip() if problems else "no points"
+        raise FieldError(f"{source}: not a readable VTK file ({detail}).")
+    if not hasattr(mesh, "dimensions"):
+        raise FieldError(
+            f"{source}: expected a structured grid (ImageData or RectilinearGrid); got "
+            f"{type(mesh).__name__}. Resample it on a uniform grid first (mesh.sample)."
+        )
+    nx, ny, nz = mesh.dimensions
+    x, y, z = _vtk_axes(mesh, source)
+    data = mesh.point_data
+    names = list(data.keys())
+
+    def tensors(arrays: Any, n: int) -> list[str]:
+        return [
+            k for k in arrays.keys() if np.asarray(arrays[k]).reshape(n, -1).shape[1] in (9, 6, 5)
+        ]
+
+    cands = tensors(mesh.point_data, mesh.n_points)
+    cell_cands = tensors(mesh.cell_data, mesh.n_cells)
+    if (array is None and not cands and cell_cands) or (
+        array is not None and array not in names and array in mesh.cell_data
+    ):
+        # cell data (common in simulator output): the cell centres form the grid
+        data, names, cands = mesh.cell_data, list(mesh.cell_data.keys()), cell_cands
+        x, y, z = (0.5 * (v[1:] + v[:-1]) if len(v) > 1 else v for v in (x, y, z))
+        nx, ny, nz = len(x), len(y), len(z)
+    if array is None:
+        if not cands:
+            raise FieldError(
+                f"{source}: no point or cell array with 9, 6 or 5 components (Q); arrays: "
+                f"{names + list(mesh.cell_data.keys())}. Pass array='name'."
+            )
+        array = "Q" if "Q" in cands else cands[0]
+    elif array not in names:
+        raise FieldError(f"{source}: no point array {array!r}; arrays: {names}.")
+    a = np.asarray(data[array], dtype=float).reshape(nz, ny, nx, -1)
+    Q = _tensor_from_columns(a, source, array)
+    attrs = {}
+    for key in mesh.field_data.keys():
+        if key == "t":
+            continue
+        v = np.asarray(mesh.field_data[key])
+        v = v.reshape(-1)[0] if v.size == 1 else v
+        attrs[key] = v.item() if isinstance(v, np.generic) else v
+    attrs = decode_attrs(attrs)
+    attrs["source"] = source
+    if l_n is not None:
+        attrs["l_n"] = float(l_n)
+    inside = None
+    for name in ("mask", "inside"):
+        if name in names:
+            inside = np.asarray(data[name]).reshape(nz, ny, nx) != 0
+    return field_3d(Q, x, y, z, inside, attrs, project=True)
+
+
+def _vtk_axes(mesh: Any, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The x, y, z node coordinates of an image, rectilinear or axis-aligned structured grid."""
+    nx, ny, nz = mesh.dimensions
+    if hasattr(mesh, "spacing"):  # ImageData
+        (ox, oy, oz), (sx, sy, sz) = mesh.origin, mesh.spacing
+        return ox + sx * np.arange(nx), oy + sy * np.arange(ny), oz + sz * np.arange(nz)
+    if hasattr(mesh, "x") and np.ndim(mesh.x) == 1:  # RectilinearGrid
+        axes = tuple(np.asarray(getattr(mesh, c), float) for c in ("x", "y", "z"))
+    else:  # StructuredGrid: accepted when its points form an axis-aligned lattice
+        pts = np.asarray(mesh.points, float).reshape(nz, ny, nx, 3)
+        axes = (pts[0, 0, :, 0], pts[0, :, 0, 1], pts[:, 0, 0, 2])
+        Z, Y, X = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
+        if not np.allclose(pts, np.stack([X, Y, Z], -1), atol=1e-9 * max(np.ptp(pts), 1.0)):
+            raise FieldError(
+                f"{source}: the structured grid is curvilinear (its points are not an "
+                "axis-aligned lattice). Resample it on a uniform grid first "
+                "(pyvista: pv.ImageData(...).sample(mesh))."
+            )
+    for v, c in zip(axes, "xyz"):
+        _uniform(v, c, source)
+    return axes
+
+
+def _image(ds: xr.Dataset, Q: np.ndarray, pv: Any) -> Any:
+    x, y = ds["x"].values, ds["y"].values
+    z = ds["z"].values if "z" in ds["Q"].dims else np.zeros(1)
+    hx = float(x[1] - x[0]) if len(x) > 1 else 1.0
+    hy = float(y[1] - y[0]) if len(y) > 1 else 1.0
+    hz = float(z[1] - z[0]) if len(z) > 1 else 1.0
+    img = pv.ImageData(
+        dimensions=(len(x), len(y), len(z)),
+        spacing=(hx, hy, hz),
+        origin=(float(x[0]), float(y[0]), float(z[0])),
+    )
+    img.point_data["Q"] = np.ascontiguousarray(Q).reshape(-1, 9)
+    return img
+
+
+def write_vti(ds: xr.Dataset, p: Path) -> list[Path]:
+    pv = require("pyvista", extra="viz", purpose="Writing VTK files")
+    has_t = "t" in ds["Q"].dims
+    snaps = [ds.isel(t=k) for k in range(ds.sizes["t"])] if has_t else [ds]
+    paths = []
+    for k, s in enumerate(snaps):
+        img = _image(s, s["Q"].values, pv)
+        for name in ("mask", "inside"):
+            if name in s:
+                v = s[name].values.astype(np.uint8)
+                if v.ndim == 2 and "z" in s["Q"].dims:
+                    v = np.broadcast_to(v, (s.sizes["z"],) + v.shape)
+                img.point_data[name] = v.reshape(-1)
+        for key, val in encode_attrs(dict(s.attrs)).items():
+            img.field_data[key] = np.atleast_1d(val)
+        if has_t:
+            img.field_data["t"] = np.atleast_1d(float(s["t"]))
+        out = p.with_name(f"{p.stem}_{k:04d}.vti") if has_t else p
+        img.save(out)
+        paths.append(out)
+    return paths

@@ -1,0 +1,195 @@
+"""What a view shows and how it looks: view options, colours, and the meshes of a frame.
+
+The computing happens in :class:`~hyperseed_nb.pipeline.Pipeline`; this module turns
+a :class:`~hyperseed_nb.pipeline.Frame` into named pyvista meshes with their
+``add_mesh`` styling, for the figures and the explorer alike.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+
+from .._validation import check_choice, check_positive
+from ..field.eigen import biaxiality_from_eigenvalues, eigh3, westin_from_eigenvalues
+from ..pipeline import Frame, Pipeline
+from ..seeding import METHODS, SeedSettings
+from ..seeding.baselines import lattice_points, random_points
+from .convert import outline_to_pyvista, template_to_pyvista
+from .geometry import box_glyphs, defect_markers, elliptic_tubes, seed_markers, tube_scale
+
+GLYPHS = "glyphs"  # the tensor-glyph view (not a seeding method)
+
+
+def view_methods() -> tuple[str, ...]:
+    """The seeding methods of the registry, and the glyph view."""
+    return (*METHODS, GLYPHS)
+
+
+COLOR_BY = ("lambda1", "S", "c_l", "c_p", "biaxiality")
+_LABELS = {
+    "lambda1": "major eigenvalue of D",
+    "S": "S",
+    "c_l": "c_l",
+    "c_p": "c_p",
+    "biaxiality": "biaxiality",
+}
+
+
+@dataclass(frozen=True)
+class ViewOptions:
+    """What to show. Lengths in units of x; ``spacing`` None means 2 l_n."""
+
+    method: str = "topological"
+    spacing: float | None = None
+    vertex_radius: float | None = None
+    edge_ratio: float = 2.0
+    tube_scale: float = 1.0
+    color_by: str = "lambda1"
+    show_defects: bool = True
+    show_template: bool = False
+    show_seeds: bool = False
+    show_outline: bool = True
+    glyph_overlay: bool = False
+    sides: int = 12
+    rng: int = 0
+
+    def checked(self) -> ViewOptions:
+        """The options, validated (an error names the bad one)."""
+        check_choice(self.method, view_methods(), name="method")
+        check_choice(self.color_by, COLOR_BY, name="color_by")
+        check_positive(self.edge_ratio, name="edge_ratio")
+        check_positive(self.tube_scale, name="tube_scale")
+        check_positive(self.spacing, name="spacing", allow_none=True)
+        check_positive(self.vertex_radius, name="vertex_radius", allow_none=True)
+        return self
+
+    @classmethod
+    def of(cls, **options: Any) -> ViewOptions:
+        """Options from keywords; an unknown keyword is a TypeError listing the valid ones."""
+        names = {f.name for f in fields(cls)}
+        unknown = set(options) - names
+        if unknown:
+            raise TypeError(f"unknown view option(s) {sorted(unknown)}; valid: {sorted(names)}")
+        return cls(**options).checked()
+
+    def resolved(self, pipeline: Pipeline) -> ViewOptions:
+        """The options with the field's default spacing and circle radius filled in."""
+        opts = self.checked()
+        ctx = pipeline.ctx
+        return replace(
+            opts,
+            spacing=opts.spacing or ctx.default_spacing,
+            vertex_radius=opts.vertex_radius or ctx.default_vertex_radius,
+        )
+
+    def seed_settings(self) -> SeedSettings:
+        """The seeding part (of resolved options)."""
+        return SeedSettings(
+            self.spacing, vertex_radius=self.vertex_radius, edge_ratio=self.edge_ratio, rng=self.rng
+        )
+
+
+def scalars_of(lam_d: np.ndarray, name: str) -> np.ndarray:
+    """Per-point colour values from eigenvalues of D (decreasing)."""
+    if name == "lambda1":
+        return lam_d[:, 0]
+    if name == "S":
+        return 1.5 * (lam_d[:, 0] - 1.0 / 3.0)
+    if name == "biaxiality":
+        return biaxiality_from_eigenvalues(lam_d)
+    return westin_from_eigenvalues(lam_d)[:, {"c_l": 0, "c_p": 1}[name]]
+
+
+def colour_range(values: np.ndarray) -> list[float]:
+    """The colour limits of a scalar array, widened around a constant one (a
+    uniform field would otherwise map every value to the bottom colour)."""
+    lo, hi = float(np.min(values)), float(np.max(values))
+    pad = 1e-3 * max(abs(lo), abs(hi), 1.0)
+    return [lo - pad, hi + pad] if hi - lo < pad else [lo, hi]
+
+
+def _bar_args(title: str, values: np.ndarray) -> dict:
+    """Scalar-bar options: three labels, two when the values (nearly) do not vary."""
+    lo, hi = colour_range(values)
+    narrow = hi - lo < 1e-2 * max(abs(lo), abs(hi), 1e-12)
+    # three labels stay legible down to small figures (the demo's 250 px panels)
+    return dict(title=title, n_labels=2 if narrow else 3, fmt="%.4g" if narrow else "%.3g")
+
+
+def compute_frame(pipeline: Pipeline, k: int, opts: ViewOptions) -> Frame:
+    """The stages a view of snapshot k needs (lines, or glyph positions for the glyph view)."""
+    opts = opts.resolved(pipeline)
+    if opts.method != GLYPHS:
+        return pipeline.frame(k, opts.method, opts.seed_settings())
+    t0 = _time.perf_counter()
+    d = pipeline.defects(k)
+    tpl = pipeline.template(k, opts.vertex_radius)
+    t1 = _time.perf_counter()
+    ctx = pipeline.ctx
+    x0, x1, y0, y1 = ctx.bounds
+    area = (x1 - x0) * (y1 - y0) * (np.mean(ctx.mask) if ctx.mask is not None else 1)
+    count = int(np.clip(area / (1.5 * opts.spacing) ** 2, 4, 20000))
+    glyphs = random_points(pipeline.domain, count, opts.rng)
+    timings = {"defects+template": t1 - t0, "seeds": _time.perf_counter() - t1}
+    return Frame(d, tpl, None, None, pipeline.index_of(k), glyphs, timings)
+
+
+def _styled(mesh: Any, label: str, values: np.ndarray, **extra: Any) -> tuple[Any, dict]:
+    mesh.point_data[label] = values
+    style = dict(scalars=label, cmap="viridis", clim=colour_range(values))
+    style["scalar_bar_args"] = _bar_args(label, values)
+    return mesh, {**style, **extra}
+
+
+def frame_meshes(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[str, tuple]:
+    """pyvista meshes of a frame: name -> (mesh or None, add_mesh keyword arguments)."""
+    opts = opts.resolved(pipeline)
+    t0 = _time.perf_counter()
+    out: dict[str, tuple[Any, dict]] = {}
+    label = _LABELS[opts.color_by]
+    L = frame.lines
+    out["tubes"] = (None, {})
+    if L is not None and len(L):
+        scale = opts.tube_scale * tube_scale(L, opts.spacing)
+        # rings are placed adaptively (dense at bends and cores, sparse where straight)
+        tubes = elliptic_tubes(
+            L, scale=scale, sides=opts.sides, scalars=scalars_of(L.eigenvalues, opts.color_by)
+        )
+        out["tubes"] = _styled(tubes, label, tubes.point_data.pop("scalars"), smooth_shading=True)
+    where = frame.glyph_points
+    if where is None and opts.glyph_overlay:
+        where = lattice_points(pipeline.domain, 2 * opts.spacing)
+    out["glyphs"] = (None, {})
+    if where is not None and len(where):
+        Qp = pipeline.trace_field(frame.index).tensor(where)
+        lam_d = eigh3(Qp)[0] + 1.0 / 3.0
+        size = 0.4 * opts.spacing * opts.tube_scale / float(lam_d[:, 0].max())
+        g = box_glyphs(where, Qp, scale=size)
+        vals = np.repeat(scalars_of(lam_d, opts.color_by), 24)  # 24 vertices per box
+        out["glyphs"] = _styled(g, label, vals, show_scalar_bar=L is None)
+    out.update(_overlays(pipeline, frame, opts))
+    frame.timings["meshes"] = _time.perf_counter() - t0
+    return out
+
+
+def _overlays(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[str, tuple]:
+    """Defects, template, seeds and the domain outline (each None when hidden)."""
+    d = frame.defects
+    r_mark = 0.6 * pipeline.ctx.l_n
+    out: dict[str, tuple[Any, dict]] = {
+        k: (None, {}) for k in ("defects", "template", "seeds", "outline")
+    }
+    if opts.show_defects and len(d):
+        style = dict(scalars="charge", cmap=["#3b4cc0", "#b40426"], clim=[-0.5, 0.5])
+        out["defects"] = (defect_markers(d, radius=r_mark), {**style, "show_scalar_bar": False})
+    if opts.show_template and frame.template is not None and frame.template.curves:
+        out["template"] = (template_to_pyvista(frame.template), dict(color="orange", line_width=2))
+    if opts.show_seeds and frame.seeds is not None and len(frame.seeds):
+        out["seeds"] = (seed_markers(frame.seeds, radius=0.5 * r_mark), dict(color="red"))
+    if opts.show_outline:
+        out["outline"] = (outline_to_pyvista(pipeline.domain), dict(color="gray", line_width=1))
+    return out

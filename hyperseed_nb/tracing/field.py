@@ -1,0 +1,76 @@
+"""The arrays the tracer kernels read, prepared once per snapshot."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import FieldError
+from ..field.context import FieldContext, inside_points
+from ..field.eigen import eigh3
+from ..field.interpolate import fill_outside
+from .kernels import _sample_points
+
+
+class TraceField:
+    """Five components (xx, xy, yy, xz, yz), the inside mask, the grid geometry and the
+    bulk linear anisotropy of one snapshot.
+
+    Parameters
+    ----------
+    Q : ndarray (ny, nx, 3, 3)
+    x, y : ndarray
+        Uniform node coordinates.
+    mask : ndarray (ny, nx) of bool, optional
+        True inside the domain; non-finite nodes are outside too.
+    """
+
+    def __init__(
+        self, Q: np.ndarray, x: np.ndarray, y: np.ndarray, mask: np.ndarray | None = None
+    ) -> None:
+        Q = np.asarray(Q, dtype=float)
+        ok = np.isfinite(Q).all(axis=(-1, -2))
+        inside = ok if mask is None else (ok & np.asarray(mask, bool))
+        if not inside.any():
+            raise FieldError("The field has no finite value inside its domain.")
+        Q = fill_outside(Q, inside)
+        self.q = np.ascontiguousarray(
+            np.stack([Q[..., 0, 0], Q[..., 0, 1], Q[..., 1, 1], Q[..., 0, 2], Q[..., 1, 2]])
+        )
+        self.inside = np.ascontiguousarray(inside)
+        self.x, self.y = np.asarray(x, float), np.asarray(y, float)
+        dx = (self.x[-1] - self.x[0]) / (len(self.x) - 1)
+        dy = (self.y[-1] - self.y[0]) / (len(self.y) - 1)
+        self.h = float(min(dx, dy))
+        self.geom = np.array([self.x[0], self.y[0], self.x[-1], self.y[-1], 1 / dx, 1 / dy])
+        lam, _ = eigh3(Q[inside])
+        self.cl_bulk = float(np.median(lam[:, 0] - lam[:, 1]))
+
+    @classmethod
+    def from_context(cls, Q: np.ndarray, ctx: FieldContext) -> TraceField:
+        """The trace field of snapshot array ``Q`` on the grid of ``ctx``."""
+        return cls(Q, ctx.x, ctx.y, ctx.mask)
+
+    @property
+    def diagonal(self) -> float:
+        """Length of the domain's diagonal (the default largest line length)."""
+        x0, y0, x1, y1 = self.geom[:4]
+        return float(np.hypot(x1 - x0, y1 - y0))
+
+    def tensor(self, points: np.ndarray) -> np.ndarray:
+        """Bilinearly interpolated Q (N, 3, 3) at points (N, 2)."""
+        p = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 2))
+        out = np.empty((p.shape[0], 3, 3))
+        _sample_points(self.q, self.geom, p, out)
+        return out
+
+    def major(self, points: np.ndarray) -> np.ndarray:
+        """The in-plane major direction (N, 2) at points, unit length (zero where n is
+        out of the plane)."""
+        _, vec = eigh3(self.tensor(points))
+        v = vec[:, 0, :2]
+        nv = np.linalg.norm(v, axis=1, keepdims=True)
+        return np.where(nv >= 0.1, v / np.maximum(nv, 1e-300), 0.0)
+
+    def inside_points(self, points: np.ndarray) -> np.ndarray:
+        """The nearest-node rule of the kernels, on the finite, masked nodes."""
+        return inside_points(points, self.x, self.y, self.inside)

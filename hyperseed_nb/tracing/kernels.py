@@ -1,0 +1,365 @@
+"""Compiled kernels of the tracer (numba; plain Python without it).
+
+The tensor is interpolated bilinearly from its five components (xx, xy, yy, xz,
+yz), its major eigenvector computed by the closed-form solver, and its sign
+aligned with the previous step and, within a Runge-Kutta step, with the first
+stage: n and -n are the same direction, so lines never reverse.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._numba import njit, prange
+from ..field.eigen import _eig3_fast
+from .settings import StopReason
+
+# the stop codes as plain integers: numba folds module globals into constants
+LENGTH, STEPS, BOUNDARY = int(StopReason.LENGTH), int(StopReason.STEPS), int(StopReason.BOUNDARY)
+DEGENERATE, DEFECT, ANGLE = (
+    int(StopReason.DEGENERATE),
+    int(StopReason.DEFECT),
+    int(StopReason.ANGLE),
+)
+LOOP, PROXIMITY, SEED = int(StopReason.LOOP), int(StopReason.PROXIMITY), int(StopReason.SEED)
+
+
+@njit(cache=True)
+def _bilinear(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
+    """The five components at (px, py) (the caller checked it is in the rectangle)."""
+    ny, nx = q.shape[1], q.shape[2]
+    fx = (px - x0) * idx
+    fy = (py - y0) * idy
+    j = int(math.floor(fx))
+    i = int(math.floor(fy))
+    if j >= nx - 1:
+        j = nx - 2
+    if i >= ny - 1:
+        i = ny - 2
+    if j < 0:
+        j = 0
+    if i < 0:
+        i = 0
+    tx = fx - j
+    ty = fy - i
+    w00 = (1 - tx) * (1 - ty)
+    w01 = tx * (1 - ty)
+    w10 = (1 - tx) * ty
+    w11 = tx * ty
+    c0 = w00 * q[0, i, j] + w01 * q[0, i, j + 1] + w10 * q[0, i + 1, j] + w11 * q[0, i + 1, j + 1]
+    c1 = w00 * q[1, i, j] + w01 * q[1, i, j + 1] + w10 * q[1, i + 1, j] + w11 * q[1, i + 1, j + 1]
+    c2 = w00 * q[2, i, j] + w01 * q[2, i, j + 1] + w10 * q[2, i + 1, j] + w11 * q[2, i + 1, j + 1]
+    c3 = w00 * q[3, i, j] + w01 * q[3, i, j + 1] + w10 * q[3, i + 1, j] + w11 * q[3, i + 1, j + 1]
+    c4 = w00 * q[4, i, j] + w01 * q[4, i, j + 1] + w10 * q[4, i + 1, j] + w11 * q[4, i + 1, j + 1]
+    return c0, c1, c2, c3, c4
+
+
+@njit(cache=True)
+def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - compiled
+    if not (px >= x0 and px <= x1 and py >= y0 and py <= y1):
+        return False
+    j = int(math.floor((px - x0) * idx + 0.5))
+    i = int(math.floor((py - y0) * idy + 0.5))
+    return inside[i, j]
+
+
+@njit(cache=True)
+def _eig_any(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
+    """Sorted eigen-pairs (l0, l1, l2, n, m) of Q; exact fast path for in-plane tensors."""
+    if xz != 0.0 or yz != 0.0:
+        return _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
+    half = 0.5 * (xx - yy)
+    r = math.sqrt(half * half + xy * xy)
+    mid = 0.5 * (xx + yy)
+    lp, lm, lz = mid + r, mid - r, -xx - yy
+    if xx >= yy:
+        v0, v1 = lp - yy, xy
+    else:
+        v0, v1 = xy, lp - xx
+    nv = math.sqrt(v0 * v0 + v1 * v1)
+    if nv == 0.0:
+        v0, v1 = 1.0, 0.0
+    else:
+        v0, v1 = v0 / nv, v1 / nv
+    # (lp, v), (lm, v_perp), (lz, z): order them
+    if lz >= lp:
+        return lz, lp, lm, 0.0, 0.0, 1.0, v0, v1, 0.0
+    if lz >= lm:
+        return lp, lz, lm, v0, v1, 0.0, 0.0, 0.0, 1.0
+    return lp, lm, lz, v0, v1, 0.0, -v1, v0, 0.0
+
+
+@njit(cache=True)
+def _major(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
+    """(lambda1 - lambda2, n0, n1, n2) of Q (the unused eigen-data compile away)."""
+    l0, l1, _l2, n0, n1, n2, _m0, _m1, _m2 = _eig_any(xx, xy, yy, xz, yz)
+    return l0 - l1, n0, n1, n2
+
+
+@njit(cache=True)
+def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cover
+    """In-plane major direction at (px, py), sign-aligned with (rx, ry); code 0 when fine."""
+    xx, xy, yy, xz, yz = _bilinear(q, px, py, x0, y0, idx, idy)
+    gap, n0, n1, _n2 = _major(xx, xy, yy, xz, yz)
+    if not (gap >= cl_stop):
+        return DEGENERATE, 0.0, 0.0
+    norm = math.sqrt(n0 * n0 + n1 * n1)
+    if norm < 0.1:  # n points out of the plane: no in-plane direction
+        return DEGENERATE, 0.0, 0.0
+    n0 /= norm
+    n1 /= norm
+    if n0 * rx + n1 * ry < 0.0:
+        n0 = -n0
+        n1 = -n1
+    return 0, n0, n1
+
+
+@njit(cache=True)
+def _trace_one(q, inside, geom, cfg, cores, occ, occ_cfg, px, py, vx, vy, out):  # pragma: no cover
+    """Trace from (px, py) starting along (vx, vy); points into out; (count, reason).
+
+    ``cfg`` is :meth:`TraceSettings.kernel_config`; ``occ`` an occupancy raster of
+    line ids (a (1, 1) array: none) with ``occ_cfg`` = (x0, y0, 1/cell, own id,
+    search radius in cells): the line stops next to a cell held by another line.
+    """
+    x0, y0, x1, y1, idx, idy = geom[0], geom[1], geom[2], geom[3], geom[4], geom[5]
+    h, max_steps, max_len = cfg[0], int(cfg[1]), cfg[2]
+    cl_stop, cos_max, rk4 = cfg[3], cfg[4], cfg[5] != 0.0
+    sx, sy = px, py
+    out[0, 0] = px
+    out[0, 1] = py
+    npts = 1
+    length = 0.0
+    loop_tol = 0.75 * h
+    use_occ = occ.shape[0] > 1
+    ox0, oy0, oinv = occ_cfg[0], occ_cfg[1], occ_cfg[2]
+    own, occ_radius = int(occ_cfg[3]), int(occ_cfg[4])
+    for c in range(cores.shape[0]):  # a seed inside a core gives no line
+        if (px - cores[c, 0]) ** 2 + (py - cores[c, 1]) ** 2 < cores[c, 2] * cores[c, 2]:
+            return 1, DEFECT
+    for _ in range(max_steps):
+        c1, k1x, k1y = _direction(q, px, py, x0, y0, idx, idy, vx, vy, cl_stop)
+        if c1 != 0:
+            return npts, c1
+        if rk4:
+            ax, ay = px + 0.5 * h * k1x, py + 0.5 * h * k1y
+            if not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+                return npts, BOUNDARY
+            c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            ax, ay = px + 0.5 * h * k2x, py + 0.5 * h * k2y
+            if c2 != 0 or not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+                return npts, BOUNDARY if c2 == 0 else c2
+            c3, k3x, k3y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            ax, ay = px + h * k3x, py + h * k3y
+            if c3 != 0 or not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+                return npts, BOUNDARY if c3 == 0 else c3
+            c4, k4x, k4y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            if c4 != 0:
+                return npts, c4
+            dx = (k1x + 2 * k2x + 2 * k3x + k4x) / 6.0
+            dy = (k1y + 2 * k2y + 2 * k3y + k4y) / 6.0
+        else:
+            ax, ay = px + h * k1x, py + h * k1y
+            if not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+                return npts, BOUNDARY
+            c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            if c2 != 0:
+                return npts, c2
+            dx = 0.5 * (k1x + k2x)
+            dy = 0.5 * (k1y + k2y)
+        dn = math.sqrt(dx * dx + dy * dy)
+        if dn < 1e-12:
+            return npts, DEGENERATE
+        if npts > 1 and (dx * vx + dy * vy) / dn < cos_max:
+            return npts, ANGLE
+        nx_, ny_ = px + h * dx, py + h * dy
+        if not _inside(inside, nx_, ny_, x0, y0, x1, y1, idx, idy):
+            return npts, BOUNDARY
+        for c in range(cores.shape[0]):
+            ddx = nx_ - cores[c, 0]
+            ddy = ny_ - cores[c, 1]
+            if ddx * ddx + ddy * ddy < cores[c, 2] * cores[c, 2]:
+                return npts, DEFECT
+        if use_occ:
+            ci = int((ny_ - oy0) * oinv)
+            cj = int((nx_ - ox0) * oinv)
+            for a in range(max(ci - occ_radius, 0), min(ci + occ_radius + 1, occ.shape[0])):
+                for b in range(max(cj - occ_radius, 0), min(cj + occ_radius + 1, occ.shape[1])):
+                    o = occ[a, b]
+                    if o != 0 and o != own:
+                        return npts, PROXIMITY
+        step_len = h * dn
+        px, py = nx_, ny_
+        out[npts, 0] = px
+        out[npts, 1] = py
+        npts += 1
+        length += step_len
+        vx, vy = dx / dn, dy / dn
+        if length > 4 * loop_tol and (px - sx) ** 2 + (py - sy) ** 2 < loop_tol * loop_tol:
+            if npts < out.shape[0]:
+                out[npts, 0] = sx
+                out[npts, 1] = sy
+                npts += 1
+            return npts, LOOP
+        if length >= max_len:
+            return npts, LENGTH
+        if npts >= out.shape[0]:
+            return npts, STEPS
+    return npts, STEPS
+
+
+@njit(cache=True, parallel=True)
+def _trace_batch(
+    q, inside, geom, cfg, cores, seeds, starts, dirs, fwd, bwd, nf, nb, rf, rb
+):  # pragma: no cover
+    """Every seed both ways (or one way along ``starts`` where ``dirs != 0``)."""
+    occ = np.zeros((1, 1), dtype=np.int32)
+    occ_cfg = np.zeros(5)
+    for k in prange(seeds.shape[0]):
+        px, py = seeds[k, 0], seeds[k, 1]
+        vx, vy = starts[k, 0], starts[k, 1]
+        n1, r1 = _trace_one(q, inside, geom, cfg, cores, occ, occ_cfg, px, py, vx, vy, fwd[k])
+        nf[k] = n1
+        rf[k] = r1
+        if dirs[k] == 0 and r1 != LOOP:
+            n2, r2 = _trace_one(q, inside, geom, cfg, cores, occ, occ_cfg, px, py, -vx, -vy, bwd[k])
+            nb[k] = n2
+            rb[k] = r2
+        else:
+            nb[k] = 1
+            rb[k] = SEED if dirs[k] != 0 else LOOP
+
+
+@njit(cache=True, parallel=True)
+def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - compiled
+    """Eigen-data along each line: n along the travel direction, m continuous, l = n x m."""
+    for li in prange(offsets.size - 1):
+        a, b = offsets[li], offsets[li + 1]
+        pm0, pm1, pm2 = 0.0, 0.0, 0.0
+        for k in range(a, b):
+            c0, c1, c2, c3, c4 = _bilinear(
+                q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
+            )
+            l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig_any(c0, c1, c2, c3, c4)
+            if k + 1 < b:
+                t0, t1 = pts[k + 1, 0] - pts[k, 0], pts[k + 1, 1] - pts[k, 1]
+            elif k > a:
+                t0, t1 = pts[k, 0] - pts[k - 1, 0], pts[k, 1] - pts[k - 1, 1]
+            else:
+                t0, t1 = n0, n1
+            if n0 * t0 + n1 * t1 < 0.0:
+                n0, n1, n2 = -n0, -n1, -n2
+            if k > a and m0 * pm0 + m1 * pm1 + m2 * pm2 < 0.0:
+                m0, m1, m2 = -m0, -m1, -m2
+            pm0, pm1, pm2 = m0, m1, m2
+            lam[k, 0] = l0 + 1.0 / 3.0
+            lam[k, 1] = l1 + 1.0 / 3.0
+            lam[k, 2] = l2 + 1.0 / 3.0
+            n[k, 0], n[k, 1], n[k, 2] = n0, n1, n2
+            m[k, 0], m[k, 1], m[k, 2] = m0, m1, m2
+            l[k, 0] = n1 * m2 - n2 * m1
+            l[k, 1] = n2 * m0 - n0 * m2
+            l[k, 2] = n0 * m1 - n1 * m0
+
+
+@njit(cache=True, parallel=True)
+def _simplify_kernel(
+    pts, offsets, lam, mvec, tol, lam_tol, cos_ang, max_gap, keep, counts
+):  # pragma: no cover - compiled
+    """Greedy ring selection in one pass per line.
+
+    From the last kept point, points are dropped while the stretch up to the
+    candidate has arc length S and total turning T with S * T / 4 <= tol (a bound
+    on the distance of every dropped point from the chord), T below the angle,
+    lambda_m and lambda_l varying by at most ``lam_tol`` and m turning by less
+    than the angle (``cos_ang``) from the last kept point.
+    """
+    ang = math.acos(cos_ang)
+    for li in prange(offsets.size - 1):
+        a, b = offsets[li], offsets[li + 1]
+        if b - a <= 2:
+            for k in range(a, b):
+                keep[k] = True
+            counts[li] = b - a
+            continue
+        keep[a] = True
+        n_keep = 1
+        last = a
+        S = 0.0
+        T = 0.0
+        lo1, hi1, lo2, hi2 = lam[a, 1], lam[a, 1], lam[a, 2], lam[a, 2]
+        p0, p1, p2 = 0.0, 0.0, 0.0  # previous segment direction
+        k = a + 1
+        while k < b:
+            d0 = pts[k, 0] - pts[k - 1, 0]
+            d1 = pts[k, 1] - pts[k - 1, 1]
+            d2 = pts[k, 2] - pts[k - 1, 2]
+            dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if dn > 0.0:
+                d0, d1, d2 = d0 / dn, d1 / dn, d2 / dn
+            turn = 0.0
+            if k - 1 > last:  # the turn at k - 1 lies inside the stretch
+                e0, e1, e2 = d0 - p0, d1 - p1, d2 - p2
+                c = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)  # 2 sin(angle / 2)
+                turn = c * (1.0 + c * c / 16.0)  # >= the angle for angles below 1 rad
+            S2 = S + dn
+            T2 = T + turn
+            lo1, hi1 = min(lo1, lam[k, 1]), max(hi1, lam[k, 1])
+            lo2, hi2 = min(lo2, lam[k, 2]), max(hi2, lam[k, 2])
+            mm = mvec[k, 0] * mvec[last, 0] + mvec[k, 1] * mvec[last, 1]
+            mm += mvec[k, 2] * mvec[last, 2]
+            ok = (
+                k - last <= max_gap
+                and 0.25 * S2 * T2 <= tol
+                and T2 <= ang
+                and hi1 - lo1 <= lam_tol
+                and hi2 - lo2 <= lam_tol
+                and abs(mm) >= cos_ang
+            )
+            if ok or k - 1 == last:
+                S, T = S2, T2
+            else:  # keep k - 1 and restart the stretch there
+                last = k - 1
+                keep[last] = True
+                n_keep += 1
+                S, T = dn, 0.0
+                lo1, hi1 = min(lam[last, 1], lam[k, 1]), max(lam[last, 1], lam[k, 1])
+                lo2, hi2 = min(lam[last, 2], lam[k, 2]), max(lam[last, 2], lam[k, 2])
+            p0, p1, p2 = d0, d1, d2
+            k += 1
+        if not keep[b - 1]:
+            keep[b - 1] = True
+            n_keep += 1
+        counts[li] = n_keep
+
+
+@njit(cache=True, parallel=True)
+def _join(fwd, bwd, nf, nb, kept, offsets, pts):  # pragma: no cover - compiled
+    """Line k = reversed backward trace (without the seed) + forward trace."""
+    for j in prange(kept.size):
+        k = kept[j]
+        o = offsets[j]
+        b = nb[k] - 1
+        for i in range(b):
+            pts[o + i, 0] = bwd[k, b - i, 0]
+            pts[o + i, 1] = bwd[k, b - i, 1]
+        for i in range(nf[k]):
+            pts[o + b + i, 0] = fwd[k, i, 0]
+            pts[o + b + i, 1] = fwd[k, i, 1]
+
+
+@njit(cache=True, parallel=True)
+def _sample_points(q, geom, pts, out):  # pragma: no cover - compiled
+    for k in prange(pts.shape[0]):
+        c0, c1, c2, c3, c4 = _bilinear(q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5])
+        out[k, 0, 0] = c0
+        out[k, 0, 1] = c1
+        out[k, 0, 2] = c3
+        out[k, 1, 0] = c1
+        out[k, 1, 1] = c2
+        out[k, 1, 2] = c4
+        out[k, 2, 0] = c3
+        out[k, 2, 1] = c4
+        out[k, 2, 2] = -c0 - c2

@@ -1,0 +1,92 @@
+"""Tracing settings (validated once) and the stop reasons of line ends."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from .._validation import check_choice, check_nonnegative, check_positive
+from ..errors import ParameterError
+
+
+class StopReason(IntEnum):
+    """Why one end of a hyperstreamline stopped (the codes in ``stop_start``/``stop_end``)."""
+
+    LENGTH = 0  # reached max_length
+    STEPS = 1  # reached the maximum number of steps
+    BOUNDARY = 2  # left the domain or the mask
+    DEGENERATE = 3  # c_l below the threshold (or n out of the plane)
+    DEFECT = 4  # entered a defect core
+    ANGLE = 5  # turned more than max_angle in one step
+    LOOP = 6  # closed on itself
+    PROXIMITY = 7  # came too close to another line (separation-based placement)
+    SEED = 8  # a one-way seed: this end is the seed itself
+
+
+STOP_REASONS = tuple(r.name.lower() for r in StopReason)
+INTEGRATORS = ("rk2", "rk4")
+
+
+@dataclass(frozen=True)
+class TraceSettings:
+    """How lines are integrated and when they stop.
+
+    Attributes
+    ----------
+    step : float
+        Integration step in grid cells (of the smaller spacing).
+    max_length : float or None
+        Largest length per direction, in units of x; None: the domain diagonal.
+    max_steps : int or None
+        Largest number of steps per direction; None: ``ceil(max_length / step) + 1``.
+    integrator : {"rk2", "rk4"}
+        Heun's RK2 or the classic RK4.
+    cl_stop : float
+        Stop where ``c_l`` (lambda1 - lambda2) drops below ``cl_stop`` times its bulk
+        (median) value.
+    max_angle : float
+        Stop when the direction turns by more than this (degrees) in one step.
+    """
+
+    step: float = 0.5
+    max_length: float | None = None
+    max_steps: int | None = None
+    integrator: str = "rk2"
+    cl_stop: float = 0.3
+    max_angle: float = 45.0
+
+    def __post_init__(self) -> None:
+        check_positive(self.step, name="step")
+        check_positive(self.max_length, name="max_length", allow_none=True)
+        if self.max_steps is not None and not (
+            isinstance(self.max_steps, (int, np.integer)) and self.max_steps >= 1
+        ):
+            raise ParameterError(f"max_steps must be an integer >= 1; got {self.max_steps!r}.")
+        check_choice(self.integrator, INTEGRATORS, name="integrator")
+        check_nonnegative(self.cl_stop, name="cl_stop")
+        check_positive(self.max_angle, name="max_angle")
+
+    @classmethod
+    def fields(cls) -> tuple[str, ...]:
+        """The option names (for keyword validation)."""
+        return tuple(asdict(cls()))
+
+    def kernel_config(self, h: float, diagonal: float, cl_bulk: float) -> np.ndarray:
+        """The kernels' packed settings: step length, max steps, max length, absolute
+        c_l stop, cosine of the largest turn, RK4 flag."""
+        hlen = self.step * h
+        max_length = self.max_length or diagonal
+        max_steps = self.max_steps or int(math.ceil(max_length / hlen)) + 1
+        return np.array(
+            [
+                hlen,
+                float(max_steps),
+                max_length,
+                self.cl_stop * cl_bulk,
+                math.cos(math.radians(self.max_angle)),
+                1.0 if self.integrator == "rk4" else 0.0,
+            ]
+        )
