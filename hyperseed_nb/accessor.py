@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 from typing import Any
 
@@ -21,6 +22,7 @@ from .tracing import TraceSettings
 from .widget import explore
 
 _SEED_OPTIONS = ("vertex_radius", "edge_ratio", "rng", "include_boundary")
+_DEFECT_OPTIONS = tuple(f.name for f in dataclasses.fields(DefectSettings))
 
 
 def check_keywords(options: dict, valid: tuple[str, ...] | list[str], where: str) -> None:
@@ -46,7 +48,7 @@ class HyperseedAccessor:
         self._ds = ds
 
     def _pipeline(self, what: str, defect_options: dict | None = None) -> Pipeline:
-        check_keywords(defect_options or {}, ("threshold", "loop_cells", "min_strength"), what)
+        check_keywords(defect_options or {}, _DEFECT_OPTIONS, what)
         return Pipeline(
             self._ds, defect_settings=DefectSettings(**(defect_options or {})), what=what
         )
@@ -163,7 +165,7 @@ class HyperseedAccessor:
         seed_kw = {k: options.pop(k) for k in _SEED_OPTIONS if k in options}
         check_keywords(
             options,
-            (*TraceSettings.fields(), *_SEED_OPTIONS, "threshold", "loop_cells", "min_strength"),
+            (*TraceSettings.fields(), *_SEED_OPTIONS, *_DEFECT_OPTIONS),
             "hyperstreamlines()",
         )
         trace = TraceSettings(**trace_kw)

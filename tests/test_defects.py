@@ -5,7 +5,7 @@ import hyperseed_nb as hs
 from hyperseed_nb import datasets
 from hyperseed_nb.topology.defects import Defects, DefectSettings, find_defects
 
-from .winding import circle_charge, count_defects
+from .winding import circle_charge, count_defects, plaquette_charges
 
 
 def defects(ds, **options):
@@ -116,6 +116,33 @@ def test_datasets_match_independent_count(maker):
         assert int(np.sum(found.charges > 0)) == plus
         assert int(np.sum(found.charges < 0)) == minus
         assert found.time == float(ds["t"].values[k])
+        # each isolated defect: the contour integral on a circle around it gives its charge
+        snap = ds.isel(t=k)
+        r = 3 * ds.attrs["l_n"]
+        for p, q in zip(found.positions, found.charges):
+            others = np.linalg.norm(found.positions - p, axis=1)
+            if np.sum(others < 2.5 * r) > 1 or not _circle_inside(snap, p, r):
+                continue
+            assert circle_charge(snap, p, r) == q, (maker, k, p, q)
+
+
+def test_merged_cores_keep_each_defect_at_its_winding():
+    """Early in a quench low-c_l regions merge into blobs many l_n wide: each defect is
+    still placed at its own winding (the independent reference's plaquette), and its
+    core radius is that of its own core, not of the blob."""
+    ds = datasets.many_defect_square(times=(10.0,)).isel(t=0)
+    found = defects(ds)
+    ch = plaquette_charges(ds["Q"].values, periodic=True)
+    i, j = np.nonzero(ch)
+    h = float(ds.x[1] - ds.x[0])
+    ref = np.column_stack([ds.x.values[j] + h / 2, ds.y.values[i] + h / 2])
+    ln = ds.attrs["l_n"]
+    for p, q in zip(found.positions, found.charges):
+        d = np.abs(ref - p)
+        d = np.minimum(d, 1.0 - d)  # periodic unit square
+        same = ch[i, j] == q
+        assert np.min(np.hypot(d[same, 0], d[same, 1])) < 1.5 * ln, (p, q)
+    assert np.max(found.core_radius) < 3 * ln
 
 
 def _circle_inside(ds, p, r):

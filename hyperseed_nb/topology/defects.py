@@ -119,16 +119,21 @@ class DefectSettings:
         Distance (in cells) of the winding loop from the core region.
     min_strength : float
         Drop cores shallower than this depth (``1 - min(c_l)/bulk``).
+    reach : float
+        A defect's core is its low-c_l cells within ``reach * l_n`` (plus a cell) of its
+        winding: position, core radius and strength are measured there.
     """
 
     threshold: float = 0.5
     loop_cells: float = 2.5
     min_strength: float = 0.0
+    reach: float = 2.0
 
     def __post_init__(self) -> None:
         if not 0.0 < float(self.threshold) < 1.0:
             raise ParameterError(f"threshold must lie in (0, 1); got {self.threshold}.")
         check_positive(self.loop_cells, name="loop_cells")
+        check_positive(self.reach, name="reach")
 
 
 @dataclass(frozen=True)
@@ -153,14 +158,35 @@ class _Lattice:
             cx, cy = cx % nx, cy % ny
         return cx, cy
 
-    def nearest(self, px: np.ndarray, py: np.ndarray, centres: np.ndarray) -> np.ndarray:
-        """Index of the nearest of ``centres`` (cell units) for every cell."""
+    def offsets(self, px: np.ndarray, py: np.ndarray, centres: np.ndarray):
+        """(dx, dy) in cells, (N, K), from each of ``centres`` to every cell (wrapped)."""
         ddx = px[:, None] - centres[None, :, 0]
         ddy = py[:, None] - centres[None, :, 1]
         if self.periodic:
             ddx = (ddx + self.nx / 2) % self.nx - self.nx / 2
             ddy = (ddy + self.ny / 2) % self.ny - self.ny / 2
-        return np.argmin(ddx**2 + ddy**2, axis=1)
+        return ddx, ddy
+
+    def distance2(self, px: np.ndarray, py: np.ndarray, centres: np.ndarray) -> np.ndarray:
+        """Squared distances (cells, (N, K)) from every cell to each of ``centres``."""
+        ddx, ddy = self.offsets(px, py, centres)
+        return ddx**2 + ddy**2
+
+    def clamp(self, p: tuple[float, float], centre: np.ndarray, radius: float):
+        """``p`` moved onto the disk of ``radius`` cells around ``centre`` if outside it:
+        the depth centroid refines the winding's position but never leaves its plaquettes."""
+        dx, dy = (
+            float(v[0, 0]) for v in self.offsets(np.array([p[0]]), np.array([p[1]]), centre[None])
+        )
+        d = float(np.hypot(dx, dy))
+        if d <= radius:
+            return p
+        cx, cy = centre[0] + dx * radius / d, centre[1] + dy * radius / d
+        return (cx % self.nx, cy % self.ny) if self.periodic else (cx, cy)
+
+    def nearest(self, px: np.ndarray, py: np.ndarray, centres: np.ndarray) -> np.ndarray:
+        """Index of the nearest of ``centres`` (cell units) for every cell."""
+        return np.argmin(self.distance2(px, py, centres), axis=1)
 
 
 def _westin_cl_cp(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -238,6 +264,7 @@ def find_defects(
         return lat.centroid(X[sl][sel] + 0.5, Y[sl][sel] + 0.5, np.ones(int(sel.sum())))
 
     rows: list[tuple] = []  # (cx, cy, charge, core cells, strength, c_p max) in cell units
+    reach_cells = s.reach * ctx.l_n / ctx.h + 1.0
     depth = np.clip(level - c_l, 0.0, None)
     box_n = ndimage.find_objects(near)
     for comp, clist in clusters_of.items():
@@ -251,11 +278,11 @@ def find_defects(
         sl = box_n[comp - 1]
         region = labels[sl] == comp
         cells = near[sl] == comp
+        centres = np.array([cluster_centre(c) for c in clist])
         if len(clist) == 1:
             parts = [cells]
             charges = [float(comp_charge[comp - 1])]
         else:  # several defects in one merged core: split it among the clusters
-            centres = np.array([cluster_centre(c) for c in clist])
             owner = lat.nearest(X[sl][cells], Y[sl][cells], centres)
             ci, cj = np.nonzero(cells)
             parts = []
@@ -264,10 +291,17 @@ def find_defects(
                 part[ci[owner == m], cj[owner == m]] = True
                 parts.append(part)
             charges = [float(pcharge[c - 1]) for c in clist]
-        for part, qk in zip(parts, charges):
+        # a defect's own core: its cells within reach of its winding, not the whole of a
+        # large low-c_l region (early in a quench cores merge into blobs many l_n wide)
+        reach = lat.distance2(X[sl].ravel(), Y[sl].ravel(), centres) <= reach_cells**2
+        for m, (part, qk) in enumerate(zip(parts, charges)):
             if abs(qk) < 0.25:
                 continue
-            cx, cy = lat.centroid(X[sl][part], Y[sl][part], depth[sl][part])
+            own = part & reach[:, m].reshape(part.shape)
+            part = own if own.any() else part
+            cx, cy = lat.clamp(
+                lat.centroid(X[sl][part], Y[sl][part], depth[sl][part]), centres[m], 1.0
+            )
             core = part & region
             sub = core if core.any() else part
             strength = float(np.clip(1.0 - c_l[sl][sub].min() / bulk, 0.0, 1.0))
