@@ -191,3 +191,26 @@ def test_time_dim_must_be_called_t():
         defects(bad)
     with pytest.raises(hs.FieldError, match="rename"):
         bad.hyperseed.seeds(0.1)
+
+
+@pytest.mark.parametrize("charge", [1.0, -1.0, 1.5, -1.5])
+@pytest.mark.parametrize("n", [64, 65])  # the centre on a plaquette centre, or on a node
+def test_integer_and_three_half_charges_are_one_defect(charge, n):
+    """Edge differences of exactly pi/2 (an integer defect at a plaquette centre, any
+    defect on a node) used to give +2 for +1 and miss -1: each edge now counts once."""
+    ds = datasets.analytic_defects([(0.5, 0.5)], [charge], n=n, l_n=0.02)
+    found = defects(ds)
+    assert found.charges.tolist() == [charge]
+    np.testing.assert_allclose(found.positions[0], (0.5, 0.5), atol=1.0 / n)
+    assert circle_charge(ds, (0.5, 0.5), 0.2) == charge
+
+
+@pytest.mark.parametrize("s", [1, -1])
+def test_integer_defect_of_a_director_field(s):
+    x = np.linspace(0, 1, 64)
+    X, Y = np.meshgrid(x, x)
+    th = np.arctan2(Y - 0.5, X - 0.5)
+    S = 0.6 * np.tanh(np.hypot(X - 0.5, Y - 0.5) / 0.03)
+    n = np.stack([np.cos(s * th), np.sin(s * th)], -1)
+    found = hs.from_director(n, S=S, x=x, y=x, l_n=0.03).hyperseed.defects()
+    assert found.charges.tolist() == [float(s)]

@@ -1,6 +1,6 @@
 """Director winding on the lattice: plaquette windings and connected core regions.
 
-The director angle is defined mod pi, so differences are wrapped to [-pi/2, pi/2]
+The director angle is defined mod pi, so differences are wrapped to [-pi/2, pi/2)
 and the winding around a plaquette is a multiple of 1/2 (in units of 2 pi).
 """
 
@@ -11,32 +11,28 @@ from scipy import ndimage
 
 
 def _wrapped_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """b - a for director angles (mod pi), in [-pi/2, pi/2].
-
-    A difference of exactly pi/2 (e.g. next to a defect sitting on a grid node) is
-    given the sign of ``b - a`` so that ``d(a, b) = -d(b, a)`` always: then the
-    windings of adjacent plaquettes add up to the winding of their outer loop.
-    """
-    r = (b - a + np.pi / 2) % np.pi - np.pi / 2
-    tie = np.abs(r + np.pi / 2) < 1e-12
-    return np.where(tie, np.where(b > a, np.pi / 2, -np.pi / 2), r)
+    """b - a for director angles (mod pi), in [-pi/2, pi/2)."""
+    return (b - a + np.pi / 2) % np.pi - np.pi / 2
 
 
 def plaquette_winding(theta: np.ndarray, *, periodic: bool) -> np.ndarray:
     """Winding (in units of 2 pi) of the director angle around each grid plaquette.
 
     Returns an array of the shape of ``theta`` (periodic) or one smaller per axis;
-    entries are multiples of 1/2.
+    entries are multiples of 1/2. Each lattice edge's angle difference is computed
+    once and enters its two plaquettes with opposite signs, so the windings of any
+    set of plaquettes add up exactly to the winding around its outer loop (discrete
+    Stokes), even where a difference is exactly pi/2 (a defect on a node, or an
+    integer defect at a plaquette centre).
     """
     if periodic:
-        t00 = theta
-        t10 = np.roll(theta, -1, axis=1)
-        t01 = np.roll(theta, -1, axis=0)
-        t11 = np.roll(t10, -1, axis=0)
+        dh = _wrapped_diff(theta, np.roll(theta, -1, axis=1))  # edge (i, j) -> (i, j+1)
+        dv = _wrapped_diff(theta, np.roll(theta, -1, axis=0))  # edge (i, j) -> (i+1, j)
+        w = dh + np.roll(dv, -1, axis=1) - np.roll(dh, -1, axis=0) - dv
     else:
-        t00, t10, t11, t01 = theta[:-1, :-1], theta[:-1, 1:], theta[1:, 1:], theta[1:, :-1]
-    w = _wrapped_diff(t00, t10) + _wrapped_diff(t10, t11)
-    w += _wrapped_diff(t11, t01) + _wrapped_diff(t01, t00)
+        dh = _wrapped_diff(theta[:, :-1], theta[:, 1:])
+        dv = _wrapped_diff(theta[:-1, :], theta[1:, :])
+        w = dh[:-1, :] + dv[:, 1:] - dh[1:, :] - dv[:, :-1]
     return np.round(w / np.pi) / 2.0
 
 
