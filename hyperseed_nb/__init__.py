@@ -52,7 +52,7 @@ def plot(ds, method: str = "topological", spacing: float | None = None, **option
 
 def plot_comparison(
     ds,
-    methods=("glyphs", "uniform", "boundary", "topological"),
+    methods=_figures.PAPER_PANELS,
     spacing: float | None = None,
     **options,
 ):

@@ -15,8 +15,8 @@ from .field.eigen import eigen as _eigen_of
 from .field.eigen import westin as _westin_of
 from .field.validation import DEFAULT_TOL, validate_field
 from .pipeline import Pipeline
-from .render.figures import plot, plot_comparison
-from .seeding import METHODS, SeedSettings
+from .render.figures import PAPER_PANELS, plot, plot_comparison
+from .seeding import METHODS, SeedSettings, default_fill
 from .topology import DefectSettings
 from .tracing import TraceSettings
 from .widget import explore
@@ -132,6 +132,7 @@ class HyperseedAccessor:
         *,
         spacing: float | None = None,
         method: str = "topological",
+        fill: bool | None = None,
         stop_at_defects: bool = True,
         on_outside: str = "warn",
         defects: Any = None,
@@ -148,6 +149,11 @@ class HyperseedAccessor:
         method : str
             A name of :data:`~hyperseed_nb.seeding.METHODS` ("topological", "uniform",
             "boundary", "random", "evenly").
+        fill : bool, optional
+            Trace the method's seeds with lines kept l_s/2 apart, then fill the gaps at
+            spacing l_s (:mod:`hyperseed_nb.seeding.fill`). Default: True for
+            "topological" (the topology-first, evenly filled picture), False for the
+            baselines; ``fill=False`` with "topological" is the paper's method exactly.
         stop_at_defects : bool
             Lines stop in the defect cores (radius max(core radius, l_n)).
         on_outside : {"warn", "raise"}
@@ -176,8 +182,16 @@ class HyperseedAccessor:
             raise ParameterError("Give seeds (a Seeds result or an (N, 2) array) or spacing=l_s.")
         if seeds is None:
             settings = SeedSettings(spacing, **seed_kw)
+            fill = default_fill(method) if fill is None else bool(fill)
             return p.each(
-                lambda k: p.lines(k, method, settings, trace, stop_at_defects=stop_at_defects)[1]
+                lambda k: p.lines(
+                    k, method, settings, trace, fill=fill, stop_at_defects=stop_at_defects
+                )[1]
+            )
+        if fill:
+            raise ParameterError(
+                "fill=True places lines from the method's seeds (spacing=...); explicit seeds "
+                "are traced as they are."
             )
         if seed_kw:
             raise TypeError(
@@ -214,7 +228,7 @@ class HyperseedAccessor:
 
     def plot_comparison(
         self,
-        methods: Any = ("glyphs", "uniform", "boundary", "topological"),
+        methods: Any = PAPER_PANELS,
         spacing: float | None = None,
         **options: Any,
     ):

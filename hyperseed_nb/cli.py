@@ -19,13 +19,14 @@ import hyperseed_nb as hs
 from hyperseed_nb.errors import HyperseedError
 from hyperseed_nb.evaluate import report
 from hyperseed_nb.pipeline import Pipeline
-from hyperseed_nb.render.figures import render_frame
+from hyperseed_nb.render.figures import FILL_PANEL, PAPER_PANELS, render_frame
 from hyperseed_nb.render.scene import COLOR_BY, ViewOptions, view_methods
 from hyperseed_nb.sources import datasets
 
 T = TypeVar("T")
 
 CASES = ("uniform_disk", "two_defect_disk", "many_defect_square")
+DEMO_PANELS = (*PAPER_PANELS, FILL_PANEL)
 
 
 def progress(items: Iterable[T], *, total: int, desc: str, enabled: bool = True) -> Iterator[T]:
@@ -77,8 +78,10 @@ def _demo(args: argparse.Namespace) -> int:
         figures = []
         if render:
             fig = f"{name}.png"
-            hs.plot_comparison(ds, panel_size=args.panel, filename=out / fig)
-            figures.append(("glyphs | uniform | boundary | topological", fig))
+            hs.plot_comparison(ds, DEMO_PANELS, panel_size=args.panel, filename=out / fig)
+            figures.append(
+                ("glyphs | uniform | boundary | topological (paper) | topological + fill", fig)
+            )
             tfig = f"{name}_template.png"
             _template_figure(ds, out / tfig)
             figures.append(("topological template over c_l: circles, edges, boundary", tfig))
@@ -212,6 +215,7 @@ def _render(args: argparse.Namespace) -> int:
     pipe = Pipeline(ds, what="render")  # one pipeline: the field is prepared once for all snapshots
     opts = ViewOptions(
         method=args.method,
+        fill=args.fill,
         spacing=args.spacing,
         color_by=args.color_by,
         show_template=args.template,
@@ -294,6 +298,13 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--method", default="topological", choices=view_methods())
     render.add_argument(
         "--time", default="-1", metavar="T|all", help="snapshot index (default -1: the last) or all"
+    )
+    render.add_argument(
+        "--fill",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="fill the gaps between the method's lines at spacing l_s (default: on for "
+        "topological, off for the baselines; --no-fill gives the paper's method)",
     )
     render.add_argument("--color-by", default="lambda1", choices=COLOR_BY)
     render.add_argument("--template", action="store_true", help="draw the template too")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time as _time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
 import numpy as np
@@ -23,6 +23,7 @@ from .field.context import FieldContext, snapshot
 from .field.interpolate import TensorInterpolator
 from .field.validation import validate_field
 from .seeding import SeedSettings, get_method, seed_points
+from .seeding.fill import place_separated
 from .seeding.result import Seeds
 from .topology import Defects, DefectSettings, Domain, Template, build_template, find_defects
 from .tracing import Hyperstreamlines, TraceField, TraceSettings, trace_arrays
@@ -181,21 +182,36 @@ class Pipeline:
         settings: SeedSettings,
         trace: TraceSettings | None = None,
         *,
+        fill: bool = False,
         stop_at_defects: bool = True,
     ) -> tuple[Seeds | None, Hyperstreamlines]:
-        """Seeds (None for methods that place lines themselves) and lines of snapshot k."""
+        """Seeds (None for methods that place lines themselves) and lines of snapshot k.
+
+        With ``fill`` the method's seeds are traced in template priority with lines
+        kept l_s/2 apart, then the gaps are filled at spacing l_s
+        (:func:`~hyperseed_nb.seeding.fill.place_separated`); the template then includes
+        the domain boundary (unless the field is periodic).
+        """
         k = self.index_of(k)
         trace = trace or TraceSettings()
         cores = self.cores(k) if stop_at_defects else None
         m = get_method(method)
+        s = settings.resolved(self.ctx)
         if m.traces:
-            s = settings.resolved(self.ctx)
             lines = m.place(
                 self.trace_field(k), s.spacing, settings=trace, cores=cores, time=self.times[k]
             )
             return None, lines
-        seeds = self.seeds(k, method, settings)
-        return seeds, self.trace_seeds(k, seeds, trace, stop_at_defects=stop_at_defects)
+        if not fill:
+            seeds = self.seeds(k, method, s)
+            return seeds, self.trace_seeds(k, seeds, trace, stop_at_defects=stop_at_defects)
+        s = self._with_boundary(s)
+        seeds = self.seeds(k, method, s)
+        lines = place_separated(
+            self.trace_field(k), s.spacing, seeds=seeds, settings=trace, cores=cores,
+            time=self.times[k], converge_radius=s.vertex_radius + 0.5 * s.spacing,
+        )  # fmt: skip
+        return seeds, lines
 
     def trace_seeds(
         self,
@@ -258,20 +274,25 @@ class Pipeline:
             lines.time,
         )
 
-    def frame(self, k: int, method: str, settings: SeedSettings) -> Frame:
+    def _with_boundary(self, s: SeedSettings) -> SeedSettings:
+        """The fill also seeds from the domain boundary (a periodic field has none)."""
+        return s if self.ctx.periodic else replace(s, include_boundary=True)
+
+    def frame(self, k: int, method: str, settings: SeedSettings, *, fill: bool = False) -> Frame:
         """Defects, template, seeds and lines of snapshot k, with the time per stage."""
         k = self.index_of(k)
         s = settings.resolved(self.ctx)
         t: dict[str, float] = {}
         t0 = _time.perf_counter()
         d = self.defects(k)
-        tpl = self.template(k, s.vertex_radius, s.include_boundary)
+        filled = fill and not get_method(method).traces
+        tpl_s = self._with_boundary(s) if filled else s
+        tpl = self.template(k, tpl_s.vertex_radius, tpl_s.include_boundary)
         t["defects+template"] = _time.perf_counter() - t0
         t0 = _time.perf_counter()
-        if get_method(method).traces:
-            seeds = None
+        if get_method(method).traces or fill:
             t["seeds"] = 0.0
-            _, lines = self.lines(k, method, s)
+            seeds, lines = self.lines(k, method, s, fill=fill)
         else:
             seeds = self.seeds(k, method, s)
             t["seeds"] = _time.perf_counter() - t0

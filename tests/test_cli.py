@@ -69,6 +69,9 @@ def test_render_png_all_snapshots_and_vtk(nc_file, tmp_path, capsys):
     one = tmp_path / "one.png"
     assert main(["render", str(nc_file), "-o", str(one), "--size", "300"]) == 0
     assert one.exists() and _ink(one) > 0.05
+    paper = tmp_path / "paper.png"  # --no-fill: the paper's method, a different picture
+    assert main(["render", str(nc_file), "-o", str(paper), "--size", "300", "--no-fill"]) == 0
+    assert abs(_ink(paper) - _ink(one)) > 0.01
     frames = tmp_path / "frames"
     args = ["render", str(nc_file), "--time", "all", "-o", str(frames), "--size", "200"]
     assert main([*args, "--vtk", "--method", "boundary", "-q"]) == 0
@@ -132,4 +135,8 @@ def test_demo_command_writes_the_report(tmp_path):
     # far less overlapping line length than uniform seeding
     by = {(r["case"], r["method"]): r for r in rows}
     for c in CASES:
-        assert float(by[c, "topological"]["clutter"]) < float(by[c, "uniform"]["clutter"])
+        paper, filled = by[c, "topological (paper)"], by[c, "topological + fill"]
+        assert float(paper["clutter"]) < float(by[c, "uniform"]["clutter"])
+        # and the default placement covers the domain without clutter
+        assert float(filled["coverage"]) > 0.95 and float(filled["clutter"]) < 0.05
+        assert float(filled["coverage"]) >= float(paper["coverage"])

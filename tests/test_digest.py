@@ -3,6 +3,9 @@
 ``tests/data/digest.npz`` was written by the code before the package was split into
 stage subpackages (commit 376b044, ``python tests/test_digest.py``); any later change
 to these numbers must be deliberate (regenerate the file and say why in the commit).
+The evenly-spaced lines were pinned too until the separated placement replaced the
+raster Jobard-Lefer (issue 13); the paper's method (``fill=False``) and the uniform
+baseline still match the first version exactly.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ CASES = {
     "two_defect_disk": lambda: datasets.two_defect_disk().isel(t=-1),
     "many_defect_square": lambda: datasets.many_defect_square(times=(80.0,)).isel(t=0),
 }
-METHODS = ("topological", "uniform", "evenly")
+METHODS = ("topological", "uniform")  # the paper's method and a baseline, unfilled
 
 
 def _line_digest(lines) -> dict[str, np.ndarray]:
@@ -55,7 +58,7 @@ def digest(name: str, ds) -> dict[str, np.ndarray]:
         f"{name}/seed_direction": s.direction.astype(np.int64),
     }
     for method in METHODS:
-        lines = ds.hyperseed.hyperstreamlines(spacing=spacing, method=method)
+        lines = ds.hyperseed.hyperstreamlines(spacing=spacing, method=method, fill=False)
         for key, val in _line_digest(lines).items():
             out[f"{name}/{method}/{key}"] = val
     return out

@@ -107,8 +107,14 @@ def test_placement_metrics_rank_the_methods():
     ds = datasets.two_defect_disk().isel(t=-1)
     ls = 0.05
     res = {}
-    for m in ("uniform", "topological", "evenly"):
-        L = ds.hyperseed.hyperstreamlines(spacing=ls, method=m)
+    for m, fill in (
+        ("uniform", False),
+        ("topological", False),
+        ("evenly", False),
+        ("filled", True),
+    ):
+        method = "topological" if m == "filled" else m
+        L = ds.hyperseed.hyperstreamlines(spacing=ls, method=method, fill=fill)
         res[m] = metrics.placement_metrics(L, ds, ls)
         assert set(res[m]) == set(metrics.METRICS)
         assert res[m]["reversals"] == 0 and res[m]["alignment_error"] < 1e-3
@@ -118,7 +124,10 @@ def test_placement_metrics_rank_the_methods():
     assert res["evenly"]["clutter"] < 0.05 and res["evenly"]["coverage"] > 0.9
     # evenly-spaced lines stop in the interior by design, topological ones do not
     assert res["topological"]["interior_ends"] <= 2 < res["evenly"]["interior_ends"]
-    assert res["topological"]["lines"] == len(ds.hyperseed.hyperstreamlines(spacing=ls))
+    assert res["topological"]["lines"] == len(ds.hyperseed.seeds(ls))
+    # the default placement covers like the evenly-spaced one, without clutter
+    assert res["filled"]["coverage"] > 0.95 > res["topological"]["coverage"]
+    assert res["filled"]["clutter"] < 0.05 and res["filled"]["coverage_half"] > 0.85
     with pytest.raises(hs.FieldError):
         metrics.placement_metrics(L, ds.drop_vars("Q"), ls)
 

@@ -30,8 +30,12 @@ def test_plot_topological_image(disk, tmp_path):
 
 
 def test_methods_differ_and_uniform_is_cluttered(disk):
-    imgs = {m: hs.plot(disk, m, window_size=(300, 300)) for m in ("uniform", "topological")}
+    imgs = {
+        m: hs.plot(disk, m, window_size=(300, 300), fill=False) for m in ("uniform", "topological")
+    }
     assert _ink(imgs["uniform"]) > 2 * _ink(imgs["topological"])
+    filled = _ink(hs.plot(disk, "topological", window_size=(300, 300)))  # the default: fill
+    assert _ink(imgs["topological"]) < 0.6 * filled < _ink(imgs["uniform"])
 
 
 def test_glyph_view_and_colour_by(disk):

@@ -158,10 +158,14 @@ def test_loop_closes_and_stops():
     theta = np.arctan2(Y, X) + np.pi / 2  # concentric circles
     ds = hs.from_director(np.stack([np.cos(theta), np.sin(theta)], -1), 0.6, x=x, y=x)
     L = trace_arrays(_field(ds), np.array([(0.5, 0.0)]), step=0.25, max_length=5.0)
-    assert L.stop_end[0] == STOP_REASONS.index("loop")
+    assert L.stop_end[0] == STOP_REASONS.index("closed")
     p = L.line(0)[:, :2]
     np.testing.assert_allclose(p[0], p[-1])
     np.testing.assert_allclose(np.linalg.norm(p, axis=1), 0.5, atol=2e-3)
+    assert _reversals(L) == 0  # the closing segment joins the seed going forwards
+    for seed in [(0.3, 0.0), (0.0, 0.7), (-0.41, 0.2)]:  # wherever the last step falls
+        L = trace_arrays(_field(ds), np.array([seed]), step=0.5, max_length=5.0)
+        assert L.stop_end[0] == STOP_REASONS.index("closed") and _reversals(L) == 0
 
 
 def test_max_angle_stop():

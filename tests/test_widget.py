@@ -100,6 +100,10 @@ def test_widget_controls_drive_the_scene(square):
     n = len(ex.frames[0].lines)
     c["spacing"].value = c["spacing"].value / 2
     assert len(ex.frames[0].lines) > n
+    assert c["fill"].value is True  # the default placement fills the gaps
+    n = len(ex.frames[0].lines)
+    c["fill"].value = False  # the paper's method alone: the template's lines only
+    assert ex.options.fill is False and len(ex.frames[0].lines) != n
     c["method"].value = "glyphs"
     assert ex.options.method == "glyphs"
     assert re.search(r"glyphs", c["status"].value)

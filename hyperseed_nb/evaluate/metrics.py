@@ -11,6 +11,8 @@ of arc length (so they are exact to ``l_s / 20``).
 measure                meaning (better)
 =====================  ======================================================
 ``coverage``           fraction of the domain within l_s of a line (higher)
+``coverage_half``      fraction of the domain within l_s / 2 of a line (higher:
+                       1 when no gap between lines is wider than l_s)
 ``clutter``            fraction of line length closer than l_s / 4 to another
                        line (lower)
 ``spacing_cv``         coefficient of variation of the distance from a line
@@ -43,6 +45,7 @@ METRICS = (
     "lines",
     "total_length",
     "coverage",
+    "coverage_half",
     "clutter",
     "spacing_cv",
     "mean_spacing",
@@ -201,7 +204,8 @@ def interior_ends(
     defects: Any = None,
     defect_radius: float = 0.0,
 ) -> int:
-    """Line ends farther than ``margin`` from the boundary and from every defect.
+    """Line ends farther than ``margin`` from the boundary and from every defect
+    (closed loops, whose last point is their first, have none).
 
     Parameters
     ----------
@@ -214,7 +218,10 @@ def interior_ends(
     """
     pts, off = _csr(points, offsets)
     margin = check_positive(margin, name="margin")
-    nonempty = np.flatnonzero(np.diff(off) > 0)
+    nonempty = np.flatnonzero(np.diff(off) > 1)
+    # a closed loop (last point back on the first) has no ends
+    gap = np.linalg.norm(pts[off[nonempty + 1] - 1] - pts[off[nonempty]], axis=1)
+    nonempty = nonempty[gap > 1e-9 * margin]
     if nonempty.size == 0:
         return 0
     ends = np.vstack([pts[off[nonempty]], pts[off[nonempty + 1] - 1]])
@@ -357,6 +364,7 @@ def placement_metrics(
         "lines": int(off.size - 1),
         "total_length": float(np.sum(line_lengths(pts, off))),
         "coverage": coverage(pts, off, dom, spacing),
+        "coverage_half": coverage(pts, off, dom, spacing / 2),
         "clutter": _clutter(near, w, 0.25 * spacing),
         "spacing_cv": cv,
         "mean_spacing": mean_sp,

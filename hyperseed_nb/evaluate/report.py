@@ -19,15 +19,25 @@ from typing import Any
 import xarray as xr
 
 from ..pipeline import Pipeline
-from ..seeding import SeedSettings
+from ..seeding import SeedSettings, default_fill
 from .metrics import METRICS, placement_metrics
 
-REPORT_METHODS = ("uniform", "boundary", "topological", "evenly")
+# the rows of the report: a label -> (method, fill)
+VARIANTS = {
+    "uniform": ("uniform", False),
+    "boundary": ("boundary", False),
+    "topological (paper)": ("topological", False),
+    "topological + fill": ("topological", True),
+    "evenly": ("evenly", False),
+    "random": ("random", False),
+}
+REPORT_METHODS = ("uniform", "boundary", "topological (paper)", "topological + fill", "evenly")
 
 _HEADERS = {
     "lines": ("lines", "{:d}"),
     "total_length": ("total length", "{:.2f}"),
     "coverage": ("coverage", "{:.3f}"),
+    "coverage_half": ("coverage l_s/2", "{:.3f}"),
     "clutter": ("clutter", "{:.3f}"),
     "spacing_cv": ("spacing CV", "{:.3f}"),
     "mean_spacing": ("mean spacing / l_s", "{:.2f}"),
@@ -55,7 +65,9 @@ def compare_methods(
     spacing : float, optional
         l_s (default 2 l_n, as in the figures).
     methods : tuple of str
-        Seeding methods ("uniform", "boundary", "topological", "evenly", "random").
+        Labels of :data:`VARIANTS` ("uniform", "boundary", "topological (paper)",
+        "topological + fill", "evenly", "random"), or method names (with their
+        default fill).
     time : int
         Snapshot index.
 
@@ -71,8 +83,9 @@ def compare_methods(
     settings = SeedSettings(spacing or pipe.ctx.default_spacing)
     rows = []
     for m in methods:
+        method, fill = VARIANTS.get(m, (m, default_fill(m)))
         t0 = _time.perf_counter()
-        frame = pipe.frame(k, m, settings)
+        frame = pipe.frame(k, method, settings, fill=fill)
         elapsed = _time.perf_counter() - t0
         row = placement_metrics(frame.lines, snap, settings.spacing, defects=frame.defects)
         row["mean_spacing"] = row["mean_spacing"] / settings.spacing
@@ -141,12 +154,15 @@ def write_html(
         "tr.best td{font-weight:bold}</style></head><body>",
         f"<h1>{esc(title)}</h1>",
         "<p>Each case is rendered with the four methods of Fu &amp; Abukhdeir (tensor "
-        "glyphs, uniform seeding, boundary seeding, topological seeding). The table "
-        "measures the lines each seeding method draws at the same spacing l_s, with the "
-        "evenly-spaced (Jobard-Lefer) placement as the classic reference.</p>",
+        "glyphs, uniform seeding, boundary seeding, topological seeding) and with "
+        "hyperseed_nb's default, the topological lines first and the gaps filled at "
+        "spacing l_s. The table measures the lines each placement draws at the same "
+        "spacing l_s, with the evenly-spaced (Jobard-Lefer) placement as the classic "
+        "reference.</p>",
         "<h2>Metrics</h2>",
         _html_table(rows),
-        "<p><b>coverage</b>: fraction of the domain within l_s of a line. "
+        "<p><b>coverage</b>: fraction of the domain within l_s of a line (<b>coverage l_s/2</b>: "
+        "within l_s/2). "
         "<b>clutter</b>: fraction of line length closer than l_s/4 to another line. "
         "<b>spacing CV</b>: coefficient of variation of the distance to the nearest other "
         "line. <b>interior ends</b>: line ends away from the boundary and the defects. "
@@ -173,7 +189,7 @@ def _html_table(rows: list[dict[str, Any]]) -> str:
     )
     body = []
     for r in rows:
-        cls = " class='best'" if r["method"] == "topological" else ""
+        cls = " class='best'" if r["method"] == "topological + fill" else ""
         cells = "".join(f"<td>{html.escape(_fmt(r, c))}</td>" for c in cols)
         body.append(f"<tr{cls}>{cells}</tr>")
     return f"<table><tr>{head}</tr>{''.join(body)}</table>"

@@ -130,9 +130,20 @@ def render_frame(
     return img, frame, meshes
 
 
+PAPER_PANELS = (
+    "glyphs",
+    "uniform",
+    "boundary",
+    {"method": "topological", "fill": False, "label": "topological (paper)"},
+)
+"""The paper's four panels: glyphs, uniform, boundary and topological seeding."""
+FILL_PANEL = {"method": "topological", "fill": True, "label": "topological + fill"}
+"""hyperseed_nb's default placement, for a fifth panel."""
+
+
 def plot_comparison(
     ds: xr.Dataset,
-    methods: tuple[str, ...] = ("glyphs", "uniform", "boundary", "topological"),
+    methods: tuple = PAPER_PANELS,
     spacing: float | None = None,
     *,
     time: int = -1,
@@ -141,25 +152,40 @@ def plot_comparison(
     background: str = "white",
     **view_options: Any,
 ) -> np.ndarray:
-    """The paper-style panel figure: one panel per method, cameras linked."""
+    """The paper-style panel figure: one panel per method, cameras linked.
+
+    Each entry of ``methods`` is a method name, or a dict of view options with an
+    optional ``"label"``, e.g. ``{"method": "topological", "fill": False, "label":
+    "topological (paper)"}``.
+    """
     prepare_offscreen()
     pv = require("pyvista", extra="viz", purpose="hs.plot_comparison")
     pipe = Pipeline(ds, what="hs.plot_comparison")
     k = _time_index(pipe, time)
+    panels = [_panel(m, spacing, view_options) for m in methods]
     pl = pv.Plotter(
         off_screen=True,
-        shape=(1, len(methods)),
-        window_size=[panel_size * len(methods), panel_size],
+        shape=(1, len(panels)),
+        window_size=[panel_size * len(panels), panel_size],
     )
     try:
         pl.set_background(background)
-        for i, m in enumerate(methods):
+        for i, (label, opts) in enumerate(panels):
             pl.subplot(0, i)
-            pl.add_text(m, font_size=10, color="black")
-            add_frame(pl, pipe, k, ViewOptions.of(method=m, spacing=spacing, **view_options))
+            pl.add_text(label, font_size=10, color="black")
+            add_frame(pl, pipe, k, opts)
             set_camera(pl, pipe)
         pl.link_views()
         img = pl.screenshot(filename, return_img=True)
     finally:
         pl.close()
     return img
+
+
+def _panel(entry: Any, spacing: float | None, common: dict) -> tuple[str, ViewOptions]:
+    """(label, options) of one comparison panel."""
+    if isinstance(entry, str):
+        return entry, ViewOptions.of(method=entry, spacing=spacing, **common)
+    entry = dict(entry)
+    label = entry.pop("label", entry.get("method", "topological"))
+    return str(label), ViewOptions.of(**{"spacing": spacing, **common, **entry})

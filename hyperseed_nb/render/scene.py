@@ -16,7 +16,7 @@ import numpy as np
 from .._validation import check_choice, check_positive
 from ..field.eigen import biaxiality_from_eigenvalues, eigh3, westin_from_eigenvalues
 from ..pipeline import Frame, Pipeline
-from ..seeding import METHODS, SeedSettings
+from ..seeding import METHODS, SeedSettings, default_fill
 from ..seeding.baselines import lattice_points, random_points
 from .convert import outline_to_pyvista, template_to_pyvista
 from .geometry import box_glyphs, defect_markers, elliptic_tubes, seed_markers, tube_scale
@@ -41,9 +41,11 @@ _LABELS = {
 
 @dataclass(frozen=True)
 class ViewOptions:
-    """What to show. Lengths in units of x; ``spacing`` None means 2 l_n."""
+    """What to show. Lengths in units of x; ``spacing`` None means 2 l_n; ``fill`` None
+    means the method's default (the topological method fills the gaps, baselines do not)."""
 
     method: str = "topological"
+    fill: bool | None = None
     spacing: float | None = None
     vertex_radius: float | None = None
     edge_ratio: float = 2.0
@@ -82,6 +84,7 @@ class ViewOptions:
         ctx = pipeline.ctx
         return replace(
             opts,
+            fill=default_fill(opts.method) if opts.fill is None else bool(opts.fill),
             spacing=opts.spacing or ctx.default_spacing,
             vertex_radius=opts.vertex_radius or ctx.default_vertex_radius,
         )
@@ -124,7 +127,7 @@ def compute_frame(pipeline: Pipeline, k: int, opts: ViewOptions) -> Frame:
     """The stages a view of snapshot k needs (lines, or glyph positions for the glyph view)."""
     opts = opts.resolved(pipeline)
     if opts.method != GLYPHS:
-        return pipeline.frame(k, opts.method, opts.seed_settings())
+        return pipeline.frame(k, opts.method, opts.seed_settings(), fill=opts.fill)
     t0 = _time.perf_counter()
     d = pipeline.defects(k)
     tpl = pipeline.template(k, opts.vertex_radius)

@@ -21,7 +21,7 @@ from ..topology.domain import Domain
 from ..topology.template import Curve, Template
 from .baselines import lattice_points, random_points
 from .distribution import distribute_many
-from .evenly import evenly_spaced
+from .fill import place_separated
 from .result import Seeds
 
 
@@ -109,6 +109,12 @@ def register(method: SeedingMethod) -> SeedingMethod:
     return method
 
 
+def default_fill(method: str) -> bool:
+    """Whether a method fills the gaps by default: the topological method does (the
+    default picture); the baselines show themselves as they are."""
+    return method == "topological"
+
+
 def get_method(name: str) -> SeedingMethod:
     """The registered method called ``name``, or an error listing them."""
     check_choice(name, METHODS, name="seeding method")
@@ -184,7 +190,10 @@ register(
         points=_random,
     )
 )
-register(SeedingMethod("evenly", "evenly-spaced lines (Jobard & Lefer 1997)", place=evenly_spaced))
+# the evenly-spaced method is the separated placement without template seeds
+register(
+    SeedingMethod("evenly", "evenly-spaced lines (Jobard & Lefer 1997)", place=place_separated)
+)
 
 
 def _directions(points, kind, defect, vertices, interp):

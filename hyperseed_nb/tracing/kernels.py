@@ -14,6 +14,19 @@ import numpy as np
 
 from .._numba import njit, prange
 from ..field.eigen import _eig3_fast
+from .samples import (
+    ARC0,
+    D_TEST,
+    ENABLED,
+    HC_SIZE,
+    LAG,
+    OWN,
+    PUSH_START,
+    SIGN,
+    hash_near,
+    hash_push,
+    test_distance,
+)
 from .settings import StopReason
 
 # the stop codes as plain integers: numba folds module globals into constants
@@ -23,7 +36,11 @@ DEGENERATE, DEFECT, ANGLE = (
     int(StopReason.DEFECT),
     int(StopReason.ANGLE),
 )
-LOOP, PROXIMITY, SEED = int(StopReason.LOOP), int(StopReason.PROXIMITY), int(StopReason.SEED)
+CLOSED, PROXIMITY, SEED = (
+    int(StopReason.CLOSED),
+    int(StopReason.PROXIMITY),
+    int(StopReason.SEED),
+)
 
 
 @njit(cache=True)
@@ -117,28 +134,53 @@ def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cove
 
 
 @njit(cache=True)
-def _trace_one(q, inside, geom, cfg, cores, occ, occ_cfg, px, py, vx, vy, out):  # pragma: no cover
+def _close(out, npts, sx, sy):  # pragma: no cover - compiled
+    """Close a loop at its seed (sx, sy): points that ran past the seed are dropped
+    first, so the closing segment never points backwards. Returns the new count."""
+    while npts > 2:
+        tx = out[npts - 1, 0] - out[npts - 2, 0]
+        ty = out[npts - 1, 1] - out[npts - 2, 1]
+        if tx * (sx - out[npts - 1, 0]) + ty * (sy - out[npts - 1, 1]) > 0.0:
+            break
+        npts -= 1
+    if npts < out.shape[0]:
+        out[npts, 0] = sx
+        out[npts, 1] = sy
+        npts += 1
+    return npts
+
+
+@njit(cache=True)
+def _trace_one(
+    q, inside, geom, cfg, cores, head, si, sf, cnt, hc, px, py, vx, vy, out
+):  # pragma: no cover
     """Trace from (px, py) starting along (vx, vy); points into out; (count, reason).
 
-    ``cfg`` is :meth:`TraceSettings.kernel_config`; ``occ`` an occupancy raster of
-    line ids (a (1, 1) array: none) with ``occ_cfg`` = (x0, y0, 1/cell, own id,
-    search radius in cells): the line stops next to a cell held by another line.
+    ``cfg`` is :meth:`TraceSettings.kernel_config`. With the sample hash enabled
+    (``hc[ENABLED]``, see :mod:`~hyperseed_nb.tracing.samples`) every accepted point
+    becomes a sample of line ``hc[OWN]``, and the line stops before a point within
+    ``hc[D_TEST]`` of another line (PROXIMITY) or of its own samples more than
+    ``hc[LAG]`` back along it: CLOSED (the loop closed at its seed) when that sample
+    lies within d_test of the seed on a forward trace, PROXIMITY otherwise.
     """
     x0, y0, x1, y1, idx, idy = geom[0], geom[1], geom[2], geom[3], geom[4], geom[5]
     h, max_steps, max_len = cfg[0], int(cfg[1]), cfg[2]
     cl_stop, cos_max, rk4 = cfg[3], cfg[4], cfg[5] != 0.0
+    use_hash = hc[ENABLED] != 0.0
+    own, sign, arc0 = int(hc[OWN]), hc[SIGN], hc[ARC0]
+    d_test, lag = hc[D_TEST], hc[LAG]
     sx, sy = px, py
     out[0, 0] = px
     out[0, 1] = py
     npts = 1
     length = 0.0
     loop_tol = 0.75 * h
-    use_occ = occ.shape[0] > 1
-    ox0, oy0, oinv = occ_cfg[0], occ_cfg[1], occ_cfg[2]
-    own, occ_radius = int(occ_cfg[3]), int(occ_cfg[4])
+    closing = -1.0  # squared distance to the seed while closing a loop
     for c in range(cores.shape[0]):  # a seed inside a core gives no line
         if (px - cores[c, 0]) ** 2 + (py - cores[c, 1]) ** 2 < cores[c, 2] * cores[c, 2]:
             return 1, DEFECT
+    if use_hash and hc[PUSH_START] != 0.0:
+        hash_push(head, si, sf, cnt, hc, px, py, arc0, own)
     for _ in range(max_steps):
         c1, k1x, k1y = _direction(q, px, py, x0, y0, idx, idy, vx, vy, cl_stop)
         if c1 != 0:
@@ -182,15 +224,24 @@ def _trace_one(q, inside, geom, cfg, cores, occ, occ_cfg, px, py, vx, vy, out): 
             ddy = ny_ - cores[c, 1]
             if ddx * ddx + ddy * ddy < cores[c, 2] * cores[c, 2]:
                 return npts, DEFECT
-        if use_occ:
-            ci = int((ny_ - oy0) * oinv)
-            cj = int((nx_ - ox0) * oinv)
-            for a in range(max(ci - occ_radius, 0), min(ci + occ_radius + 1, occ.shape[0])):
-                for b in range(max(cj - occ_radius, 0), min(cj + occ_radius + 1, occ.shape[1])):
-                    o = occ[a, b]
-                    if o != 0 and o != own:
-                        return npts, PROXIMITY
         step_len = h * dn
+        if use_hash:
+            arc = arc0 + sign * (length + step_len)
+            if closing < 0.0:
+                d_here = test_distance(hc, cores, nx_, ny_)
+                code, hit = hash_near(head, si, sf, hc, nx_, ny_, d_here, own, arc, lag)
+                if code == 1:
+                    return npts, PROXIMITY
+                if code == 2:
+                    if not (sign > 0.0 and abs(hit - arc0) < d_test):
+                        return npts, PROXIMITY
+                    closing = (px - sx) ** 2 + (py - sy) ** 2  # back at the seed: close
+            if closing >= 0.0:  # run on to the closest approach, then join the seed
+                d2 = (nx_ - sx) ** 2 + (ny_ - sy) ** 2
+                if d2 >= closing:
+                    return _close(out, npts, sx, sy), CLOSED
+                closing = d2
+            hash_push(head, si, sf, cnt, hc, nx_, ny_, arc, own)
         px, py = nx_, ny_
         out[npts, 0] = px
         out[npts, 1] = py
@@ -198,11 +249,7 @@ def _trace_one(q, inside, geom, cfg, cores, occ, occ_cfg, px, py, vx, vy, out): 
         length += step_len
         vx, vy = dx / dn, dy / dn
         if length > 4 * loop_tol and (px - sx) ** 2 + (py - sy) ** 2 < loop_tol * loop_tol:
-            if npts < out.shape[0]:
-                out[npts, 0] = sx
-                out[npts, 1] = sy
-                npts += 1
-            return npts, LOOP
+            return _close(out, npts, sx, sy), CLOSED
         if length >= max_len:
             return npts, LENGTH
         if npts >= out.shape[0]:
@@ -215,21 +262,28 @@ def _trace_batch(
     q, inside, geom, cfg, cores, seeds, starts, dirs, fwd, bwd, nf, nb, rf, rb
 ):  # pragma: no cover
     """Every seed both ways (or one way along ``starts`` where ``dirs != 0``)."""
-    occ = np.zeros((1, 1), dtype=np.int32)
-    occ_cfg = np.zeros(5)
+    head = np.full(1, -1, dtype=np.int64)  # the sample hash, disabled
+    si = np.zeros((1, 3), dtype=np.int64)
+    sf = np.zeros((1, 3))
+    cnt = np.zeros(1, dtype=np.int64)
+    hc = np.zeros(HC_SIZE)
     for k in prange(seeds.shape[0]):
         px, py = seeds[k, 0], seeds[k, 1]
         vx, vy = starts[k, 0], starts[k, 1]
-        n1, r1 = _trace_one(q, inside, geom, cfg, cores, occ, occ_cfg, px, py, vx, vy, fwd[k])
+        n1, r1 = _trace_one(
+            q, inside, geom, cfg, cores, head, si, sf, cnt, hc, px, py, vx, vy, fwd[k]
+        )
         nf[k] = n1
         rf[k] = r1
-        if dirs[k] == 0 and r1 != LOOP:
-            n2, r2 = _trace_one(q, inside, geom, cfg, cores, occ, occ_cfg, px, py, -vx, -vy, bwd[k])
+        if dirs[k] == 0 and r1 != CLOSED:
+            n2, r2 = _trace_one(
+                q, inside, geom, cfg, cores, head, si, sf, cnt, hc, px, py, -vx, -vy, bwd[k]
+            )
             nb[k] = n2
             rb[k] = r2
         else:
             nb[k] = 1
-            rb[k] = SEED if dirs[k] != 0 else LOOP
+            rb[k] = SEED if dirs[k] != 0 else CLOSED
 
 
 @njit(cache=True, parallel=True)

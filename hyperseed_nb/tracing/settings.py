@@ -21,8 +21,8 @@ class StopReason(IntEnum):
     DEGENERATE = 3  # c_l below the threshold (or n out of the plane)
     DEFECT = 4  # entered a defect core
     ANGLE = 5  # turned more than max_angle in one step
-    LOOP = 6  # closed on itself
-    PROXIMITY = 7  # came too close to another line (separation-based placement)
+    CLOSED = 6  # came back to its own seed: a closed loop
+    PROXIMITY = 7  # came within d_test of another line, or of itself (separated placement)
     SEED = 8  # a one-way seed: this end is the seed itself
 
 

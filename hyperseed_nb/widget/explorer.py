@@ -89,8 +89,9 @@ class Explorer:
     server_proxy : bool, str or None
         See :func:`proxy_settings`.
     **options
-        Fields of :class:`~hyperseed_nb.pipeline.ViewOptions`: spacing (l_s, units
-        of x), vertex_radius, edge_ratio, tube_scale, color_by, show_defects,
+        Fields of :class:`~hyperseed_nb.render.ViewOptions`: fill (default: on for
+        topological, off for the baselines), spacing (l_s, units of x),
+        vertex_radius, edge_ratio, tube_scale, color_by, show_defects,
         show_template, show_seeds, show_outline, glyph_overlay.
     """
 
@@ -120,6 +121,7 @@ class Explorer:
         self._viewer = None
         self._widget = None
         self._controls: dict[str, Any] = {}
+        self._syncing = False
         self._make_plotter()
         self.update()
         self._reset_camera()
@@ -173,6 +175,12 @@ class Explorer:
                 pass
         if "status" in self._controls:
             self._controls["status"].value = self.status
+        if "fill" in self._controls:  # show the fill in force (the method's default or set)
+            self._syncing = True
+            try:
+                self._controls["fill"].value = self.options.resolved(self.pipeline).fill
+            finally:
+                self._syncing = False
         return timings
 
     def set(self, **changes: Any) -> dict[str, float]:
@@ -330,7 +338,8 @@ class Explorer:
             c["play"] = w.Play(value=self.time_index, min=0, max=n, interval=1500)
             w.jslink((c["play"], "value"), (c["time"], "value"))
             rows.append(w.HBox([c["play"], c["time"]]))
-        rows += [c[k] for k in _TOGGLES]
+        c["fill"] = w.Checkbox(value=o.fill, description="fill the gaps (l_s apart)", indent=False)
+        rows += [c["fill"]] + [c[k] for k in _TOGGLES]
         c["prefix"] = w.Text(value="hyperseed_view", description="export as")
         buttons = []
         for kind in ("png", "html", "vtk"):
@@ -342,6 +351,8 @@ class Explorer:
 
         def on(name, convert=lambda v: v):
             def handler(change):
+                if self._syncing:
+                    return
                 try:
                     self.set(**{name: convert(change["new"])})
                 except Exception as exc:  # show it in the status line, keep the widget alive
@@ -358,6 +369,7 @@ class Explorer:
         c["color_by"].observe(on("color_by"), "value")
         for key in _TOGGLES:
             c[key].observe(on(key), "value")
+        c["fill"].observe(on("fill"), "value")
         if "time" in c:
             c["time"].observe(on("time"), "value")
         panel = w.VBox(rows, layout=w.Layout(width="330px"))
