@@ -36,6 +36,26 @@ def check_nonnegative(value: Any, *, name: str) -> float:
     return v
 
 
+MAX_PIXELS = 8192  # per side: beyond this a render needs gigabytes
+
+
+def check_window_size(value: Any, *, name: str = "window_size") -> tuple[int, int]:
+    """A (width, height) of whole pixels in [16, MAX_PIXELS], or a ParameterError."""
+    try:
+        w, h = (int(v) for v in value)
+        ok = all(float(v) == int(v) for v in value)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"{name} must be (width, height) in pixels; got {value!r}. Example: (800, 800)."
+        ) from None
+    if not ok or not (16 <= w <= MAX_PIXELS and 16 <= h <= MAX_PIXELS):
+        raise ParameterError(
+            f"{name} must be whole pixels between 16 and {MAX_PIXELS} per side; got {value!r}. "
+            "Example: (800, 800)."
+        )
+    return w, h
+
+
 def check_choice(value: Any, choices: Iterable[str], *, name: str) -> str:
     """Check that ``value`` is one of ``choices`` (case-sensitive) and return it."""
     choices = tuple(choices)

@@ -21,7 +21,7 @@ from .topology import DefectSettings
 from .tracing import TraceSettings
 from .widget import explore
 
-_SEED_OPTIONS = ("vertex_radius", "edge_ratio", "rng", "include_boundary")
+_SEED_OPTIONS = ("vertex_radius", "edge_ratio", "rng", "include_boundary", "force")
 _DEFECT_OPTIONS = tuple(f.name for f in dataclasses.fields(DefectSettings))
 
 

@@ -16,6 +16,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 import hyperseed_nb as hs
+from hyperseed_nb._validation import check_window_size
 from hyperseed_nb.errors import HyperseedError
 from hyperseed_nb.evaluate import report
 from hyperseed_nb.pipeline import Pipeline
@@ -251,6 +252,14 @@ def _write_vtk(ds: Any, frame: Any, meshes: dict[str, Any], base: Path) -> None:
 # ------------------------------------------------------------------ parser
 
 
+def _pixels(text: str) -> int:
+    """An image side in pixels, 16 to 8192 (argparse reports anything else, status 2)."""
+    try:
+        return check_window_size((int(text), int(text)), name="size")[0]
+    except (ValueError, HyperseedError) as e:
+        raise argparse.ArgumentTypeError(f"expected whole pixels 16-8192; got {text!r}") from e
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``hyperseed-nb`` (each sub-command has ``--help``)."""
     parser = argparse.ArgumentParser(
@@ -269,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
         "draw their templates, measure every seeding method and write DIR/index.html.",
     )
     demo.add_argument("--out", default="hyperseed_demo", metavar="DIR", help="output folder")
-    demo.add_argument("--panel", type=int, default=400, help="panel size in pixels (400)")
+    demo.add_argument("--panel", type=_pixels, default=400, help="panel size in pixels (400)")
     demo.add_argument("--no-render", action="store_true", help="metrics only, no figures")
     demo.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
@@ -308,7 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     render.add_argument("--color-by", default="lambda1", choices=COLOR_BY)
     render.add_argument("--template", action="store_true", help="draw the template too")
-    render.add_argument("--size", type=int, default=800, help="image size in pixels (800)")
+    render.add_argument("--size", type=_pixels, default=800, help="image size in pixels (800)")
     render.add_argument(
         "--vtk", action="store_true", help="also write field.vti, lines/tubes/... .vtp"
     )

@@ -214,3 +214,18 @@ def test_integer_defect_of_a_director_field(s):
     n = np.stack([np.cos(s * th), np.sin(s * th)], -1)
     found = hs.from_director(n, S=S, x=x, y=x, l_n=0.03).hyperseed.defects()
     assert found.charges.tolist() == [float(s)]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_many_defects_with_cores_below_a_cell(seed):
+    """60 defects of alternating charge whose cores are smaller than a cell (l_n < h):
+    merged cores where a winding owns no cell used to raise a numpy reduction error."""
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0.05, 0.95, size=(60, 2))
+    ch = np.where(np.arange(60) % 2 == 0, 0.5, -0.5)
+    ds = datasets.analytic_defects(pos, ch, n=128, l_n=0.005)
+    found = defects(ds)
+    assert 50 <= len(found) <= 60 and found.total_charge == 0
+    assert np.all(np.isfinite(found.positions)) and np.all(np.abs(found.charges) == 0.5)
+    lines = ds.hyperseed.hyperstreamlines(spacing=0.02)  # the later stages work too
+    assert len(lines) > 50

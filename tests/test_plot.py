@@ -82,3 +82,17 @@ def test_adaptive_rings_draw_the_same_picture(disk):
     assert _ink(imgs[0]) > 0.05
     differ = np.mean(np.any(np.abs(imgs[0].astype(int) - imgs[1].astype(int)) > 40, axis=-1))
     assert differ < 0.005  # under half a percent of the pixels change visibly
+
+
+@pytest.mark.parametrize("size", [(-5, -5), (0, 300), (300, 10**6), (300.5, 300), "big", (300,)])
+def test_window_sizes_are_checked_before_rendering(disk, size):
+    with pytest.raises(hs.ParameterError, match="pixels"):
+        hs.plot(disk, window_size=size)
+
+
+def test_cli_size_out_of_range_exits_2(tmp_path, capsys):
+    from hyperseed_nb.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["render", str(tmp_path / "f.nc"), "-o", str(tmp_path / "d.png"), "--size", "-5"])
+    assert e.value.code == 2 and "16-8192" in capsys.readouterr().err

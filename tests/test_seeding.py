@@ -252,3 +252,24 @@ def test_cumulative_weights_batched_equals_single():
         assert W.total(k) == pytest.approx(
             (1 - abs(np.cos(0.4 - [0.0, 0.7, 1.9][k]))) * 0.4, rel=1e-10
         )
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        dict(spacing=1e-6),
+        dict(spacing=1e-9),
+        dict(spacing=0.05, vertex_radius=1e-9),
+        dict(spacing=0.05, edge_ratio=1e-9),
+    ],
+)
+def test_lengths_below_half_a_cell_are_refused_before_allocating(options):
+    ds = datasets.analytic_defects(n=48)
+    with pytest.raises(hs.ParameterError, match="below half a grid cell") as e:
+        ds.hyperseed.seeds(**options)
+    assert "force=True" in str(e.value) and "in all" in str(e.value)  # names the estimate
+    with pytest.raises(hs.ParameterError, match="below half a grid cell"):
+        ds.hyperseed.hyperstreamlines(**options)
+    # force=True accepts a length just below the limit
+    h = float(ds.x[1] - ds.x[0])
+    assert len(ds.hyperseed.seeds(0.4 * h, method="uniform", force=True)) > 0

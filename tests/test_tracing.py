@@ -264,3 +264,44 @@ def test_defects_detected_once_and_evenly_stops_at_cores(monkeypatch):
     assert len(calls) == 1  # seeding and the core stops share one detection
     L = ds.hyperseed.hyperstreamlines(spacing=0.04, method="evenly")
     assert "defect" in L.reasons()
+
+
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        (dict(max_length=1e5), "diagonals"),
+        (dict(step=1e-9), "step must be between"),
+        (dict(step=5.0), "step must be between"),
+        (dict(cl_stop=1.0), "cl_stop must be below 1"),
+        (dict(cl_stop=float("nan")), "cl_stop"),
+        (dict(max_angle=float("nan")), "max_angle"),
+        (dict(max_angle=-3.0), "max_angle"),
+    ],
+)
+def test_trace_settings_refuse_absurd_values_before_allocating(options, match):
+    ds = datasets.two_defect_disk().isel(t=-1)
+    with pytest.raises(hs.ParameterError, match=match):
+        ds.hyperseed.hyperstreamlines(spacing=0.04, **options)
+
+
+def test_many_seeds_are_traced_in_bounded_chunks(monkeypatch):
+    import hyperseed_nb.tracing.tracer as tr
+
+    ds = datasets.two_defect_disk().isel(t=-1)
+    f = _field(ds)
+    seeds = ds.hyperseed.seeds(0.04, method="uniform").points
+    whole = trace_arrays(f, seeds)
+    monkeypatch.setattr(tr, "BUFFER_BYTES", 32 * 400 * 7)  # a handful of seeds per chunk
+    chunked = trace_arrays(f, seeds)
+    np.testing.assert_array_equal(whole.points, chunked.points)
+    np.testing.assert_array_equal(whole.seed, chunked.seed)
+    np.testing.assert_array_equal(whole.stop_end, chunked.stop_end)
+
+
+def test_mistyped_keywords_name_the_valid_one():
+    ds = datasets.two_defect_disk().isel(t=-1)
+    with pytest.raises(TypeError, match="max_length"):
+        ds.hyperseed.hyperstreamlines(spacing=0.1, max_lenght=0.01)
+    seeds = ds.hyperseed.seeds(0.04)
+    with pytest.raises(TypeError, match="vertex_radius"):
+        ds.hyperseed.hyperstreamlines(seeds, vertex_radius=0.05)

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from .._validation import require
+from .._validation import check_window_size, require
 from ..pipeline import Pipeline
 from .scene import ViewOptions, compute_frame, frame_meshes
 
@@ -119,6 +119,7 @@ def render_frame(
     """
     prepare_offscreen()
     pv = require("pyvista", extra="viz", purpose="Rendering")
+    window_size = check_window_size(window_size)
     pl = pv.Plotter(off_screen=True, window_size=list(window_size))
     try:
         pl.set_background(background)
@@ -158,6 +159,9 @@ def plot_comparison(
     optional ``"label"``, e.g. ``{"method": "topological", "fill": False, "label":
     "topological (paper)"}``.
     """
+    panel_size = check_window_size((panel_size, panel_size), name="panel_size")[0]
+    panels_n = len(tuple(methods))
+    check_window_size((panel_size * panels_n, panel_size), name="panel_size x panels")
     prepare_offscreen()
     pv = require("pyvista", extra="viz", purpose="hs.plot_comparison")
     pipe = Pipeline(ds, what="hs.plot_comparison")

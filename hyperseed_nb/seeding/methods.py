@@ -41,6 +41,9 @@ class SeedSettings:
         Add the domain boundary to the template even when there are defects.
     rng : int, Generator or None
         For the random methods.
+    force : bool
+        Accept lengths below half a grid cell (refused by default: they resolve
+        nothing the grid holds and multiply the seeds and the memory).
     """
 
     spacing: float
@@ -48,6 +51,7 @@ class SeedSettings:
     edge_ratio: float = 2.0
     include_boundary: bool = False
     rng: Any = None
+    force: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "spacing", check_positive(self.spacing, name="spacing (l_s)"))
@@ -63,9 +67,32 @@ class SeedSettings:
                 f"{y1 - y0:g}); choose l_s of a few l_n (the paper uses 2 l_n), e.g. "
                 f"{ctx.default_spacing:.3g}."
             )
-        if self.vertex_radius is None:
-            return replace(self, vertex_radius=ctx.default_vertex_radius)
-        return self
+        out = (
+            self
+            if self.vertex_radius is not None
+            else replace(self, vertex_radius=ctx.default_vertex_radius)
+        )
+        if not self.force:
+            out._check_resolution(ctx)
+        return out
+
+    def _check_resolution(self, ctx: FieldContext) -> None:
+        """Refuse lengths the grid cannot resolve, naming the estimate and the range."""
+        h = ctx.h
+        for name, value in (
+            ("spacing (l_s)", self.spacing),
+            ("vertex_radius", self.vertex_radius),
+            ("edge_ratio x spacing", self.edge_ratio * self.spacing),
+        ):
+            if value < 0.5 * h:
+                per_cell = (h / max(value, 1e-300)) ** 2
+                raise ParameterError(
+                    f"{name} = {value:.3g} is below half a grid cell (h = {h:.3g}): it resolves "
+                    f"nothing the grid holds and asks for about {per_cell:.3g} seeds or samples "
+                    f"per cell ({per_cell * ctx.nx * ctx.ny:.3g} in all). Use lengths >= "
+                    f"{0.5 * h:.3g} (l_s of 1-4 l_n, here {ctx.default_spacing:.3g}), or pass "
+                    "force=True."
+                )
 
 
 @dataclass(frozen=True)

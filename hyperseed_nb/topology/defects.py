@@ -267,13 +267,16 @@ def find_defects(
     reach_cells = s.reach * ctx.l_n / ctx.h + 1.0
     depth = np.clip(level - c_l, 0.0, None)
     box_n = ndimage.find_objects(near)
+
+    def bare(cx: float, cy: float, qk: float) -> tuple:
+        """A defect at a winding with no core cells of its own: measured at its centre."""
+        i, j = int(round(cy)) % lat.ny, int(round(cx)) % lat.nx
+        strength = float(np.clip(1.0 - c_l[i, j] / bulk, 0.0, 1.0))
+        return (cx, cy, qk, 0, strength, float(c_p[i, j]))
+
     for comp, clist in clusters_of.items():
         if comp == 0:  # a winding outside every core (e.g. a director-only field)
-            for c in clist:
-                cx, cy = cluster_centre(c)
-                i, j = int(round(cy)) % lat.ny, int(round(cx)) % lat.nx
-                strength = float(np.clip(1.0 - c_l[i, j] / bulk, 0.0, 1.0))
-                rows.append((cx, cy, pcharge[c - 1], 0, strength, float(c_p[i, j])))
+            rows += [bare(*cluster_centre(c), pcharge[c - 1]) for c in clist]
             continue
         sl = box_n[comp - 1]
         region = labels[sl] == comp
@@ -299,6 +302,9 @@ def find_defects(
                 continue
             own = part & reach[:, m].reshape(part.shape)
             part = own if own.any() else part
+            if not part.any():  # every cell of the merged core is nearer another winding
+                rows.append(bare(*centres[m], qk))
+                continue
             cx, cy = lat.clamp(
                 lat.centroid(X[sl][part], Y[sl][part], depth[sl][part]), centres[m], 1.0
             )

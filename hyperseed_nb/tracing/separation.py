@@ -128,7 +128,7 @@ class SeparatedTracer:
         x0, y0, x1, y1 = field.geom[:4]
         self.d_test = float(d_test)
         steps = int(self.cfg[1])
-        self.hash = SampleHash((x0, y0, x1, y1), self.d_test, 8 * steps)
+        self.hash = SampleHash((x0, y0, x1, y1), self.d_test, min(8 * steps, 1 << 20))
         self.hash.hc[D_TEST] = self.d_test
         self.hash.hc[LAG] = 3.0 * self.d_test
         if near_defects is not None:  # (close, far, d_near)

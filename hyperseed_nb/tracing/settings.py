@@ -28,6 +28,9 @@ class StopReason(IntEnum):
 
 STOP_REASONS = tuple(r.name.lower() for r in StopReason)
 INTEGRATORS = ("rk2", "rk4")
+MIN_STEP, MAX_STEP = 0.01, 2.0  # grid cells
+MAX_DIAGONALS = 100.0  # a line longer than this many domain diagonals is a mistake
+MAX_LINE_STEPS = 2**22  # per direction: 128 MiB of buffer for one line
 
 
 @dataclass(frozen=True)
@@ -46,7 +49,7 @@ class TraceSettings:
         Heun's RK2 or the classic RK4.
     cl_stop : float
         Stop where ``c_l`` (lambda1 - lambda2) drops below ``cl_stop`` times its bulk
-        (median) value.
+        (median) value; in [0, 1).
     max_angle : float
         Stop when the direction turns by more than this (degrees) in one step.
     """
@@ -59,15 +62,28 @@ class TraceSettings:
     max_angle: float = 45.0
 
     def __post_init__(self) -> None:
-        check_positive(self.step, name="step")
+        step = check_positive(self.step, name="step")
+        if not MIN_STEP <= step <= MAX_STEP:
+            raise ParameterError(
+                f"step must be between {MIN_STEP} and {MAX_STEP} grid cells; got {self.step!r} "
+                "(smaller steps only multiply the work: RK2 at 0.5 cells is accurate to "
+                "round-off of the bilinear field; larger ones skip cells)."
+            )
         check_positive(self.max_length, name="max_length", allow_none=True)
         if self.max_steps is not None and not (
             isinstance(self.max_steps, (int, np.integer)) and self.max_steps >= 1
         ):
             raise ParameterError(f"max_steps must be an integer >= 1; got {self.max_steps!r}.")
         check_choice(self.integrator, INTEGRATORS, name="integrator")
-        check_nonnegative(self.cl_stop, name="cl_stop")
-        check_positive(self.max_angle, name="max_angle")
+        cl_stop = check_nonnegative(self.cl_stop, name="cl_stop")
+        if cl_stop >= 1.0:
+            raise ParameterError(
+                f"cl_stop must be below 1 (a fraction of the bulk c_l: at 1 every line stops "
+                f"at once); got {self.cl_stop!r}. The default is 0.3."
+            )
+        angle = check_positive(self.max_angle, name="max_angle")
+        if angle > 180.0:
+            raise ParameterError(f"max_angle must be in (0, 180] degrees; got {self.max_angle!r}.")
 
     @classmethod
     def fields(cls) -> tuple[str, ...]:
@@ -79,7 +95,21 @@ class TraceSettings:
         c_l stop, cosine of the largest turn, RK4 flag."""
         hlen = self.step * h
         max_length = self.max_length or diagonal
+        if max_length > MAX_DIAGONALS * diagonal:
+            raise ParameterError(
+                f"max_length = {max_length:.3g} is {max_length / diagonal:.3g} domain diagonals; "
+                f"lines end at the boundary, a defect or another line long before. Use "
+                f"max_length <= {MAX_DIAGONALS * diagonal:.3g} ({MAX_DIAGONALS:g} diagonals), "
+                "or leave it None."
+            )
         max_steps = self.max_steps or int(math.ceil(max_length / hlen)) + 1
+        if max_steps > MAX_LINE_STEPS:
+            raise ParameterError(
+                f"a line of max_length {max_length:.3g} at step {self.step:g} cells needs "
+                f"{max_steps:.3g} steps per direction ({32 * max_steps / 2**30:.2g} GiB of "
+                f"buffer per line); at most {MAX_LINE_STEPS:.3g} are allowed. Use a larger "
+                "step (0.5 cells is the default) or a shorter max_length."
+            )
         return np.array(
             [
                 hlen,

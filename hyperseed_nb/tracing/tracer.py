@@ -16,6 +16,8 @@ from .kernels import _frames_kernel, _join, _trace_batch
 from .result import Hyperstreamlines
 from .settings import TraceSettings
 
+BUFFER_BYTES = 2**28  # the trace buffers of one chunk of seeds (256 MiB)
+
 
 def settings_from(settings: TraceSettings | None, options: dict) -> TraceSettings:
     """``settings``, or TraceSettings built (and validated) from keyword options."""
@@ -115,14 +117,41 @@ def trace_arrays(
     starts = np.ascontiguousarray(np.asarray(starts, float).reshape(-1, 2))
     dirs = np.zeros(N, np.int64) if directions is None else np.asarray(directions, np.int64)
     buf = int(cfg[1]) + 2
+    # seeds in chunks, so the trace buffers never pass BUFFER_BYTES whatever N is
+    chunk = max(1, BUFFER_BYTES // (32 * buf))
+    parts, kept_all, rb_all, rf_all = [], [], [], []
+    for c0 in range(0, N, chunk):
+        sl = slice(c0, min(c0 + chunk, N))
+        pts_c, kept_c, rb_c, rf_c = _trace_chunk(
+            field, cfg, _disks(cores), seeds[sl], starts[sl], dirs[sl], buf
+        )
+        parts.append(pts_c)
+        kept_all.append(kept_c + c0)
+        rb_all.append(rb_c)
+        rf_all.append(rf_c)
+    if parts:
+        counts = np.concatenate([np.diff(o) for _, o in parts])
+        pts = np.vstack([p for p, _ in parts])
+        kept, rb, rf = (np.concatenate(a) for a in (kept_all, rb_all, rf_all))
+    else:
+        counts, pts = np.zeros(0, np.int64), np.zeros((0, 3))
+        kept = rb = rf = np.zeros(0, np.int64)
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    lam, n, m, l = frames(field, pts, offsets)
+    return Hyperstreamlines(pts, offsets, lam, n, m, l, kept, rb, rf, float(st.step), time)
+
+
+def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
+    """Trace one chunk of seeds: (points, offsets) of its lines, the kept seed indices
+    and the stop codes at both ends."""
+    N = seeds.shape[0]
     fwd = np.empty((N, buf, 2))
     bwd = np.empty((N, buf, 2))
     nf, nb, rf, rb = (np.zeros(N, np.int64) for _ in range(4))
-    if N:
-        _trace_batch(
-            field.q, field.inside, field.geom, cfg, _disks(cores), seeds, starts, dirs,
-            fwd, bwd, nf, nb, rf, rb,
-        )  # fmt: skip
+    _trace_batch(
+        field.q, field.inside, field.geom, cfg, cores, np.ascontiguousarray(seeds),
+        np.ascontiguousarray(starts), np.ascontiguousarray(dirs), fwd, bwd, nf, nb, rf, rb,
+    )  # fmt: skip
     # lines of a single point (seeds in a core or a degenerate spot) are dropped
     kept = np.nonzero((nf + nb - 1) >= 2)[0]
     counts = (nf + nb - 1)[kept]
@@ -130,7 +159,4 @@ def trace_arrays(
     pts = np.zeros((int(offsets[-1]), 3))
     # join: reversed backward part (without its seed point) + forward part
     _join(fwd, bwd, nf, nb, kept, offsets, pts)
-    lam, n, m, l = frames(field, pts, offsets)
-    return Hyperstreamlines(
-        pts, offsets, lam, n, m, l, kept, rb[kept], rf[kept], float(st.step), time
-    )
+    return (pts, offsets), kept, rb[kept], rf[kept]

@@ -25,7 +25,7 @@ from typing import Any
 
 import xarray as xr
 
-from .._validation import require
+from .._validation import check_window_size, require
 from ..errors import MissingDependencyError
 from ..pipeline import Pipeline
 from ..render.figures import add_frame, prepare_offscreen, set_camera
@@ -114,7 +114,7 @@ class Explorer:
         if compare is not None and compare not in view_methods():
             raise ValueError(f"compare must be one of {view_methods()}; got {compare!r}")
         self.time_index = int(time) % self.pipeline.n_times
-        self.window_size = tuple(window_size)
+        self.window_size = check_window_size(window_size)
         self.server_proxy = proxy_settings(server_proxy)
         self.timings: dict[str, float] = {}
         self.frames: list = []
