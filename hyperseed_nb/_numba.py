@@ -1,6 +1,16 @@
-"""Optional numba: ``njit``/``prange`` that fall back to plain Python without it."""
+"""Optional numba: ``njit``/``prange`` that fall back to plain Python without it, and
+``pjit`` for parallel kernels that stay safe when called from several Python threads.
+
+numba's ``workqueue`` threading layer (its fallback where neither OpenMP nor TBB is
+available) aborts the whole process when two Python threads enter parallel regions at
+once. Under that layer ``pjit`` kernels take one lock; under OpenMP or TBB they run
+freely.
+"""
 
 from __future__ import annotations
+
+import functools
+import threading
 
 try:  # pragma: no cover - exercised by the environment, not by a test
     import numba
@@ -22,3 +32,41 @@ except ImportError:  # pragma: no cover
         return deco
 
     prange = range  # type: ignore[assignment]
+
+_LOCK = threading.RLock()
+_SERIAL: bool | None = None  # decided once a parallel region has run
+
+
+def _must_serialise() -> bool:
+    global _SERIAL
+    if _SERIAL is None:
+        try:
+            _SERIAL = numba.threading_layer() == "workqueue"
+        except ValueError:  # no parallel region has run yet: run this one under the lock
+            return True
+    return _SERIAL
+
+
+class _Serialised:
+    """A parallel numba kernel that holds a process-wide lock under ``workqueue``."""
+
+    def __init__(self, dispatcher) -> None:
+        self.dispatcher = dispatcher
+        functools.update_wrapper(self, dispatcher.py_func)
+
+    def __call__(self, *args):
+        if _must_serialise():
+            with _LOCK:
+                return self.dispatcher(*args)
+        return self.dispatcher(*args)
+
+
+def pjit(**options):
+    """``numba.njit(parallel=True, **options)``, safe to call from several threads."""
+
+    def deco(fn):
+        if not HAVE_NUMBA:  # pragma: no cover
+            return fn
+        return _Serialised(numba.njit(parallel=True, **options)(fn))
+
+    return deco

@@ -127,8 +127,15 @@ def test_asymmetric_and_trace_and_projection():
     Q2 = _q() + 0.1 * np.eye(3)
     with pytest.raises(FieldError, match="trace"):
         hs.from_arrays(Q2, x=x, y=y)
+    with pytest.raises(FieldError, match="far from symmetric"):  # not round-off: refused
+        hs.from_arrays(Q, x=x, y=y, project=True)
+    Q = _q()
+    Q[..., 0, 1] += 1e-3  # round-off of another code: projected, with a warning
+    Q0 = Q.copy()
     with pytest.warns(HyperseedWarning, match="projected"):
         ds = hs.from_arrays(Q, x=x, y=y, project=True)
+    with pytest.warns(HyperseedWarning, match="projected"):  # a trace of any size goes
+        hs.from_arrays(Q2, x=x, y=y, project=True)
     q = ds["Q"].values
     np.testing.assert_allclose(q, np.swapaxes(q, -1, -2))
     np.testing.assert_allclose(np.trace(q, axis1=-2, axis2=-1), 0, atol=1e-15)
@@ -192,3 +199,42 @@ def test_bad_l_n():
     x, y = _xy()
     with pytest.raises(ValueError, match="l_n"):
         hs.from_arrays(_q(), x=x, y=y, l_n=-1)
+
+
+def test_lazy_q_is_checked_block_by_block_on_compute():
+    pytest.importorskip("dask")
+    ds = hs.datasets.analytic_defects(n=32)
+    Q = ds["Q"].values.copy()
+    Q[5, 5, 0, 0] = np.nan
+    nan = ds.copy()
+    nan["Q"] = (ds["Q"].dims, Q)
+    Q = ds["Q"].values.copy()
+    Q[20, 3, 0, 1] += 0.3
+    asym = ds.copy()
+    asym["Q"] = (ds["Q"].dims, Q)
+    for bad, match in ((nan, "non-finite"), (asym, "symmetric")):
+        lazy = bad.chunk({"y": 16})
+        checked = lazy.hyperseed.validate()  # stays lazy
+        assert checked["Q"].chunks is not None
+        with pytest.raises(FieldError, match=match):
+            checked["Q"].compute()
+        with pytest.raises(FieldError, match=match):
+            lazy.hyperseed.defects()
+    ok = ds.chunk({"y": 16})
+    assert ok.hyperseed.defects().charges.tolist() == ds.hyperseed.defects().charges.tolist()
+    with pytest.raises(FieldError, match=r"\('i', 'j'\) of a lazy Q must not be chunked"):
+        ds.chunk({"i": 1}).hyperseed.validate()
+
+
+@pytest.mark.parametrize("factor", [1e150, 1e155, 1e200])
+def test_absurd_magnitudes_are_refused(factor):
+    ds = hs.datasets.analytic_defects(n=24)
+    with pytest.raises(FieldError, match="Rescale"):
+        hs.from_arrays(ds["Q"].values * factor, x=ds.x, y=ds.y)
+
+
+def test_empty_time_dim_gets_a_clear_error():
+    ds = hs.datasets.analytic_defects(n=24)
+    empty = ds.expand_dims(t=[0.0]).isel(t=slice(0, 0)).transpose("t", ...)
+    with pytest.raises(FieldError, match="dim 't' has length 0"):
+        empty.hyperseed.defects()

@@ -190,7 +190,8 @@ def test_openqmin_malformed(field, tmp_path):
         hs.open(part)
     # the same site twice
     dup = tmp_path / "dup.txt"
-    dup.write_text(files[0].read_text() + files[0].read_text().splitlines()[0] + "\n")
+    first = next(r for r in files[0].read_text().splitlines() if not r.startswith("#"))
+    dup.write_text(files[0].read_text() + first + "\n")
     with pytest.raises(hs.FieldError, match="more than once"):
         hs.open(dup)
     # non-integer sites
@@ -381,3 +382,60 @@ def test_openqmin_gzipped_rank_files(field, tmp_path):
         fh.write("0\t0\t0\t0.1\t0\t0\t-0.05\t0\t0\t0.1\n1\t0\t0\t0.1\t0\n")
     with pytest.raises(hs.FieldError, match=r"cut.txt.gz, line 2: 5 columns"):
         hs.open(tmp_path / "cut.txt.gz")
+
+
+def test_sparse_openqmin_lattice_is_refused_before_allocating(tmp_path):
+    k = np.arange(1000)  # sites (k, k, k): a 10^9-site box from 34 KB
+    rows = np.column_stack([k, k, k, np.zeros((1000, 5)), np.zeros(1000), np.zeros(1000)])
+    np.savetxt(tmp_path / "diag.txt", rows, fmt="%g")
+    with pytest.raises(hs.FieldError, match=r"1000 x 1000 x 1000 lattice \(1,000,000,000 sites"):
+        hs.open(tmp_path / "diag.txt")
+
+
+def test_openqmin_missing_highest_ranks_caught_with_the_lattice_size(field, tmp_path):
+    h = float(field.x[1] - field.x[0])
+    files = hs.io.write_openqmin(field, tmp_path / "run", ranks=(2, 1, 1))
+    files[1].unlink()  # the highest x rank: the names alone cannot tell
+    half = hs.open(tmp_path / "run", spacing=h)
+    assert half.sizes["x"] < field.sizes["x"]
+    with pytest.raises(hs.FieldError, match=r"highest ranks are missing"):
+        hs.open(tmp_path / "run", spacing=h, lattice=(field.sizes["x"], field.sizes["y"], 1))
+
+
+def test_write_openqmin_refuses_what_its_reader_would_and_keeps_l_n(field, tmp_path):
+    for ranks in [(0, 1, 1), (1000, 1, 1), (1.5, 1, 1), "x"]:
+        with pytest.raises(hs.ParameterError, match="ranks"):
+            hs.io.write_openqmin(field, tmp_path / "r", ranks=ranks)
+    stretched = field.assign_coords(y=field.y * 2)
+    with pytest.raises(hs.FieldError, match="cubic"):
+        hs.io.write_openqmin(stretched, tmp_path / "s")
+    h = float(field.x[1] - field.x[0])
+    hs.io.write_openqmin(field, tmp_path / "keep", ranks=(2, 2, 1))
+    back = hs.open(tmp_path / "keep", spacing=h)
+    assert back.attrs["l_n"] == pytest.approx(field.attrs["l_n"])
+    back = hs.open(tmp_path / "keep", spacing=2 * h)  # lattice units scale with spacing
+    assert back.attrs["l_n"] == pytest.approx(2 * field.attrs["l_n"])
+
+
+def test_vtk_reader_passes_project_and_refuses_large_asymmetry(field, tmp_path):
+    pv = pytest.importorskip("pyvista")
+    Q = field["Q"].values.copy()
+    ny, nx = Q.shape[:2]
+    h = float(field.x[1] - field.x[0])
+
+    def save(q, name):
+        img = pv.ImageData(dimensions=(nx, ny, 1), spacing=(h, h, 1))
+        img.point_data["Q"] = q.reshape(-1, 9)
+        img.save(tmp_path / name)
+        return tmp_path / name
+
+    off = Q.copy()
+    off[..., 0, 1] += 1e-4  # round-off of another code
+    with pytest.warns(hs.HyperseedWarning, match="projected"):
+        hs.open(save(off, "roundoff.vti"))
+    with pytest.raises(hs.FieldError, match="symmetric"):
+        hs.open(tmp_path / "roundoff.vti", project=False)
+    wrong = Q.copy()
+    wrong[..., 0, 1] = 0.5  # a wrong component order, not round-off
+    with pytest.raises(hs.FieldError, match="far from symmetric"):
+        hs.open(save(wrong, "wrong.vti"))

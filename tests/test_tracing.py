@@ -305,3 +305,37 @@ def test_mistyped_keywords_name_the_valid_one():
     seeds = ds.hyperseed.seeds(0.04)
     with pytest.raises(TypeError, match="vertex_radius"):
         ds.hyperseed.hyperstreamlines(seeds, vertex_radius=0.05)
+
+
+@pytest.mark.slow
+def test_parallel_kernels_from_threads_under_workqueue():
+    """numba's workqueue layer aborts the process (SIGABRT) on concurrent parallel
+    regions; the kernels then serialise, so four threads tracing at once are safe."""
+    import os
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        import threading, numba
+        from hyperseed_nb import datasets
+        ds = datasets.two_defect_disk().isel(t=-1)
+        errors = []
+        def run():
+            try:
+                for _ in range(3):
+                    ds.hyperseed.hyperstreamlines(spacing=0.04)
+            except Exception as e:
+                errors.append(e)
+        threads = [threading.Thread(target=run) for _ in range(4)]
+        [t.start() for t in threads]
+        [t.join() for t in threads]
+        assert not errors, errors
+        print(numba.threading_layer())
+    """)
+    env = {**os.environ, "NUMBA_THREADING_LAYER": "workqueue"}
+    r = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip() == "workqueue"

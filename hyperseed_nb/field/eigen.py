@@ -15,7 +15,7 @@ import math
 import numpy as np
 import xarray as xr
 
-from .._numba import HAVE_NUMBA, njit, prange
+from .._numba import HAVE_NUMBA, njit, pjit, prange
 
 
 @njit(cache=True)
@@ -227,7 +227,7 @@ def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     return q + p * l0, q + p * l1, q + p * l2, u0, u1, u2, v0, v1, v2
 
 
-@njit(cache=True, parallel=True)
+@pjit(cache=True)
 def _eig_batch(A, lam, V, fast):  # pragma: no cover - compiled
     for k in prange(A.shape[0]):
         b01 = 0.5 * (A[k, 0, 1] + A[k, 1, 0])

@@ -25,6 +25,7 @@ SPATIAL_DIMS = ("y", "x")
 TENSOR_DIMS = ("i", "j")
 Q_TAIL = SPATIAL_DIMS + TENSOR_DIMS
 DEFAULT_TOL = 1e-6
+PROJECT_ASYMMETRY = 0.05  # project=True symmetrises round-off, not other conventions
 
 
 def _check_coord(ds: xr.Dataset, name: str) -> None:
@@ -72,7 +73,9 @@ def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) 
         The candidate field.
     project : bool
         If Q is not symmetric-traceless within ``tol``, return a copy with
-        ``Q <- (Q + Q^T)/2 - tr(Q) I / 3`` and warn, instead of raising.
+        ``Q <- (Q + Q^T)/2 - tr(Q) I / 3`` and warn, instead of raising. A relative
+        asymmetry above 5 % is refused all the same (it is not round-off); a trace is
+        removed whatever its size (D = Q + I/3 and other trace conventions).
     tol : float
         Tolerance relative to ``max |Q|`` inside the mask.
 
@@ -140,9 +143,31 @@ def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) 
                 "The mask is False everywhere: the domain is empty. Set True where the material is."
             )
 
-    if Q.chunks is not None:  # lazy data: skip value checks that would load it
-        return ds
+    empty = [d for d, n in zip(Q.dims, Q.shape) if n == 0]
+    if empty:
+        raise FieldError(
+            f"Q has no values: dim {empty[0]!r} has length 0 (Q dims {dict(Q.sizes)}). "
+            f"Select a non-empty range, e.g. ds.isel({empty[0]}=slice(0, None)) of a file "
+            "that holds snapshots."
+        )
+    if Q.chunks is not None:  # lazy data: the values are checked block by block on compute
+        return _lazily_checked(ds, mask, tol, project)
     q = np.asarray(Q.values)
+    fixed = _check_values(q, mask, tol, project, stacklevel=3)
+    if fixed is None:
+        return ds
+    out = ds.copy()
+    out["Q"] = (Q.dims, fixed)
+    return out
+
+
+MAX_MAGNITUDE = 1e6  # |Q| entries; an alignment tensor's are below 1 (S <= 1)
+
+
+def _check_values(
+    q: np.ndarray, mask: np.ndarray | None, tol: float, project: bool, *, stacklevel: int
+) -> np.ndarray | None:
+    """Raise on bad values; the projected array when ``project`` changes Q, else None."""
     inside = q if mask is None else q[..., mask, :, :]
     if not np.all(np.isfinite(inside)):
         nbad = int(np.sum(~np.isfinite(inside).all(axis=(-1, -2))))
@@ -151,28 +176,76 @@ def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) 
             f"Q has {nbad} non-finite tensor(s) {where}. Fill them (ds.fillna(0)) or "
             "exclude them with a boolean 'mask' variable (False there)."
         )
-    scale = max(float(np.max(np.abs(inside))) if inside.size else 0.0, 1e-300)
+    peak = float(np.max(np.abs(inside))) if inside.size else 0.0
+    if peak > MAX_MAGNITUDE:
+        raise FieldError(
+            f"Q reaches {peak:.3g}: an alignment tensor's entries lie within +-1 (its "
+            f"eigenvalues in [-1/3, 2/3] for S <= 1); beyond {MAX_MAGNITUDE:g} the "
+            "eigen-analysis loses all precision. Rescale it (Q / abs(Q).max()) or check "
+            "the units of the file."
+        )
+    scale = max(peak, 1e-300)
     asym = float(np.max(np.abs(inside - np.swapaxes(inside, -1, -2)))) / scale
     trace = float(np.max(np.abs(np.trace(inside, axis1=-2, axis2=-1)))) / scale
-    if asym > tol or trace > tol:
-        what = f"asymmetry {asym:.3g}" if asym > tol else ""
-        what += (", " if what and trace > tol else "") + (
-            f"trace {trace:.3g}" if trace > tol else ""
+    if project and asym > PROJECT_ASYMMETRY:
+        raise FieldError(
+            f"Q is far from symmetric (relative asymmetry {asym:.3g}, more than "
+            f"{PROJECT_ASYMMETRY:g}): that is not round-off, and projecting would invent a "
+            "field. Check the component order of the file (VTK's symmetric order is xx yy "
+            "zz xy yz xz) or the array read (array=...)."
         )
-        if not project:
-            raise FieldError(
-                f"Q must be symmetric and traceless; relative {what} exceeds tol={tol:g}. "
-                "If Q is a full tensor of another convention, pass project=True to project "
-                "it onto symmetric-traceless tensors, or check the component order."
-            )
+    if not (asym > tol or trace > tol):
+        return None
+    what = f"asymmetry {asym:.3g}" if asym > tol else ""
+    what += (", " if what and trace > tol else "") + (f"trace {trace:.3g}" if trace > tol else "")
+    if not project:
+        raise FieldError(
+            f"Q must be symmetric and traceless; relative {what} exceeds tol={tol:g}. "
+            "If Q is a full tensor of another convention, pass project=True to project "
+            "it onto symmetric-traceless tensors, or check the component order."
+        )
+    if stacklevel:
         warnings.warn(
             f"Q was not symmetric-traceless ({what}); projected onto symmetric-traceless tensors.",
             HyperseedWarning,
-            stacklevel=2,
+            stacklevel=stacklevel,
         )
-        sym = 0.5 * (q + np.swapaxes(q, -1, -2))
-        tr = np.trace(sym, axis1=-2, axis2=-1)[..., None, None]
-        out = ds.copy()
-        out["Q"] = (Q.dims, sym - tr * np.eye(3) / 3.0)
-        return out
-    return ds
+    sym = 0.5 * (q + np.swapaxes(q, -1, -2))
+    tr = np.trace(sym, axis1=-2, axis2=-1)[..., None, None]
+    return sym - tr * np.eye(3) / 3.0
+
+
+_CHECKED = "hyperseed-checked-"
+
+
+def _lazily_checked(ds: xr.Dataset, mask: np.ndarray | None, tol: float, project: bool):
+    """A copy whose dask Q checks (and with ``project`` projects) each block when it is
+    computed, raising the same FieldErrors as for numpy data."""
+    Q = ds["Q"]
+    data = Q.data
+    if str(getattr(data, "name", "")).startswith(_CHECKED):
+        return ds  # validated before
+    split = [d for d, c in zip(Q.dims[-2:], data.chunks[-2:]) if len(c) > 1]
+    if split:
+        raise FieldError(
+            f"The tensor dims ('i', 'j') of a lazy Q must not be chunked; got chunks "
+            f"{dict(zip(Q.dims, data.chunks))}. Chunk the grid or time dims only, e.g. "
+            "ds.chunk({'i': -1, 'j': -1})."
+        )
+
+    def check(block, block_info=None):
+        sub = None
+        if mask is not None:
+            (y0, y1), (x0, x1) = block_info[0]["array-location"][-4:-2]
+            sub = mask[y0:y1, x0:x1]
+        fixed = _check_values(block, sub, tol, project, stacklevel=0)
+        return block if fixed is None else fixed
+
+    import dask.array as da  # (lazy data means dask is installed)
+
+    name = _CHECKED + da.core.tokenize(data, tol, project)
+    out = ds.copy()
+    out["Q"] = Q.copy(data=data.map_blocks(check, dtype=data.dtype, name=name))
+    return out
+
+

@@ -14,6 +14,7 @@ import numpy as np
 import xarray as xr
 
 from ..errors import FieldError, ParameterError
+from ..field.context import l_n_of
 from ..field.validation import validate_field
 from .lattice import field_3d
 
@@ -197,6 +198,13 @@ def _read_openqmin_set(files: list[Path]) -> tuple[np.ndarray, ...]:
     ys, iy = _lattice_axis(data[:, 1], "y", source)
     zs, iz = _lattice_axis(data[:, 2], "z", source)
     nx, ny, nz = len(xs), len(ys), len(zs)
+    if nx * ny * nz > 8 * len(data):  # refuse before allocating an absurd lattice
+        raise FieldError(
+            f"{source}: the sites span a {nx} x {ny} x {nz} lattice ({nx * ny * nz:,} sites, "
+            f"x {xs[0]}..{xs[-1]}, y {ys[0]}..{ys[-1]}, z {zs[0]}..{zs[-1]}) but the files "
+            f"hold {len(data):,} sites: the lattice is sparse, or rank files or lines are "
+            "missing. open-Qmin writes every site of its box."
+        )
     flat = (iz * ny + iy) * nx + ix
     counts = np.bincount(flat, minlength=nx * ny * nz)
     if np.any(counts > 1):
@@ -226,6 +234,8 @@ def read_openqmin(
     spacing: float = 1.0,
     l_n: float | None = None,
     snapshots: bool | None = None,
+    lattice: tuple[int, int, int] | None = None,
+    project: bool = True,
 ) -> xr.Dataset:
     """An open-Qmin save: lines ``x y z Qxx Qxy Qxz Qyy Qyz t d``.
 
@@ -247,6 +257,16 @@ def read_openqmin(
         Nematic correlation length in the units of the coordinates.
     snapshots : bool, optional
         With a rank file of a snapshot: True reads every snapshot of its prefix.
+    lattice : (Lx, Ly, Lz), optional
+        The run's lattice size in sites. A missing rank file of the highest rank in
+        every direction cannot be told from the file names (the stitched lattice is
+        just smaller); given the size, the stitched lattice is checked against it.
+    project : bool
+        Project round-off off symmetric-traceless (open-Qmin stores five components,
+        so its Q is symmetric and traceless by construction).
+
+    The ``l_n`` a file written by :func:`write_openqmin` records in its header comment
+    is read back when ``l_n`` is not given.
     """
     spacing = float(spacing)
     if not spacing > 0:
@@ -255,6 +275,19 @@ def read_openqmin(
     sets = _openqmin_sets(p, snapshots)
     parts = [_read_openqmin_set(files) for _, files in sets]
     xs, ys, zs, _, types = parts[0]
+    if lattice is not None:
+        want = tuple(int(v) for v in lattice)
+        stride = int(xs[1] - xs[0]) if len(xs) > 1 else 1
+        got = tuple(len(a) * stride for a in (xs, ys, zs))
+        if want != got:
+            raise FieldError(
+                f"{p}: the rank files stitch to a {got[0]} x {got[1]} x {got[2]} lattice; the "
+                f"run's is {want[0]} x {want[1]} x {want[2]} (lattice=). Rank files of the "
+                "highest ranks are missing: copy every rank's file."
+            )
+    if l_n is None:
+        sites = _header_l_n(sets[0][1][0])
+        l_n = None if sites is None else sites * spacing
     for (_, files), part in zip(sets[1:], parts[1:]):
         if any(not np.array_equal(a, b) for a, b in zip(part[:3], (xs, ys, zs))):
             raise FieldError(
@@ -296,8 +329,27 @@ def read_openqmin(
         attrs,
         t=t,
         extra={"site_type": (("z", "y", "x"), types.astype(np.int8))},
-        project=True,
+        project=project,
     )
+
+
+_HEADER = "# hyperseed_nb"
+
+
+def _header_l_n(path: Path) -> float | None:
+    """The l_n (in lattice sites) :func:`write_openqmin` wrote in a file's first line."""
+    opener = gzip.open if path.suffix.lower() == ".gz" else open_text
+    try:
+        with opener(path, "rt") as fh:
+            first = fh.readline()
+    except (OSError, UnicodeDecodeError, EOFError):
+        return None
+    if first.startswith(_HEADER) and "l_n_sites=" in first:
+        try:
+            return float(first.split("l_n_sites=", 1)[1].split()[0])
+        except ValueError:
+            return None
+    return None
 
 
 def write_openqmin(
@@ -319,6 +371,26 @@ def write_openqmin(
     nz, ny, nx = Q.shape[:3]
     x, y = ds["x"].values, ds["y"].values
     h = float(x[1] - x[0])
+    spacings = {"x": h, "y": float(y[1] - y[0])}
+    if "z" in ds["Q"].dims and nz > 1:
+        spacings["z"] = float(ds["z"].values[1] - ds["z"].values[0])
+    if any(abs(v - h) > 1e-6 * h for v in spacings.values()):
+        raise FieldError(
+            f"open-Qmin lattices are cubic, but the grid spacings differ: {spacings}. "
+            "Resample the field onto equal spacings first (ds.interp(...))."
+        )
+    try:
+        rx, ry, rz = (int(r) for r in ranks)
+        ok = all(float(r) == int(r) for r in ranks)
+    except (TypeError, ValueError):
+        rx = ry = rz = 0
+        ok = False
+    sizes = {"x": nx, "y": ny, "z": nz}
+    if not ok or any(not 1 <= r <= sizes[a] for r, a in zip((rx, ry, rz), "xyz")):
+        raise ParameterError(
+            f"ranks must be three whole numbers, each between 1 and the lattice size along "
+            f"its axis ({nx}, {ny}, {nz}); got {ranks!r}."
+        )
     ii = np.rint(x / h).astype(int)
     jj = np.rint(y / h).astype(int)
     kk = np.rint(ds["z"].values / h).astype(int) if "z" in ds["Q"].dims else np.zeros(1, int)
@@ -344,16 +416,17 @@ def write_openqmin(
             np.where(inside, lam, 0.0).ravel(),
         ]
     )
-    rx, ry, rz = (int(r) for r in ranks)
     blocks = [np.array_split(np.arange(n), r) for n, r in ((nx, rx), (ny, ry), (nz, rz))]
     flat = np.arange(nz * ny * nx).reshape(nz, ny, nx)
     out = []
     fmt = "%i\t%i\t%i\t%.9g\t%.9g\t%.9g\t%.9g\t%.9g\t%i\t%.9g"
+    l_n = l_n_of(ds)  # recorded in lattice units, so any spacing= reads it back right
+    header = _HEADER + (f" l_n_sites={l_n / h:.9g}" if l_n is not None else "")
     for a, bx in enumerate(blocks[0]):
         for b, by in enumerate(blocks[1]):
             for c, bz in enumerate(blocks[2]):
                 rows = flat[np.ix_(bz, by, bx)].ravel()
                 f = Path(f"{prefix}_x{a}y{b}z{c}.txt")
-                np.savetxt(f, cols[rows], fmt=fmt)
+                np.savetxt(f, cols[rows], fmt=fmt, header=header, comments="")
                 out.append(f)
     return out

@@ -47,7 +47,11 @@ def _uniform(v: np.ndarray, axis: str, source: str) -> np.ndarray:
 
 
 def read_vtk(
-    path: str | os.PathLike, *, array: str | None = None, l_n: float | None = None
+    path: str | os.PathLike,
+    *,
+    array: str | None = None,
+    l_n: float | None = None,
+    project: bool = True,
 ) -> xr.Dataset:
     """Q from a VTK image or rectilinear file (``.vti``, ``.vtr``, legacy ``.vtk``).
 
@@ -58,7 +62,9 @@ def read_vtk(
     lattice; curvilinear grids must be resampled first. A point array
     ``mask`` (or ``inside``) marks the domain; field data written by
     :func:`write_field` (``l_n``, parameters) come back as attrs. A grid with
-    more than one z plane gives a 3-D field (use :func:`zslice`).
+    more than one z plane gives a 3-D field (use :func:`zslice`). ``project=False``
+    refuses a Q off symmetric-traceless by round-off instead of projecting it with a
+    warning; an asymmetry beyond round-off is refused either way.
     """
     pv = require("pyvista", extra="viz", purpose="Reading VTK files")
     source = str(path)
@@ -122,7 +128,7 @@ def read_vtk(
     for name in ("mask", "inside"):
         if name in names:
             inside = np.asarray(data[name]).reshape(nz, ny, nx) != 0
-    return field_3d(Q, x, y, z, inside, attrs, project=True)
+    return field_3d(Q, x, y, z, inside, attrs, project=project)
 
 
 def _vtk_axes(mesh: Any, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .._numba import njit, prange
+from .._numba import pjit, prange
 from .._validation import check_positive, require
 from ..field.eigen import eigh3, westin_from_eigenvalues
 from ..tracing import Hyperstreamlines
@@ -31,7 +31,7 @@ def tube_scale(lines: Hyperstreamlines, spacing: float, fill: float = 0.8) -> fl
     return 0.5 * fill * spacing / max(lam_max, 1e-12)
 
 
-@njit(cache=True, parallel=True)
+@pjit(cache=True)
 def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals):  # pragma: no cover
     cos_t = np.cos(2.0 * np.pi * np.arange(sides) / sides)
     sin_t = np.sin(2.0 * np.pi * np.arange(sides) / sides)
@@ -86,7 +86,7 @@ def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals):  # prag
                 normals[v, 2] = bc * a2 + as_ * b2
 
 
-@njit(cache=True, parallel=True)
+@pjit(cache=True)
 def _strip_kernel(offsets, sides, conn, strip_off):  # pragma: no cover - compiled
     """One triangle strip per line and side: ring k vertex j, j+1 alternating."""
     for li in prange(offsets.size - 1):

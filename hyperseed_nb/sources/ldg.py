@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._numba import njit, prange
+from .._numba import njit, pjit, prange
 from ..errors import ParameterError
 
 
@@ -138,7 +138,7 @@ def _force(xx, xy, yy, xz, yz, a, b, c):  # pragma: no cover - compiled
     )
 
 
-@njit(cache=True, parallel=True, fastmath=True)
+@pjit(cache=True, fastmath=True)
 def _react(q, dt, nsub, a, b, c, G):  # pragma: no cover - compiled
     """In place: integrate dq/dt = -G force(q) pointwise over dt with nsub RK4 steps."""
     ny, nx = q.shape[1], q.shape[2]

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .._numba import njit, prange
+from .._numba import njit, pjit, prange
 from ..field.eigen import _eig3_fast
 from .samples import (
     ARC0,
@@ -257,7 +257,7 @@ def _trace_one(
     return npts, STEPS
 
 
-@njit(cache=True, parallel=True)
+@pjit(cache=True)
 def _trace_batch(
     q, inside, geom, cfg, cores, seeds, starts, dirs, fwd, bwd, nf, nb, rf, rb
 ):  # pragma: no cover
@@ -286,7 +286,7 @@ def _trace_batch(
             rb[k] = SEED if dirs[k] != 0 else CLOSED
 
 
-@njit(cache=True, parallel=True)
+@pjit(cache=True)
 def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - compiled
     """Eigen-data along each line: n along the travel direction, m continuous, l = n x m."""
     for li in prange(offsets.size - 1):
@@ -318,7 +318,7 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
             l[k, 2] = n0 * m1 - n1 * m0
 
 
-@njit(cache=True, parallel=True)
+@pjit(cache=True)
 def _simplify_kernel(
     pts, offsets, lam, mvec, tol, lam_tol, cos_ang, max_gap, keep, counts
 ):  # pragma: no cover - compiled
@@ -389,7 +389,7 @@ def _simplify_kernel(
         counts[li] = n_keep
 
 
-@njit(cache=True, parallel=True)
+@pjit(cache=True)
 def _join(fwd, bwd, nf, nb, kept, offsets, pts):  # pragma: no cover - compiled
     """Line k = reversed backward trace (without the seed) + forward trace."""
     for j in prange(kept.size):
@@ -404,7 +404,7 @@ def _join(fwd, bwd, nf, nb, kept, offsets, pts):  # pragma: no cover - compiled
             pts[o + b + i, 1] = fwd[k, i, 1]
 
 
-@njit(cache=True, parallel=True)
+@pjit(cache=True)
 def _sample_points(q, geom, pts, out):  # pragma: no cover - compiled
     for k in prange(pts.shape[0]):
         c0, c1, c2, c3, c4 = _bilinear(q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5])
