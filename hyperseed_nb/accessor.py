@@ -6,6 +6,7 @@ import dataclasses
 import difflib
 from typing import Any
 
+import numpy as np
 import xarray as xr
 
 from .errors import FieldError, ParameterError
@@ -16,7 +17,7 @@ from .field.eigen import westin as _westin_of
 from .field.validation import DEFAULT_TOL, validate_field
 from .pipeline import Pipeline
 from .render.figures import PAPER_PANELS, plot, plot_comparison
-from .seeding import METHODS, SeedSettings, default_fill
+from .seeding import METHODS, Seeds, SeedSettings, default_fill
 from .topology import DefectSettings
 from .tracing import TraceSettings
 from .widget import explore
@@ -34,6 +35,18 @@ def check_keywords(options: dict, valid: tuple[str, ...] | list[str], where: str
             raise TypeError(
                 f"{where} got an unexpected keyword {key!r}.{hint} Valid: {', '.join(valid)}."
             )
+
+
+def _seed_input(seeds: Any) -> Any:
+    """Seeds as given: a list of (x, y) pairs is one array of points, not one entry per
+    snapshot (those are lists of Seeds or of (N, 2) arrays)."""
+    if isinstance(seeds, (list, tuple)) and seeds and all(
+        not isinstance(s, Seeds) and np.ndim(s) == 1 and np.size(s) == 2 for s in seeds
+    ):
+        return np.asarray(seeds, dtype=float)
+    if isinstance(seeds, tuple):
+        return list(seeds)
+    return seeds
 
 
 @xr.register_dataset_accessor("hyperseed")
@@ -198,7 +211,7 @@ class HyperseedAccessor:
                 f"{sorted(seed_kw)} only apply when the seeds are placed (spacing=...); "
                 "explicit seeds were given."
             )
-        get = p.per_snapshot(seeds, "seeds")
+        get = p.per_snapshot(_seed_input(seeds), "seeds")
         return p.each(
             lambda k: p.trace_seeds(
                 k, get(k), trace, stop_at_defects=stop_at_defects, on_outside=on_outside

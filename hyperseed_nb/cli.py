@@ -17,7 +17,7 @@ import numpy as np
 
 import hyperseed_nb as hs
 from hyperseed_nb._validation import check_window_size
-from hyperseed_nb.errors import HyperseedError
+from hyperseed_nb.errors import HyperseedError, ParameterError
 from hyperseed_nb.evaluate import report
 from hyperseed_nb.pipeline import Pipeline
 from hyperseed_nb.render.figures import FILL_PANEL, PAPER_PANELS, render_frame
@@ -133,6 +133,10 @@ def _open(args: argparse.Namespace):
     ds = hs.open(args.file, **options)
     if "z" in ds["Q"].dims:
         ds = hs.io.zslice(ds, index=args.z)
+    elif args.z is not None:
+        raise ParameterError(
+            f"--z {args.z}: {args.file} holds a 2-D field (no z axis); drop --z."
+        )
     return ds
 
 
@@ -143,9 +147,9 @@ def _snapshots(ds: Any, which: str) -> list[int]:
     try:
         k = int(which)
     except ValueError:
-        raise SystemExit(f"--time takes a snapshot index or 'all'; got {which!r}") from None
+        raise ParameterError(f"--time takes a snapshot index or 'all'; got {which!r}") from None
     if not -nt <= k < nt:
-        raise SystemExit(f"--time {k}: the file has {nt} snapshot(s) (indices 0..{nt - 1}).")
+        raise ParameterError(f"--time {k}: the file has {nt} snapshot(s) (indices 0..{nt - 1}).")
     return [k % nt]
 
 
@@ -201,6 +205,10 @@ def _render(args: argparse.Namespace) -> int:
     ds = _open(args)
     ks = _snapshots(ds, args.time)
     out = Path(args.output)
+    if out.suffix and out.suffix.lower() != ".png":
+        raise ParameterError(
+            f"-o {out}: render writes PNG images; give a .png file, or a folder (no suffix)."
+        )
     many = len(ks) > 1
     if many:
         folder = out if out.suffix.lower() != ".png" else out.parent
@@ -346,7 +354,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return commands[args.command](args)
-    except (HyperseedError, FileNotFoundError) as e:
+    except (HyperseedError, OSError) as e:  # (OSError: missing, unreadable, read-only)
         print(f"hyperseed-nb {args.command}: error: {e}", file=sys.stderr)
         return 2
 

@@ -98,8 +98,8 @@ def test_bad_files_and_options(tmp_path, nc_file, capsys):
     (tmp_path / "notes.md").write_text("hello")
     assert main(["info", str(tmp_path / "notes.md")]) == 2
     assert "Supported formats" in capsys.readouterr().err
-    with pytest.raises(SystemExit, match="4 snapshot"):
-        main(["render", str(nc_file), "--time", "7", "-o", str(tmp_path / "x.png")])
+    assert main(["render", str(nc_file), "--time", "7", "-o", str(tmp_path / "x.png")]) == 2
+    assert "4 snapshot" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["render", str(nc_file)])  # -o is required
 
@@ -140,3 +140,22 @@ def test_demo_command_writes_the_report(tmp_path):
         # and the default placement covers the domain without clutter
         assert float(filled["coverage"]) > 0.95 and float(filled["clutter"]) < 0.05
         assert float(filled["coverage"]) >= float(paper["coverage"])
+
+
+def test_damaged_files_and_bad_options_exit_2_naming_the_file(tmp_path, nc_file, capsys):
+    import gzip
+
+    (tmp_path / "bin.txt").write_bytes(bytes(range(256)) * 8)
+    (tmp_path / "fake.txt.gz").write_text("not gzip")
+    blob = gzip.compress(b"0 0 0 0.1 0 0 0 0 0 0\n" * 200)
+    (tmp_path / "cut.txt.gz").write_bytes(blob[: len(blob) // 2])
+    for name in ("bin.txt", "fake.txt.gz", "cut.txt.gz"):
+        assert main(["info", str(tmp_path / name)]) == 2
+        err = capsys.readouterr().err
+        assert name in err and "Traceback" not in err
+    flat = tmp_path / "flat.nc"
+    hs.write_field(datasets.analytic_defects(n=24), flat)
+    assert main(["info", str(flat), "--z", "3"]) == 2
+    assert "2-D field" in capsys.readouterr().err
+    assert main(["render", str(flat), "-o", str(tmp_path / "out.jpg")]) == 2
+    assert "PNG" in capsys.readouterr().err and not (tmp_path / "out.jpg").exists()

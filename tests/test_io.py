@@ -439,3 +439,33 @@ def test_vtk_reader_passes_project_and_refuses_large_asymmetry(field, tmp_path):
     wrong[..., 0, 1] = 0.5  # a wrong component order, not round-off
     with pytest.raises(hs.FieldError, match="far from symmetric"):
         hs.open(save(wrong, "wrong.vti"))
+
+
+def test_globs_and_folders_get_clear_answers(field, tmp_path):
+    hs.write_field(field, tmp_path / "run_0.nc")
+    assert hs.open(tmp_path / "run_*").sizes["x"] == field.sizes["x"]  # one match: opened
+    hs.write_field(field, tmp_path / "run_1.nc")
+    with pytest.raises(hs.FieldError, match="matches 2 files"):
+        hs.open(tmp_path / "run_*")
+    with pytest.raises(FileNotFoundError, match="No file matches"):
+        hs.open(tmp_path / "nothing_*")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(hs.FieldError, match="no open-Qmin .txt files"):
+        hs.open(tmp_path / "empty")
+
+
+def test_damaged_zarr_chunk_names_the_store(field, tmp_path):
+    pytest.importorskip("zarr")
+    store = tmp_path / "f.zarr"
+    hs.write_field(field, store)
+    chunks = [p for p in (store / "Q").rglob("*") if p.is_file() and p.name[0].isdigit()]
+    chunks += (
+        [p for p in (store / "Q" / "c").rglob("*") if p.is_file()]
+        if (store / "Q" / "c").exists()
+        else []
+    )
+    assert chunks
+    for c in chunks:
+        c.write_bytes(b"garbage" * 10)
+    with pytest.raises(hs.FieldError, match="f.zarr: not a readable zarr store"):
+        hs.open(store)

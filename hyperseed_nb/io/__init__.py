@@ -28,7 +28,7 @@ import xarray as xr
 from ..errors import ParameterError
 from ..field.slicing import zslice
 from .attrs import decode_attrs, encode_attrs
-from .formats import FORMATS, format_of
+from .formats import FORMATS, format_of, resolve
 from .netcdf import read_netcdf, read_zarr
 from .openqmin import read_openqmin, write_openqmin
 from .vtk import read_vtk
@@ -57,6 +57,7 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
     """
     p = Path(path)
     fmt = format_of(p) if format is None else format
+    p = resolve(p)
     readers = {
         "netcdf": read_netcdf,
         "zarr": read_zarr,

@@ -14,6 +14,9 @@ from ..field.container import from_components
 from ..field.validation import validate_field
 from .attrs import decode_attrs, encode_attrs
 
+# what the back-ends raise for damaged files (a bad chunk raises its codec's RuntimeError)
+READ_ERRORS = (OSError, ValueError, KeyError, RuntimeError, TypeError, EOFError, IndexError)
+
 COMPONENT_NAMES = (
     ("Qxx", "Qxy", "Qxz", "Qyy", "Qyz"),
     ("Q_xx", "Q_xy", "Q_xz", "Q_yy", "Q_yz"),
@@ -97,8 +100,8 @@ def read_netcdf(
     try:
         with xr.open_dataset(path) as ds:
             ds = ds.load()
-    except (OSError, ValueError) as e:
-        raise FieldError(f"{path}: not a readable netCDF file ({e}).") from e
+    except READ_ERRORS as e:
+        raise FieldError(f"{path}: not a readable netCDF file ({type(e).__name__}: {e}).") from e
     return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path), project=project)
 
 
@@ -113,8 +116,8 @@ def read_zarr(
     require("zarr", extra="io", purpose="Reading zarr stores")
     try:
         ds = xr.open_zarr(path).load()
-    except (OSError, ValueError, KeyError) as e:
-        raise FieldError(f"{path}: not a readable zarr store ({e}).") from e
+    except READ_ERRORS as e:
+        raise FieldError(f"{path}: not a readable zarr store ({type(e).__name__}: {e}).") from e
     return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path), project=project)
 
 

@@ -7,6 +7,7 @@ import glob
 import gzip
 import os
 import re
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,8 @@ def rank_files(p: Path) -> list[Path]:
 def _openqmin_sets(path: Path, snapshots: bool | None) -> list[tuple[int | None, list[Path]]]:
     """(iteration, rank files) of every snapshot that ``path`` names."""
     if path.is_dir():
+        if not os.access(path, os.R_OK | os.X_OK):
+            raise FieldError(f"{path}: the folder cannot be read; check its permissions.")
         files = sorted(f for f in path.glob("*.txt*") if _RANK.match(f.name))
         if not files:
             files = sorted(f for f in path.glob("*") if f.name.endswith((".txt", ".txt.gz")))
@@ -125,6 +128,19 @@ def _check_ranks(sets: list[tuple[int | None, list[Path]]]) -> None:
 
 def _load_table(path: Path) -> np.ndarray:
     """The numeric table of one open-Qmin file; a malformed line gives its number."""
+    try:
+        return _parse_table(path)
+    except (UnicodeDecodeError, EOFError, gzip.BadGzipFile, zlib.error) as e:
+        kind = "gzip" if path.name.lower().endswith(".gz") else "text"
+        raise FieldError(
+            f"{path}: not a readable open-Qmin {kind} file ({type(e).__name__}: {e}); the "
+            "file is binary, truncated or damaged. Expected lines of " + _QMIN_COLUMNS + "."
+        ) from None
+    except PermissionError as e:
+        raise FieldError(f"{path}: cannot be read ({e.strerror}); check its permissions.") from None
+
+
+def _parse_table(path: Path) -> np.ndarray:
     try:
         data = np.loadtxt(path, ndmin=2, comments="#")
     except ValueError:

@@ -57,6 +57,16 @@ class SeedSettings:
         object.__setattr__(self, "spacing", check_positive(self.spacing, name="spacing (l_s)"))
         check_positive(self.vertex_radius, name="vertex_radius", allow_none=True)
         check_positive(self.edge_ratio, name="edge_ratio")
+        rng = self.rng
+        if not (
+            rng is None
+            or isinstance(rng, np.random.Generator)
+            or (isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0)
+        ):
+            raise ParameterError(
+                f"rng must be None, a non-negative integer seed or a numpy Generator; got "
+                f"{rng!r}. Example: rng=0."
+            )
 
     def resolved(self, ctx: FieldContext) -> SeedSettings:
         """The settings with the field's defaults filled in, checked against its size."""
@@ -72,6 +82,12 @@ class SeedSettings:
             if self.vertex_radius is not None
             else replace(self, vertex_radius=ctx.default_vertex_radius)
         )
+        if out.vertex_radius > max(x1 - x0, y1 - y0):
+            raise ParameterError(
+                f"vertex_radius = {out.vertex_radius:g} is larger than the domain ({x1 - x0:g} "
+                f"x {y1 - y0:g}): no circle around a defect would lie inside it. The paper's "
+                f"radius is 2.5 l_n, here {ctx.default_vertex_radius:.3g}."
+            )
         if not self.force:
             out._check_resolution(ctx)
         return out
