@@ -40,8 +40,10 @@ def check_keywords(options: dict, valid: tuple[str, ...] | list[str], where: str
 def _seed_input(seeds: Any) -> Any:
     """Seeds as given: a list of (x, y) pairs is one array of points, not one entry per
     snapshot (those are lists of Seeds or of (N, 2) arrays)."""
-    if isinstance(seeds, (list, tuple)) and seeds and all(
-        not isinstance(s, Seeds) and np.ndim(s) == 1 and np.size(s) == 2 for s in seeds
+    if (
+        isinstance(seeds, (list, tuple))
+        and seeds
+        and all(not isinstance(s, Seeds) and np.ndim(s) == 1 and np.size(s) == 2 for s in seeds)
     ):
         return np.asarray(seeds, dtype=float)
     if isinstance(seeds, tuple):

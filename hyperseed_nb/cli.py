@@ -134,9 +134,7 @@ def _open(args: argparse.Namespace):
     if "z" in ds["Q"].dims:
         ds = hs.io.zslice(ds, index=args.z)
     elif args.z is not None:
-        raise ParameterError(
-            f"--z {args.z}: {args.file} holds a 2-D field (no z axis); drop --z."
-        )
+        raise ParameterError(f"--z {args.z}: {args.file} holds a 2-D field (no z axis); drop --z.")
     return ds
 
 

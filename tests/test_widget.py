@@ -183,3 +183,44 @@ def test_missing_widget_extras_give_a_message_and_a_picture(monkeypatch, capsys)
     text = capsys.readouterr().out
     assert "static picture" in text and "hyperseed-nb[widget]" in text
     assert out.data[:4] == b"\x89PNG"
+
+
+def test_compare_toggles_do_not_leak_plotters_and_bad_values_change_nothing(square):
+    from pyvista.plotting.plotter import _ALL_PLOTTERS  # pyvista's registry of open plotters
+
+    ex = Explorer(square, window_size=(120, 120))
+    before = len(_ALL_PLOTTERS)
+    for _ in range(6):
+        ex.set(compare="uniform")
+        ex.set(compare=None)
+    assert len(_ALL_PLOTTERS) == before  # each toggle closed the plotter it replaced
+    options = ex.options
+    with pytest.raises(hs.ParameterError, match="compare must be one of"):
+        ex.set(compare="foo")
+    with pytest.raises(hs.ParameterError, match="time must be a snapshot index"):
+        ex.set(time=float("nan"))
+    with pytest.raises(TypeError, match="unknown view option"):
+        ex.set(spacnig=0.02)
+    assert ex.options == options and ex.compare is None
+    ex.set(spacing=0.02)  # still works after the refused changes
+    ex.close()
+    with pytest.raises(hs.ParameterError, match="closed"):
+        ex.set(spacing=0.03)
+
+
+def test_one_private_wasm_folder_and_the_environment_left_as_it_was(square, monkeypatch):
+    import stat
+
+    from hyperseed_nb.render import figures
+
+    monkeypatch.delenv("VTK_WASM_DIR_OVERRIDE", raising=False)
+    before = dict(os.environ)
+    a = Explorer(square, window_size=(100, 100))
+    b = Explorer(square, window_size=(100, 100))
+    hs.plot(square, window_size=(100, 100))
+    assert dict(os.environ) == before  # nothing added or changed
+    folder = figures._wasm_dir()
+    assert figures._wasm_dir() == folder  # one per process
+    assert stat.S_IMODE(os.stat(folder).st_mode) == 0o700
+    a.close()
+    b.close()

@@ -247,5 +247,3 @@ def _lazily_checked(ds: xr.Dataset, mask: np.ndarray | None, tol: float, project
     out = ds.copy()
     out["Q"] = Q.copy(data=data.map_blocks(check, dtype=data.dtype, name=name))
     return out
-
-

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import os
+import shutil
+import tempfile
 from typing import Any
 
 import numpy as np
@@ -12,9 +16,44 @@ from .._validation import check_window_size, require
 from ..pipeline import Pipeline
 from .scene import ViewOptions, compute_frame, frame_meshes
 
+_WASM_DIR: str | None = None
+
+
+def _wasm_dir() -> str:
+    """One private (0700) empty folder per process, removed at exit: where trame-vtklocal
+    looks for VTK.wasm instead of downloading it."""
+    global _WASM_DIR
+    if _WASM_DIR is None or not os.path.isdir(_WASM_DIR):
+        _WASM_DIR = tempfile.mkdtemp(prefix="hyperseed_wasm_")  # (mkdtemp: mode 0700)
+        atexit.register(shutil.rmtree, _WASM_DIR, True)
+    return _WASM_DIR
+
+
+@contextlib.contextmanager
+def render_environment():
+    """Within the block: EGL offscreen rendering when there is no display (no X warning)
+    and VTK.wasm kept offline; the caller's environment is restored afterwards (VTK and
+    trame read these variables when a window or a server starts)."""
+    wanted = {"VTK_WASM_DIR_OVERRIDE": _wasm_dir()}
+    if not os.environ.get("DISPLAY"):
+        wanted["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
+    saved = {k: os.environ.get(k) for k in wanted}
+    for k, v in wanted.items():
+        if not os.environ.get(k):
+            os.environ[k] = v
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
 
 def prepare_offscreen() -> None:
-    """Use EGL when there is no display (no X warning), and keep VTK.wasm offline."""
+    """Set the offscreen-rendering variables for code outside :func:`render_environment`
+    (EGL without a display); the explorer and the figures do not need it."""
     if not os.environ.get("DISPLAY"):
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
@@ -117,10 +156,10 @@ def render_frame(
         The meshes drawn, by name ("tubes", "glyphs", "defects", ...), e.g. to
         write them to files.
     """
-    prepare_offscreen()
     pv = require("pyvista", extra="viz", purpose="Rendering")
     window_size = check_window_size(window_size)
-    pl = pv.Plotter(off_screen=True, window_size=list(window_size))
+    with render_environment():
+        pl = pv.Plotter(off_screen=True, window_size=list(window_size))
     try:
         pl.set_background(background)
         frame, meshes = add_frame(pl, pipeline, k, opts)
@@ -162,16 +201,16 @@ def plot_comparison(
     panel_size = check_window_size((panel_size, panel_size), name="panel_size")[0]
     panels_n = len(tuple(methods))
     check_window_size((panel_size * panels_n, panel_size), name="panel_size x panels")
-    prepare_offscreen()
     pv = require("pyvista", extra="viz", purpose="hs.plot_comparison")
     pipe = Pipeline(ds, what="hs.plot_comparison")
     k = _time_index(pipe, time)
     panels = [_panel(m, spacing, view_options) for m in methods]
-    pl = pv.Plotter(
-        off_screen=True,
-        shape=(1, len(panels)),
-        window_size=[panel_size * len(panels), panel_size],
-    )
+    with render_environment():
+        pl = pv.Plotter(
+            off_screen=True,
+            shape=(1, len(panels)),
+            window_size=[panel_size * len(panels), panel_size],
+        )
     try:
         pl.set_background(background)
         for i, (label, opts) in enumerate(panels):

@@ -16,19 +16,18 @@ from __future__ import annotations
 
 import base64
 import os
-import tempfile
 import time as _time
 import warnings
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 import xarray as xr
 
 from .._validation import check_window_size, require
-from ..errors import MissingDependencyError
+from ..errors import MissingDependencyError, ParameterError
 from ..pipeline import Pipeline
-from ..render.figures import add_frame, prepare_offscreen, set_camera
+from ..render.figures import add_frame, render_environment, set_camera
 from ..render.scene import COLOR_BY, ViewOptions, view_methods
 
 _TOGGLES = {
@@ -61,13 +60,6 @@ def proxy_settings(server_proxy: bool | str | None = None) -> tuple[bool, str | 
     if hub:
         return True, hub.rstrip("/") + "/proxy/"
     return False, None
-
-
-def _prepare_environment() -> None:
-    prepare_offscreen()
-    # trame-vtklocal tries to download VTK.wasm at server start: point it at a folder
-    if not os.environ.get("VTK_WASM_DIR_OVERRIDE"):
-        os.environ["VTK_WASM_DIR_OVERRIDE"] = tempfile.mkdtemp(prefix="hyperseed_wasm_")
 
 
 class Explorer:
@@ -106,13 +98,12 @@ class Explorer:
         server_proxy: bool | str | None = None,
         **options: Any,
     ) -> None:
-        _prepare_environment()
         self._pv = require("pyvista", extra="viz", purpose="The explorer")
         self.pipeline = Pipeline(ds, what="The explorer")
         self.options = ViewOptions(method=method, **options).checked()
         self.compare = compare
         if compare is not None and compare not in view_methods():
-            raise ValueError(f"compare must be one of {view_methods()}; got {compare!r}")
+            raise ParameterError(f"compare must be one of {view_methods()}; got {compare!r}.")
         self.time_index = int(time) % self.pipeline.n_times
         self.window_size = check_window_size(window_size)
         self.server_proxy = proxy_settings(server_proxy)
@@ -122,6 +113,7 @@ class Explorer:
         self._widget = None
         self._controls: dict[str, Any] = {}
         self._syncing = False
+        self._closed = False
         self._make_plotter()
         self.update()
         self._reset_camera()
@@ -130,12 +122,13 @@ class Explorer:
     def _make_plotter(self) -> None:
         pv = self._pv
         cols = 2 if self.compare else 1
-        self.plotter = pv.Plotter(
-            notebook=True,
-            off_screen=True,
-            shape=(1, cols),
-            window_size=[self.window_size[0] * cols, self.window_size[1]],
-        )
+        with render_environment():
+            self.plotter = pv.Plotter(
+                notebook=True,
+                off_screen=True,
+                shape=(1, cols),
+                window_size=[self.window_size[0] * cols, self.window_size[1]],
+            )
         self.plotter.set_background("white")
         # server-side rendering on a CPU: no MSAA (measured: 6x faster renders)
         self.plotter.disable_anti_aliasing()
@@ -184,17 +177,35 @@ class Explorer:
         return timings
 
     def set(self, **changes: Any) -> dict[str, float]:
-        """Change options (and/or ``time``, ``compare``) and update; returns stage timings."""
+        """Change options (and/or ``time``, ``compare``) and update; returns stage timings.
+
+        Everything is checked before anything changes: a bad value raises and leaves
+        the explorer as it was.
+        """
+        if self._closed:
+            raise ParameterError("This explorer is closed; make a new one with hs.Explorer(ds).")
         time = changes.pop("time", None)
         compare = changes.pop("compare", self.compare)
+        if compare is not None and compare not in view_methods():
+            raise ParameterError(
+                f"compare must be one of {view_methods()} or None; got {compare!r}."
+            )
+        options = ViewOptions.of(**{**asdict(self.options), **changes}) if changes else None
+        if time is not None:
+            try:
+                k = int(time)
+            except (TypeError, ValueError, OverflowError):
+                raise ParameterError(
+                    f"time must be a snapshot index (0..{self.pipeline.n_times - 1}); got {time!r}."
+                ) from None
+            self.time_index = k % self.pipeline.n_times
+        if options is not None:
+            self.options = options
         if compare != self.compare:
             self.compare = compare
+            self.plotter.close()  # one plotter at a time: the old one's memory goes with it
             self._make_plotter()
             self._viewer = None
-        if time is not None:
-            self.time_index = int(time) % self.pipeline.n_times
-        if changes:
-            self.options = replace(self.options, **changes).checked()
         out = self.update()
         if self._viewer is None and self._widget is not None:
             self._attach_viewer()
@@ -256,7 +267,7 @@ class Explorer:
         kw: dict[str, Any] = {"server_proxy_enabled": enabled}
         if enabled:
             kw["server_proxy_prefix"] = prefix
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), render_environment():
             warnings.simplefilter("ignore", FutureWarning)
             from trame_pyvista.jupyter import show_trame
 
@@ -418,6 +429,7 @@ class Explorer:
             self.plotter.close()
         finally:
             self._viewer = None
+            self._closed = True
 
 
 def explore(ds: xr.Dataset, *, static: bool = False, **options: Any):
