@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 import shutil
 import signal
 import socket
@@ -194,3 +195,7 @@ def test_quickstart_in_jupyterlab(tmp_path, proxy):
         assert "/proxy/" in r["src"], r["src"]
     else:
         assert r["src"].startswith("http://localhost") or "127.0.0.1" in r["src"], r["src"]
+    # the page got the server's own key (not wslink's public default), and with it the
+    # scene above rendered: the page's client authenticated
+    key = re.search(r"[?&]secret=([^&]+)", r["src"])
+    assert key and key.group(1) != "wslink-secret", r["src"]

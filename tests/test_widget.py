@@ -224,3 +224,42 @@ def test_one_private_wasm_folder_and_the_environment_left_as_it_was(square, monk
     assert stat.S_IMODE(os.stat(folder).st_mode) == 0o700
     a.close()
     b.close()
+
+
+def _wslink_hello(port: int, secret: str) -> dict:
+    """wslink's handshake, as a websocket client on this machine would send it."""
+    import asyncio
+
+    aiohttp = pytest.importorskip("aiohttp")
+    msgpack = pytest.importorskip("msgpack")
+    from wslink.chunking import UnChunker, generate_chunks
+
+    async def hello():
+        async with aiohttp.ClientSession() as s, s.ws_connect(f"ws://127.0.0.1:{port}/ws") as ws:
+            msg = {"wslink": "1.0", "id": "system:c0:0", "method": "wslink.hello"}
+            packed = msgpack.packb({**msg, "args": [{"secret": secret}], "kwargs": {}})
+            for chunk in generate_chunks(packed, 512000):
+                await ws.send_bytes(chunk)
+            un = UnChunker()
+            for _ in range(20):
+                m = await asyncio.wait_for(ws.receive(), 10)
+                full = un.process_chunk(m.data)
+                if full is not None:
+                    return full if isinstance(full, dict) else msgpack.unpackb(full)
+        raise AssertionError("no answer to the hello")
+
+    return asyncio.run(hello())
+
+
+def test_view_server_refuses_the_public_default_key(square):
+    ex = Explorer(square, window_size=(150, 150))
+    ex.widget()
+    url = ex.view_url
+    port = int(re.search(r":(\d+)/", url).group(1))
+    key = re.search(r"[?&]secret=([^&]+)", url).group(1)
+    assert key != "wslink-secret" and len(key) >= 24
+    refused = _wslink_hello(port, "wslink-secret")  # another local user's guess
+    assert refused["error"]["message"] == "Authentication failed"
+    accepted = _wslink_hello(port, key)  # the page's own client
+    assert "clientID" in accepted["result"]
+    ex.close()

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import base64
 import os
+import secrets
 import time as _time
 import warnings
 from dataclasses import asdict, replace
@@ -60,6 +61,30 @@ def proxy_settings(server_proxy: bool | str | None = None) -> tuple[bool, str | 
     if hub:
         return True, hub.rstrip("/") + "/proxy/"
     return False, None
+
+
+_KEY: str | None = None
+
+
+def _server_key() -> str | None:
+    """The websocket key of this kernel's trame server: random, one per process, set
+    before the server starts (wslink's default, "wslink-secret", is public, so on a
+    shared host any local user could connect to another user's view). None when a
+    trame server was already running with a key we did not choose."""
+    global _KEY
+    import pyvista as pv
+    from trame_pyvista.widgets import get_server
+    from trame_server.protocol import CoreServer
+
+    if _KEY is None:
+        server = get_server(name=pv.global_theme.trame.jupyter_server_name)
+        if server.running:  # started by other code, with its key
+            return None
+        _KEY = secrets.token_urlsafe(24)
+        # the server reads --authKey from its command line at start: default it to ours
+        server.cli.set_defaults(authKey=_KEY)
+        CoreServer.authentication_token = _KEY
+    return _KEY if CoreServer.authentication_token == _KEY else None
 
 
 class Explorer:
@@ -269,9 +294,18 @@ class Explorer:
             kw["server_proxy_prefix"] = prefix
         with warnings.catch_warnings(), render_environment():
             warnings.simplefilter("ignore", FutureWarning)
-            from trame_pyvista.jupyter import show_trame
+            from trame_pyvista.jupyter import Widget, show_trame
 
-            self._viewer = show_trame(self.plotter, mode="server", collapse_menu=True, **kw)
+            key = _server_key()
+
+            def page(viewer, src, iframe_attrs=None, **options):
+                # only this page learns the key: the trame client sends it in its hello
+                src = f"{src}{'&' if '?' in src else '?'}secret={key}" if key else src
+                return Widget(viewer, src, iframe_attrs=iframe_attrs, **options)
+
+            self._viewer = show_trame(
+                self.plotter, mode="server", collapse_menu=True, handler=page, **kw
+            )
         self._viewer.layout.width = f"{self.window_size[0] * (2 if self.compare else 1) + 20}px"
         self._viewer.layout.height = f"{self.window_size[1] + 20}px"
         if self._widget is not None:
