@@ -96,3 +96,15 @@ def test_cli_size_out_of_range_exits_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         main(["render", str(tmp_path / "f.nc"), "-o", str(tmp_path / "d.png"), "--size", "-5"])
     assert e.value.code == 2 and "16-8192" in capsys.readouterr().err
+
+
+def test_binder_apt_txt_lists_the_rendering_libraries_ci_installs():
+    """repo2docker installs apt.txt; without the GL/EGL runtime `import vtk` fails on
+    Binder (libGL.so.1). .ci/run installs the same list."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    listed = {line.strip() for line in (root / "apt.txt").read_text().splitlines()} - {""}
+    listed = {p for p in listed if not p.startswith("#")}
+    assert {"libgl1", "libegl1", "libegl-mesa0", "libgl1-mesa-dri", "libosmesa6"} <= listed
+    assert "$(grep -v '^#' apt.txt)" in (root / ".ci" / "run").read_text()

@@ -226,40 +226,50 @@ def test_one_private_wasm_folder_and_the_environment_left_as_it_was(square, monk
     b.close()
 
 
-def _wslink_hello(port: int, secret: str) -> dict:
-    """wslink's handshake, as a websocket client on this machine would send it."""
-    import asyncio
-
-    aiohttp = pytest.importorskip("aiohttp")
-    msgpack = pytest.importorskip("msgpack")
+HELLO = textwrap.dedent("""
+    import asyncio, re, sys
+    import msgpack, aiohttp
     from wslink.chunking import UnChunker, generate_chunks
+    from hyperseed_nb import datasets
+    from hyperseed_nb.widget import Explorer
 
-    async def hello():
+    async def hello(port, secret):
+        # wslink's handshake, as a websocket client on this machine would send it
         async with aiohttp.ClientSession() as s, s.ws_connect(f"ws://127.0.0.1:{port}/ws") as ws:
-            msg = {"wslink": "1.0", "id": "system:c0:0", "method": "wslink.hello"}
-            packed = msgpack.packb({**msg, "args": [{"secret": secret}], "kwargs": {}})
-            for chunk in generate_chunks(packed, 512000):
+            msg = {"wslink": "1.0", "id": "system:c0:0", "method": "wslink.hello",
+                   "args": [{"secret": secret}], "kwargs": {}}
+            for chunk in generate_chunks(msgpack.packb(msg), 512000):
                 await ws.send_bytes(chunk)
             un = UnChunker()
-            for _ in range(20):
-                m = await asyncio.wait_for(ws.receive(), 10)
+            while True:
+                m = await asyncio.wait_for(ws.receive(), 20)
                 full = un.process_chunk(m.data)
                 if full is not None:
                     return full if isinstance(full, dict) else msgpack.unpackb(full)
-        raise AssertionError("no answer to the hello")
 
-    return asyncio.run(hello())
-
-
-def test_view_server_refuses_the_public_default_key(square):
-    ex = Explorer(square, window_size=(150, 150))
+    ex = Explorer(datasets.two_defect_disk().isel(t=-1), window_size=(150, 150))
     ex.widget()
     url = ex.view_url
-    port = int(re.search(r":(\d+)/", url).group(1))
+    port = int(re.search(r":(\\d+)/", url).group(1))
     key = re.search(r"[?&]secret=([^&]+)", url).group(1)
-    assert key != "wslink-secret" and len(key) >= 24
-    refused = _wslink_hello(port, "wslink-secret")  # another local user's guess
-    assert refused["error"]["message"] == "Authentication failed"
-    accepted = _wslink_hello(port, key)  # the page's own client
-    assert "clientID" in accepted["result"]
-    ex.close()
+    print("KEY", key)
+    print("DEFAULT", asyncio.run(hello(port, "wslink-secret")))
+    print("OWN", asyncio.run(hello(port, key)))
+""")
+
+
+@pytest.mark.slow
+def test_view_server_refuses_the_public_default_key():
+    """Another local user (a websocket client with wslink's public default key) is
+    refused; the page's own client, with the key from its URL, is let in. In a fresh
+    process, as in a kernel: the server starts with the explorer."""
+    pytest.importorskip("aiohttp")
+    pytest.importorskip("msgpack")
+    r = subprocess.run([sys.executable, "-c", HELLO], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = dict(
+        line.split(" ", 1) for line in r.stdout.splitlines() if line[:3] in ("KEY", "DEF", "OWN")
+    )
+    assert out["KEY"] != "wslink-secret" and len(out["KEY"]) >= 24
+    assert "Authentication failed" in out["DEFAULT"]
+    assert "clientID" in out["OWN"]

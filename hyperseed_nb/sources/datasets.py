@@ -6,7 +6,9 @@ The paper's three cases (``uniform_disk``, ``two_defect_disk``,
 
 from __future__ import annotations
 
+import hashlib
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +16,7 @@ import numpy as np
 import xarray as xr
 
 from .._validation import check_choice, check_nonnegative, check_positive
-from ..errors import ParameterError
+from ..errors import HyperseedWarning, ParameterError
 from ..field.container import from_arrays, uniaxial_q
 from .simulate import simulate
 
@@ -160,10 +162,25 @@ def uniform_field(
 # ---------------------------------------------------------------- the paper's three cases
 
 
-def _cache_dir(cache: Any):
+def _code_key() -> str:
+    """A digest of the simulator's and the datasets' source: a cached field is only
+    reused by the code that made it."""
+    global _CODE_KEY
+    if _CODE_KEY is None:
+        h = hashlib.sha256()
+        for mod in ("simulate.py", "ldg.py", "stepper.py", "datasets.py"):
+            h.update((Path(__file__).parent / mod).read_bytes())
+        _CODE_KEY = h.hexdigest()[:12]
+    return _CODE_KEY
+
+
+_CODE_KEY: str | None = None
+
+
+def _cache_dir(cache: Any) -> Path:
     if cache is True:
         root = os.environ.get("HYPERSEED_NB_CACHE") or Path.home() / ".cache" / "hyperseed_nb"
-        return Path(root)
+        return Path(root) / _code_key()
     return Path(cache)
 
 
@@ -172,15 +189,24 @@ def _cached(name: str, cache: Any, make) -> xr.Dataset:
     if not cache:
         return make()
     path = _cache_dir(cache) / f"{name}.npz"
-    if path.exists():
-        with np.load(path, allow_pickle=False) as z:
-            attrs = {k[5:]: z[k][()] for k in z.files if k.startswith("attr_")}
-            attrs = {k: (v.item() if np.ndim(v) == 0 else v) for k, v in attrs.items()}
-            mask = z["mask"] if "mask" in z.files else None
-            ds = from_arrays(z["Q"], x=z["x"], y=z["y"], t=z["t"], mask=mask, attrs=attrs)
-            ds["free_energy"] = ("t", z["free_energy"])
-            return ds
-    ds = make()
+    try:
+        return _load(path) if path.exists() else _store(path, make())
+    except (OSError, ValueError, KeyError) as e:  # an unwritable or damaged cache: recompute
+        warnings.warn(f"dataset cache {path} unusable ({e}); simulating.", HyperseedWarning, 2)
+        return make()
+
+
+def _load(path: Path) -> xr.Dataset:
+    with np.load(path, allow_pickle=False) as z:
+        attrs = {k[5:]: z[k][()] for k in z.files if k.startswith("attr_")}
+        attrs = {k: (v.item() if np.ndim(v) == 0 else v) for k, v in attrs.items()}
+        mask = z["mask"] if "mask" in z.files else None
+        ds = from_arrays(z["Q"], x=z["x"], y=z["y"], t=z["t"], mask=mask, attrs=attrs)
+        ds["free_energy"] = ("t", z["free_energy"])
+        return ds
+
+
+def _store(path: Path, ds: xr.Dataset) -> xr.Dataset:
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {k: ds[k].values for k in ("Q", "x", "y", "t", "free_energy")}
     if "mask" in ds:
@@ -192,7 +218,7 @@ def _cached(name: str, cache: Any, make) -> xr.Dataset:
     return ds
 
 
-def uniform_disk(*, n: int = 121, angle: float = 0.0, cache: Any = False) -> xr.Dataset:
+def uniform_disk(*, n: int = 121, angle: float = 0.0, cache: Any = True) -> xr.Dataset:
     """The paper's first case: uniform, defect-free alignment in a disk of diameter 1.
 
     ``l_n = 0.02``; uniform anchoring along ``angle`` at the rim; two snapshots.
@@ -204,8 +230,9 @@ def uniform_disk(*, n: int = 121, angle: float = 0.0, cache: Any = False) -> xr.
     angle : float
         Director angle in radians.
     cache : bool or path
-        Store/load the result as ``.npz`` (True: ``$HYPERSEED_NB_CACHE`` or
-        ``~/.cache/hyperseed_nb``).
+        Load the result from, or store it as, ``.npz`` (default True: in
+        ``$HYPERSEED_NB_CACHE`` or ``~/.cache/hyperseed_nb``, under a key of the
+        simulator's source, so new code never reads an old result); False simulates.
     """
 
     def make():
@@ -223,7 +250,7 @@ def uniform_disk(*, n: int = 121, angle: float = 0.0, cache: Any = False) -> xr.
     return _cached(f"uniform_disk_{n}_{angle:.6f}", cache, make)
 
 
-def two_defect_disk(*, n: int = 121, cache: Any = False) -> xr.Dataset:
+def two_defect_disk(*, n: int = 121, cache: Any = True) -> xr.Dataset:
     """The paper's second case: a disk of diameter 1 (l_n = 0.02) with two +1/2 defects.
 
     Homeotropic (radial) anchoring imposes total charge +1, which splits into
@@ -246,7 +273,7 @@ def two_defect_disk(*, n: int = 121, cache: Any = False) -> xr.Dataset:
 
 
 def many_defect_square(
-    *, n: int = 256, times: Any = (10.0, 20.0, 40.0, 80.0), rng: Any = 0, cache: Any = False
+    *, n: int = 256, times: Any = (10.0, 20.0, 40.0, 80.0), rng: Any = 0, cache: Any = True
 ) -> xr.Dataset:
     """The paper's third case: a unit square (periodic) with many defects, l_n = 0.008.
 
@@ -267,6 +294,8 @@ def many_defect_square(
         )
 
     key = "_".join(f"{t:g}" for t in times)
-    if cache and not isinstance(rng, (int, np.integer)):
-        raise ParameterError("cache=True needs an integer rng seed (the cache key).")
+    if not isinstance(rng, (int, np.integer)):  # a Generator is no cache key
+        if cache is not True and cache:
+            raise ParameterError("a cache folder needs an integer rng seed (the cache key).")
+        cache = False
     return _cached(f"many_defect_square_{n}_{key}_{rng}", cache, make)

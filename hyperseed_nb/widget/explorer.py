@@ -72,9 +72,12 @@ def _server_key() -> str | None:
     shared host any local user could connect to another user's view). None when a
     trame server was already running with a key we did not choose."""
     global _KEY
-    import pyvista as pv
-    from trame_pyvista.widgets import get_server
-    from trame_server.protocol import CoreServer
+    try:
+        import pyvista as pv
+        from trame_pyvista.widgets import get_server
+        from trame_server.protocol import CoreServer
+    except ImportError:  # no widget extras: no server either
+        return None
 
     if _KEY is None:
         server = get_server(name=pv.global_theme.trame.jupyter_server_name)
@@ -124,6 +127,7 @@ class Explorer:
         **options: Any,
     ) -> None:
         self._pv = require("pyvista", extra="viz", purpose="The explorer")
+        _server_key()  # before anything (an HTML export, the view) starts the server
         self.pipeline = Pipeline(ds, what="The explorer")
         self.options = ViewOptions(method=method, **options).checked()
         self.compare = compare
