@@ -220,6 +220,10 @@ def test_lazy_q_is_checked_block_by_block_on_compute():
             checked["Q"].compute()
         with pytest.raises(FieldError, match=match):
             lazy.hyperseed.defects()
+    all_nan = ds.copy()
+    all_nan["Q"] = ds["Q"] * np.nan
+    with pytest.raises(FieldError, match="non-finite"):  # (was: cannot convert NaN to int)
+        all_nan.chunk({"y": 16}).hyperseed.hyperstreamlines(spacing=0.1)
     ok = ds.chunk({"y": 16})
     assert ok.hyperseed.defects().charges.tolist() == ds.hyperseed.defects().charges.tolist()
     with pytest.raises(FieldError, match=r"\('i', 'j'\) of a lazy Q must not be chunked"):
