@@ -10,7 +10,7 @@ import numpy as np
 import xarray as xr
 
 from .errors import FieldError, ParameterError
-from .evaluate.metrics import placement_metrics
+from .evaluate.metrics import measure, placement_metrics
 from .field.context import FieldContext
 from .field.eigen import eigen as _eigen_of
 from .field.eigen import westin as _westin_of
@@ -180,6 +180,12 @@ class HyperseedAccessor:
             see :class:`~hyperseed_nb.tracing.TraceSettings`), seed settings
             (vertex_radius, edge_ratio, rng, include_boundary) and the detector's options.
         """
+        return self._lines(
+            seeds, spacing, method, fill, stop_at_defects, on_outside, defects, options
+        )[1]
+
+    def _lines(self, seeds, spacing, method, fill, stop_at_defects, on_outside, defects, options):
+        """(pipeline, lines) of :meth:`hyperstreamlines`."""
         if on_outside not in ("warn", "raise"):
             raise ParameterError(f"on_outside must be 'warn' or 'raise'; got {on_outside!r}.")
         trace_kw = {k: options.pop(k) for k in TraceSettings.fields() if k in options}
@@ -198,7 +204,7 @@ class HyperseedAccessor:
         if seeds is None:
             settings = SeedSettings(spacing, **seed_kw)
             fill = default_fill(method) if fill is None else bool(fill)
-            return p.each(
+            return p, p.each(
                 lambda k: p.lines(
                     k, method, settings, trace, fill=fill, stop_at_defects=stop_at_defects
                 )[1]
@@ -214,7 +220,7 @@ class HyperseedAccessor:
                 "explicit seeds were given."
             )
         get = p.per_snapshot(_seed_input(seeds), "seeds")
-        return p.each(
+        return p, p.each(
             lambda k: p.trace_seeds(
                 k, get(k), trace, stop_at_defects=stop_at_defects, on_outside=on_outside
             )
@@ -232,9 +238,12 @@ class HyperseedAccessor:
                 f"metrics() measures one snapshot; this field has {ds.sizes['t']} (dim 't'). "
                 "Select one: ds.isel(t=-1).hyperseed.metrics(...)."
             )
-        if lines is None:
-            lines = self.hyperstreamlines(spacing=spacing, method=method, **options)
-        return placement_metrics(lines, ds, spacing)
+        if lines is not None:
+            return placement_metrics(lines, ds, spacing)
+        fill, defects = options.pop("fill", None), options.pop("defects", None)
+        stop = options.pop("stop_at_defects", True)
+        p, lines = self._lines(None, spacing, method, fill, stop, "warn", defects, options)
+        return measure(lines, p, 0, spacing)  # (one pipeline: defects detected once)
 
     # -- pictures ----------------------------------------------------------------
     def plot(self, method: str = "topological", spacing: float | None = None, **options: Any):

@@ -181,3 +181,16 @@ def test_metrics_invariant_under_rigid_motions_and_scaling(angle, shift, scale):
     np.testing.assert_allclose(
         metrics.line_lengths(moved(pts), off), scale * metrics.line_lengths(pts, off), rtol=1e-9
     )
+
+
+def test_accessor_metrics_detect_the_defects_once(monkeypatch):
+    import hyperseed_nb.pipeline as pmod
+
+    calls = []
+    real = pmod.find_defects
+    monkeypatch.setattr(pmod, "find_defects", lambda *a, **kw: calls.append(1) or real(*a, **kw))
+    ds = datasets.two_defect_disk().isel(t=-1)
+    m = ds.hyperseed.metrics(spacing=0.04)
+    assert len(calls) == 1  # tracing and measuring share one pipeline
+    lines = ds.hyperseed.hyperstreamlines(spacing=0.04)
+    assert m == metrics.placement_metrics(lines, ds, 0.04)

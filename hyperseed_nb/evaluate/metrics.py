@@ -333,7 +333,6 @@ def placement_metrics(
     and "at the boundary" within ``l_s / 2`` of it; all other ends are interior
     terminations.
     """
-    spacing = check_positive(spacing, name="spacing")
     pipe = Pipeline(ds, what="placement_metrics()")
     if pipe.n_times != 1:
         raise ParameterError(
@@ -342,9 +341,17 @@ def placement_metrics(
         )
     if defects is not None:
         pipe.use_defects(defects)
+    return measure(lines, pipe, 0, spacing)
+
+
+def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str, float]:
+    """:func:`placement_metrics` of lines traced on snapshot ``k`` of a pipeline, with its
+    cached defects and interpolation (the report and ``ds.hyperseed.metrics`` use this)."""
+    spacing = check_positive(spacing, name="spacing")
+    pipe = pipeline
     ctx = pipe.ctx
-    d = pipe.defects(0)
-    cores = pipe.cores(0)
+    d = pipe.defects(k)
+    cores = pipe.cores(k)
     pts, off = np.asarray(lines.points), np.asarray(lines.offsets)
     x, y, mask = ctx.x, ctx.y, ctx.inside
     stride = max(1, int(spacing / (4 * ctx.h)))
@@ -355,7 +362,7 @@ def placement_metrics(
     mean_sp, cv = _spacing(near, w)
     mid = segment_midpoints(pts, off)
     if len(mid):
-        _, vec = eigh3(pipe.trace_field(0).tensor(mid))
+        _, vec = eigh3(pipe.trace_field(k).tensor(mid))
         n = vec[:, 0, :]
     else:
         n = np.zeros((0, 3))

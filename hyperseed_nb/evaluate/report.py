@@ -20,7 +20,7 @@ import xarray as xr
 
 from ..pipeline import Pipeline
 from ..seeding import SeedSettings, default_fill
-from .metrics import METRICS, placement_metrics
+from .metrics import METRICS, measure
 
 # the rows of the report: a label -> (method, fill)
 VARIANTS = {
@@ -79,7 +79,6 @@ def compare_methods(
     """
     pipe = Pipeline(ds, what="compare_methods()")
     k = pipe.index_of(time)
-    snap = ds.isel(t=k) if "t" in ds["Q"].dims else ds
     settings = SeedSettings(spacing or pipe.ctx.default_spacing)
     rows = []
     for m in methods:
@@ -87,7 +86,7 @@ def compare_methods(
         t0 = _time.perf_counter()
         frame = pipe.frame(k, method, settings, fill=fill)
         elapsed = _time.perf_counter() - t0
-        row = placement_metrics(frame.lines, snap, settings.spacing, defects=frame.defects)
+        row = measure(frame.lines, pipe, k, settings.spacing)
         row["mean_spacing"] = row["mean_spacing"] / settings.spacing
         rows.append({"method": m, "spacing": settings.spacing, "seconds": elapsed, **row})
     return rows
