@@ -64,15 +64,15 @@ def test_adaptive_rings_draw_the_same_picture(disk):
     """Tubes with adaptive rings look like tubes with a ring at every traced point."""
     import pyvista as pv
 
-    from hyperseed_nb.render.figures import prepare_offscreen
+    from hyperseed_nb.render.figures import render_environment
     from hyperseed_nb.render.geometry import elliptic_tubes
 
-    prepare_offscreen()
     lines = disk.hyperseed.hyperstreamlines(spacing=0.06)
     imgs, sizes = [], []
     for tol in (0.0, None):
         mesh = elliptic_tubes(lines, spacing=0.06, tolerance=tol)
-        p = pv.Plotter(off_screen=True, window_size=(500, 500))
+        with render_environment():
+            p = pv.Plotter(off_screen=True, window_size=(500, 500))
         p.add_mesh(mesh, scalars="lambda1", cmap="viridis", clim=(0.3, 0.8), show_scalar_bar=False)
         p.view_xy()
         imgs.append(p.screenshot(return_img=True))

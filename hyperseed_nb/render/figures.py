@@ -51,13 +51,6 @@ def render_environment():
                 os.environ[k] = v
 
 
-def prepare_offscreen() -> None:
-    """Set the offscreen-rendering variables for code outside :func:`render_environment`
-    (EGL without a display); the explorer and the figures do not need it."""
-    if not os.environ.get("DISPLAY"):
-        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-
-
 def add_frame(plotter: Any, pipeline: Pipeline, k: int, opts: ViewOptions):
     """Compute frame k and add its meshes to ``plotter`` as named actors (replacing those
     of the same name). Returns ``(frame, meshes)``, meshes: name -> mesh shown."""

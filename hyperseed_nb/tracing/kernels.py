@@ -15,7 +15,6 @@ import numpy as np
 from .._numba import njit, pjit, prange
 from ..field.eigen import _eig3_fast
 from .samples import (
-    ARC0,
     D_TEST,
     ENABLED,
     HC_SIZE,
@@ -167,7 +166,7 @@ def _trace_one(
     h, max_steps, max_len = cfg[0], int(cfg[1]), cfg[2]
     cl_stop, cos_max, rk4 = cfg[3], cfg[4], cfg[5] != 0.0
     use_hash = hc[ENABLED] != 0.0
-    own, sign, arc0 = int(hc[OWN]), hc[SIGN], hc[ARC0]
+    own, sign = int(hc[OWN]), hc[SIGN]
     d_test, lag = hc[D_TEST], hc[LAG]
     sx, sy = px, py
     out[0, 0] = px
@@ -180,7 +179,7 @@ def _trace_one(
         if (px - cores[c, 0]) ** 2 + (py - cores[c, 1]) ** 2 < cores[c, 2] * cores[c, 2]:
             return 1, DEFECT
     if use_hash and hc[PUSH_START] != 0.0:
-        hash_push(head, si, sf, cnt, hc, px, py, arc0, own)
+        hash_push(head, si, sf, cnt, hc, px, py, 0.0, own)  # the seed: arc 0
     for _ in range(max_steps):
         c1, k1x, k1y = _direction(q, px, py, x0, y0, idx, idy, vx, vy, cl_stop)
         if c1 != 0:
@@ -226,14 +225,14 @@ def _trace_one(
                 return npts, DEFECT
         step_len = h * dn
         if use_hash:
-            arc = arc0 + sign * (length + step_len)
+            arc = sign * (length + step_len)  # forward > 0, backward < 0
             if closing < 0.0:
                 d_here = test_distance(hc, cores, nx_, ny_)
                 code, hit = hash_near(head, si, sf, hc, nx_, ny_, d_here, own, arc, lag)
                 if code == 1:
                     return npts, PROXIMITY
                 if code == 2:
-                    if not (sign > 0.0 and abs(hit - arc0) < d_test):
+                    if not (sign > 0.0 and abs(hit) < d_test):
                         return npts, PROXIMITY
                     closing = (px - sx) ** 2 + (py - sy) ** 2  # back at the seed: close
             if closing >= 0.0:  # run on to the closest approach, then join the seed

@@ -12,11 +12,11 @@ import math
 from .._numba import njit
 
 # hash configuration slots (float array ``hc``)
-X0, Y0, INV, NCX, NCY, D_TEST, LAG, OWN, SIGN, ARC0, ENABLED, PUSH_START = range(12)
+X0, Y0, INV, NCX, NCY, D_TEST, LAG, OWN, SIGN, ENABLED, PUSH_START = range(11)
 # near defects d_test shrinks linearly from D_TEST (at NEAR_FAR from a core centre) to
 # D_NEAR (at NEAR_CLOSE), so lines converging on a defect reach it (NEAR_FAR = 0: off)
-NEAR_CLOSE, NEAR_FAR, D_NEAR = range(12, 15)
-HC_SIZE = 15
+NEAR_CLOSE, NEAR_FAR, D_NEAR = range(11, 14)
+HC_SIZE = 14
 
 
 @njit(cache=True)

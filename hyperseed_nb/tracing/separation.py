@@ -20,7 +20,6 @@ import numpy as np
 from .field import TraceField
 from .kernels import _trace_one
 from .samples import (
-    ARC0,
     D_NEAR,
     D_TEST,
     ENABLED,
@@ -147,7 +146,6 @@ class SeparatedTracer:
         h.reserve(int(self.cfg[1]) + 4)
         h.hc[OWN] = self._next_id
         h.hc[SIGN] = sign
-        h.hc[ARC0] = 0.0
         h.hc[PUSH_START] = 1.0 if push_start else 0.0
         return _trace_one(
             f.q, f.inside, f.geom, self.cfg, self.cores, h.head, h.si, h.sf, h.cnt, h.hc,
