@@ -14,16 +14,18 @@ from .evaluate.metrics import measure, placement_metrics
 from .field.context import FieldContext
 from .field.eigen import eigen as _eigen_of
 from .field.eigen import westin as _westin_of
+from .field.slicing import plane
 from .field.validation import DEFAULT_TOL, validate_field
 from .pipeline import Pipeline
 from .render.figures import PAPER_PANELS, plot, plot_comparison
 from .seeding import METHODS, Seeds, SeedSettings, default_fill
-from .topology import DefectSettings
+from .topology import DefectSettings, LineSettings
 from .tracing import TraceSettings
 from .widget import explore
 
 _SEED_OPTIONS = ("vertex_radius", "edge_ratio", "rng", "include_boundary", "force")
 _DEFECT_OPTIONS = tuple(f.name for f in dataclasses.fields(DefectSettings))
+_LINE_OPTIONS = tuple(f.name for f in dataclasses.fields(LineSettings))
 
 
 def check_keywords(options: dict, valid: tuple[str, ...] | list[str], where: str) -> None:
@@ -76,7 +78,7 @@ class HyperseedAccessor:
     @property
     def context(self) -> FieldContext:
         """The field's grid, mask, periodicity and l_n, resolved once."""
-        return FieldContext.from_dataset(self.validate())
+        return FieldContext.from_dataset(self.validate(), allow_3d=True)
 
     @property
     def grid(self) -> FieldContext:
@@ -94,13 +96,28 @@ class HyperseedAccessor:
 
     # -- topology --------------------------------------------------------------
     def defects(self, **options: Any):
-        """Detect defects: one :class:`~hyperseed_nb.topology.Defects` per snapshot.
+        """Detect defects: one :class:`~hyperseed_nb.topology.Defects` per snapshot, or
+        for a 3-D field one :class:`~hyperseed_nb.topology.DisclinationLines`.
 
-        Options: ``threshold`` (cores where c_l < threshold x its median, default 0.5),
-        ``loop_cells`` (distance of the winding loop, 2.5), ``min_strength`` (0).
+        2-D options: ``threshold`` (cores where c_l < threshold x its median, default
+        0.5), ``loop_cells`` (distance of the winding loop, 2.5), ``min_strength`` (0).
+        3-D options: ``threshold`` (a line's points have c_l below threshold x the bulk,
+        0.8), ``min_loop`` (shortest loop kept, in cells, 6), ``smooth`` (window, 7).
         """
+        ds = self.validate()
+        if "z" in ds["Q"].dims:
+            check_keywords(options, _LINE_OPTIONS, "defects() of a 3-D field")
+            p = Pipeline(ds, what="defects()", allow_3d=True, line_settings=LineSettings(**options))
+            return p.each(p.defects)
         p = self._pipeline("defects()", options)
         return p.each(p.defects)
+
+    def slice(
+        self, *, x: float | None = None, y: float | None = None, z: float | None = None
+    ) -> xr.Dataset:
+        """The 2-D field of one plane of a 3-D field (the nearest grid plane), for the
+        whole 2-D pipeline; see :func:`hyperseed_nb.field.plane`."""
+        return plane(self.validate(), x=x, y=y, z=z)
 
     def template(
         self,
@@ -266,14 +283,15 @@ class HyperseedAccessor:
     def summary(self) -> dict[str, Any]:
         """A dict of headline numbers of the field (grid, l_n, means of S and Westin metrics)."""
         ds = self.validate()
-        ctx = FieldContext.from_dataset(ds, "summary()")
+        ctx = FieldContext.from_dataset(ds, "summary()", allow_3d=True)
         e = _eigen_of(ds)
         w = _westin_of(ds)
-        sel = xr.DataArray(ctx.inside, dims=("y", "x"))
+        sel = xr.DataArray(ctx.inside, dims=("z", "y", "x")[3 - ctx.ndim :])
         return {
             "shape": dict(ds["Q"].sizes),
             "dx": ctx.dx,
             "dy": ctx.dy,
+            **({"dz": ctx.dz} if ctx.ndim == 3 else {}),
             "l_n": ctx.l_n if ctx.l_n_given else None,
             "S_mean": float(e["S"].where(sel).mean()),
             "c_l_mean": float(w["c_l"].where(sel).mean()),

@@ -18,14 +18,24 @@ from typing import Any, TypeVar
 import numpy as np
 import xarray as xr
 
-from .errors import HyperseedWarning, ParameterError
+from .errors import FieldError, HyperseedWarning, ParameterError
 from .field.context import FieldContext, snapshot
 from .field.interpolate import TensorInterpolator
 from .field.validation import validate_field
 from .seeding import SeedSettings, get_method, seed_points
 from .seeding.fill import place_separated
 from .seeding.result import Seeds
-from .topology import Defects, DefectSettings, Domain, Template, build_template, find_defects
+from .topology import (
+    Defects,
+    DefectSettings,
+    DisclinationLines,
+    Domain,
+    LineSettings,
+    Template,
+    build_template,
+    find_defects,
+    find_lines,
+)
 from .tracing import Hyperstreamlines, TraceField, TraceSettings, trace_arrays
 
 T = TypeVar("T")
@@ -59,6 +69,11 @@ class Pipeline:
         Options of the detector.
     what : str
         Names the caller in errors about the field's dims.
+    allow_3d : bool
+        Accept a 3-D field; its defects are :class:`DisclinationLines` and the
+        stages after them (which work on planes) refuse it with the fix.
+    line_settings : LineSettings, optional
+        Options of the 3-D line detector.
     """
 
     def __init__(
@@ -67,11 +82,14 @@ class Pipeline:
         *,
         defect_settings: DefectSettings | None = None,
         what: str = "This step",
+        allow_3d: bool = False,
+        line_settings: LineSettings | None = None,
     ) -> None:
         self.ds = validate_field(ds)
-        self.ctx = FieldContext.from_dataset(self.ds, what)
-        self.domain = Domain.from_context(self.ctx)
+        self.ctx = FieldContext.from_dataset(self.ds, what, allow_3d=allow_3d)
+        self.domain = Domain.from_context(self.ctx) if self.ctx.ndim == 2 else None
         self.defect_settings = defect_settings or DefectSettings()
+        self.line_settings = line_settings or LineSettings()
         self._field: dict[int, TraceField] = {}
         self._interp: dict[int, TensorInterpolator] = {}
         self._defects: dict[int, Defects] = {}
@@ -109,8 +127,17 @@ class Pipeline:
         return k % self.n_times
 
     # ------------------------------------------------------------ cached stages
+    def _planes_only(self, what: str) -> None:
+        if self.ctx.ndim == 3:
+            raise FieldError(
+                f"{what} works on 2-D fields; this one is 3-D (Q dims {self.ds['Q'].dims}). "
+                "Its defects are disclination lines (ds.hyperseed.defects()); for the rest of "
+                "the pipeline take a plane with ds.hyperseed.slice(z=value) or hs.io.zslice(ds)."
+            )
+
     def trace_field(self, k: int) -> TraceField:
         """The tracer's arrays of snapshot k."""
+        self._planes_only("Tracing")
         k = self.index_of(k)
         if k not in self._field:
             self._field[k] = TraceField.from_context(snapshot(self.ds, k), self.ctx)
@@ -118,19 +145,25 @@ class Pipeline:
 
     def interp(self, k: int) -> TensorInterpolator:
         """The smooth (cubic) interpolation of snapshot k."""
+        self._planes_only("Seeding")
         k = self.index_of(k)
         if k not in self._interp:
             ctx = self.ctx
             self._interp[k] = TensorInterpolator(snapshot(self.ds, k), ctx.x, ctx.y, ctx.mask)
         return self._interp[k]
 
-    def defects(self, k: int) -> Defects:
-        """The defects of snapshot k."""
+    def defects(self, k: int) -> Defects | DisclinationLines:
+        """The defects of snapshot k: points in 2-D, disclination lines in 3-D."""
         k = self.index_of(k)
         if k not in self._defects:
-            self._defects[k] = find_defects(
-                snapshot(self.ds, k), self.ctx, self.defect_settings, time=self.times[k]
-            )
+            if self.ctx.ndim == 3:
+                self._defects[k] = find_lines(
+                    snapshot(self.ds, k), self.ctx, self.line_settings, time=self.times[k]
+                )
+            else:
+                self._defects[k] = find_defects(
+                    snapshot(self.ds, k), self.ctx, self.defect_settings, time=self.times[k]
+                )
         return self._defects[k]
 
     def use_defects(self, defects: Defects | list[Defects]) -> None:
@@ -147,6 +180,7 @@ class Pipeline:
         self, k: int, vertex_radius: float | None = None, include_boundary: bool = False
     ) -> Template:
         """The template of snapshot k (circle radius default 2.5 l_n)."""
+        self._planes_only("The template")
         k = self.index_of(k)
         r = self.ctx.default_vertex_radius if vertex_radius is None else float(vertex_radius)
         key = (k, r, bool(include_boundary))

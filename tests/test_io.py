@@ -101,7 +101,7 @@ def _cube(field, nz=3):
     inside = np.broadcast_to(field["mask"].values, Q.shape[:3]).copy()
     inside[0, 18:22, 18:22] = False  # an object in the bottom plane only
     return xr.Dataset(
-        {"Q": (("z", "y", "x", "i", "j"), Q), "inside": (("z", "y", "x"), inside)},
+        {"Q": (("z", "y", "x", "i", "j"), Q), "mask": (("z", "y", "x"), inside)},
         coords={"x": field.x, "y": field.y, "z": h * np.arange(nz)},
     )
 
@@ -132,10 +132,10 @@ def test_openqmin_3d_lattice_and_zslice(field, tmp_path):
     hs.io.write_openqmin(cube, tmp_path / "cube", ranks=(1, 1, 3))
     ds = hs.open(tmp_path / "cube_x0y0z2.txt", spacing=h, l_n=0.02)
     assert ds["Q"].dims == ("z", "y", "x", "i", "j") and ds.sizes["z"] == 3
-    np.testing.assert_array_equal(ds["inside"].values, cube["inside"].values)
+    np.testing.assert_array_equal(ds["mask"].values, cube["mask"].values)
     assert ds["site_type"].values.min() == -1
     with pytest.raises(hs.FieldError, match="zslice"):
-        ds.hyperseed.defects()
+        ds.hyperseed.template()
     mid = hs.io.zslice(ds)
     assert mid["Q"].dims == ("y", "x", "i", "j") and mid.attrs["z_slice"] == pytest.approx(h)
     assert len(mid.hyperseed.defects()) == 2
@@ -144,7 +144,11 @@ def test_openqmin_3d_lattice_and_zslice(field, tmp_path):
     assert mid["mask"].values[18:22, 18:22].all()
     with pytest.raises(hs.ParameterError, match="index"):
         hs.io.zslice(ds, index=7)
-    assert "inside" in ds and ds.sizes["z"] == 3  # the user's Dataset is unchanged
+    assert "mask" in ds and ds.sizes["z"] == 3  # the user's Dataset is unchanged
+    # the full lattice: the two point defects stacked in z are two wedge lines
+    lines = ds.hyperseed.defects()
+    assert len(lines) == 2 and set(lines.kind) == {"open"}
+    assert sorted(np.round(lines.mean_beta / 90).astype(int).tolist()) == [0, 2]
 
 
 def test_openqmin_lattice_skip_and_plain_file(field, tmp_path):

@@ -3,6 +3,7 @@
 from .container import from_arrays, from_components, from_director, uniaxial_q
 from .context import FieldContext, check_time_dims, domain_mask, is_periodic, snapshot
 from .eigen import biaxiality_of, eigen, eigh3, westin, westin_from_eigenvalues
+from .slicing import plane, zslice
 from .validation import DEFAULT_TOL, validate_field
 
 __all__ = [
@@ -17,9 +18,11 @@ __all__ = [
     "from_components",
     "from_director",
     "is_periodic",
+    "plane",
     "snapshot",
     "uniaxial_q",
     "validate_field",
     "westin",
     "westin_from_eigenvalues",
+    "zslice",
 ]

@@ -9,7 +9,7 @@ import xarray as xr
 
 from .._validation import check_positive
 from ..errors import FieldError
-from .validation import DEFAULT_TOL, Q_TAIL, SPATIAL_DIMS, validate_field
+from .validation import DEFAULT_TOL, SPATIAL_DIMS, TENSOR_DIMS, validate_field
 
 
 def _coord(values: Any, name: str, n: int) -> np.ndarray:
@@ -27,6 +27,7 @@ def from_arrays(
     *,
     x: Any,
     y: Any,
+    z: Any = None,
     t: Any = None,
     mask: Any = None,
     l_n: float | None = None,
@@ -39,13 +40,17 @@ def from_arrays(
     Parameters
     ----------
     Q : array_like
-        Alignment tensor, shape ``(ny, nx, 3, 3)`` or ``(nt, ny, nx, 3, 3)``.
+        Alignment tensor, shape ``(ny, nx, 3, 3)`` or ``(nt, ny, nx, 3, 3)``; with ``z``,
+        ``(nz, ny, nx, 3, 3)`` or ``(nt, nz, ny, nx, 3, 3)``.
     x, y : array_like
         1-D uniform, increasing coordinates of lengths ``nx`` and ``ny``.
+    z : array_like, optional
+        The z coordinates of a 3-D field (length ``nz``). With ``nz = 1`` the field is
+        the 2-D field of that plane.
     t : array_like, optional
         Times, required when Q has a leading time axis.
     mask : array_like of bool, optional
-        ``(ny, nx)``, True inside the domain.
+        ``(ny, nx)`` or, in 3-D, ``(nz, ny, nx)``; True inside the domain.
     l_n : float, optional
         Nematic correlation length, stored as the ``l_n`` attribute.
     attrs : dict, optional
@@ -62,30 +67,44 @@ def from_arrays(
         The field; the input arrays are copied, never modified.
     """
     Q = np.array(Q, dtype=float, copy=True)
-    if Q.ndim not in (4, 5) or Q.shape[-2:] != (3, 3):
-        raise FieldError(
-            f"Q must have shape (ny, nx, 3, 3) or (nt, ny, nx, 3, 3); got {Q.shape}. "
-            "For the five independent components use hs.from_components(...)."
-        )
-    ny, nx = Q.shape[-4], Q.shape[-3]
-    coords: dict[str, Any] = {"x": _coord(x, "x", nx), "y": _coord(y, "y", ny)}
-    dims: tuple[str, ...] = Q_TAIL
-    if Q.ndim == 5:
+    grid: tuple[str, ...] = ("z",) + SPATIAL_DIMS if z is not None else SPATIAL_DIMS
+    ng = len(grid)
+    shape = (
+        "(nz, ny, nx, 3, 3) or (nt, nz, ny, nx, 3, 3)"
+        if z is not None
+        else ("(ny, nx, 3, 3) or (nt, ny, nx, 3, 3)")
+    )
+    if Q.ndim not in (ng + 2, ng + 3) or Q.shape[-2:] != (3, 3):
+        hint = (
+            " A 3-D Q needs z=..." if z is None and Q.ndim == 5 and t is None else ""
+        ) + " For the five independent components use hs.from_components(...)."
+        raise FieldError(f"Q must have shape {shape}; got {Q.shape}.{hint}")
+    coords: dict[str, Any] = {}
+    for name, n in zip(grid, Q.shape[-2 - ng : -2]):
+        coords[name] = _coord({"x": x, "y": y, "z": z}[name], name, n)
+    dims: tuple[str, ...] = grid + TENSOR_DIMS
+    if Q.ndim == ng + 3:
         if t is None:
             raise FieldError(
                 f"Q has a leading time axis of length {Q.shape[0]} but no t was given; "
                 "pass t=np.arange(nt) or the snapshot times."
             )
         coords["t"] = _coord(t, "t", Q.shape[0])
-        dims = ("t",) + Q_TAIL
+        dims = ("t",) + dims
     elif t is not None:
         raise FieldError(
             f"t was given but Q has no time axis (shape {Q.shape}); expected "
-            "(nt, ny, nx, 3, 3), or drop t."
+            f"{shape.split(' or ')[1]}, or drop t."
         )
     ds = xr.Dataset({"Q": (dims, Q)}, coords=coords)
     if mask is not None:
-        ds["mask"] = (SPATIAL_DIMS, np.array(mask, copy=True))
+        m = np.array(mask, copy=True)
+        if m.shape != Q.shape[-2 - ng : -2]:
+            raise FieldError(
+                f"mask must have the grid's shape {Q.shape[-2 - ng : -2]} ({', '.join(grid)}); "
+                f"got {m.shape}."
+            )
+        ds["mask"] = (grid, m)
     if attrs:
         ds.attrs.update(attrs)
     if l_n is not None:
@@ -124,6 +143,7 @@ def from_director(
     *,
     x: Any,
     y: Any,
+    z: Any = None,
     P: Any = None,
     m: Any = None,
     t: Any = None,
@@ -140,14 +160,14 @@ def from_director(
     ----------
     n : array_like
         Director, ``(ny, nx, 2|3)`` or ``(nt, ny, nx, 2|3)`` (2 components mean
-        an in-plane director); normalised here.
+        an in-plane director), with a ``nz`` axis before ``ny`` in 3-D; normalised here.
     S : float or array_like
         Scalar order parameter, broadcast to the grid.
     P : float or array_like, optional
         Biaxial order parameter.
     m : array_like, optional
         Secondary director (needed with ``P``); its component along ``n`` is removed.
-    x, y, t, mask, l_n, attrs
+    x, y, z, t, mask, l_n, attrs
         As in :func:`from_arrays`.
     """
     nn = _as_unit_vectors(n, "n")
@@ -169,7 +189,7 @@ def from_director(
         ll = np.cross(nn, mm)
         P = np.broadcast_to(np.asarray(P, dtype=float), nn.shape[:-1])[..., None, None]
         Q = Q + P * (mm[..., :, None] * mm[..., None, :] - ll[..., :, None] * ll[..., None, :])
-    return from_arrays(Q, x=x, y=y, t=t, mask=mask, l_n=l_n, attrs=attrs)
+    return from_arrays(Q, x=x, y=y, z=z, t=t, mask=mask, l_n=l_n, attrs=attrs)
 
 
 def from_components(
@@ -181,6 +201,7 @@ def from_components(
     *,
     x: Any,
     y: Any,
+    z: Any = None,
     t: Any = None,
     mask: Any = None,
     l_n: float | None = None,
@@ -188,7 +209,8 @@ def from_components(
 ) -> xr.Dataset:
     """Build a field from the five independent components (Qzz = -Qxx - Qyy).
 
-    Each component is an array of shape ``(ny, nx)`` or ``(nt, ny, nx)``.
+    Each component is an array of shape ``(ny, nx)`` or ``(nt, ny, nx)``; with ``z``,
+    ``(nz, ny, nx)`` or ``(nt, nz, ny, nx)``.
     """
     comps = [np.asarray(c, dtype=float) for c in (Qxx, Qxy, Qxz, Qyy, Qyz)]
     shapes = {c.shape for c in comps}
@@ -203,4 +225,4 @@ def from_components(
     Q = np.stack(
         [np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1), np.stack([xz, yz, zz], -1)], -2
     )
-    return from_arrays(Q, x=x, y=y, t=t, mask=mask, l_n=l_n, attrs=attrs)
+    return from_arrays(Q, x=x, y=y, z=z, t=t, mask=mask, l_n=l_n, attrs=attrs)

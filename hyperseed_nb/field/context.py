@@ -20,24 +20,31 @@ L_N_DEFAULT_CELLS = 2.0
 """Without an ``l_n`` attribute, l_n is this many grid cells: the smallest core a grid resolves."""
 
 
-def check_time_dims(Q: xr.DataArray, what: str) -> tuple[str, ...]:
-    """The leading dims of Q, which must be () or ("t",); otherwise a FieldError with the fix."""
-    lead = tuple(Q.dims[:-4])
-    if lead in ((), ("t",)):
-        return lead
-    if "z" in lead:
+def check_time_dims(Q: xr.DataArray, what: str, *, allow_3d: bool = False) -> tuple[str, ...]:
+    """The leading dims of Q, which must be () or ("t",); otherwise a FieldError with the fix.
+
+    With ``allow_3d`` a 3-D Q (``..., "z", "y", "x", "i", "j"``) is accepted and its
+    leading dims are those before ``z``.
+    """
+    three_d = "z" in Q.dims[-5:-4]
+    lead = tuple(Q.dims[:-5] if three_d else Q.dims[:-4])
+    if three_d and not allow_3d:
         raise FieldError(
             f"{what} works on 2-D fields; this one is 3-D (Q dims {Q.dims}). Take a plane "
-            "with hs.io.zslice(ds) (the middle one), hs.io.zslice(ds, z=value) or ds.isel(z=k)."
+            "with ds.hyperseed.slice(z=value), hs.io.zslice(ds) (the middle one) or "
+            "ds.isel(z=k)."
         )
+    if lead in ((), ("t",)):
+        return lead
     fix = (
         f"rename it: ds.rename({{{lead[0]!r}: 't'}})"
         if len(lead) == 1
         else f"select one value of the others, e.g. ds.isel({lead[0]}=0)"
     )
+    grid = "z, y, x" if three_d else "y, x"
     raise FieldError(
-        f"{what} handles Q with dims (t, y, x, i, j) or (y, x, i, j); got leading dims {lead}. "
-        f"Time must be called 't': {fix}."
+        f"{what} handles Q with dims (t, {grid}, i, j) or ({grid}, i, j); got leading dims "
+        f"{lead}. Time must be called 't': {fix}."
     )
 
 
@@ -60,10 +67,11 @@ def is_periodic(ds: xr.Dataset) -> bool:
 
 
 def domain_mask(ds: xr.Dataset) -> np.ndarray:
-    """Boolean (ny, nx) array: the mask, or all True."""
+    """Boolean (ny, nx) or, in 3-D, (nz, ny, nx) array: the mask, or all True."""
     if "mask" in ds.variables:
         return np.asarray(ds["mask"].values, dtype=bool)
-    return np.ones((ds.sizes["y"], ds.sizes["x"]), dtype=bool)
+    grid = ("z", "y", "x") if "z" in ds["Q"].dims else ("y", "x")
+    return np.ones(tuple(ds.sizes[d] for d in grid), dtype=bool)
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,6 +96,8 @@ class FieldContext:
         (a scalar ``t`` coordinate of a selected snapshot is kept).
     has_time : bool
         Q has a leading ``t`` dim.
+    z : ndarray or None
+        The z node coordinates of a 3-D field (the mask is then (nz, ny, nx)); None in 2-D.
     """
 
     x: np.ndarray
@@ -98,14 +108,21 @@ class FieldContext:
     l_n_given: bool
     times: tuple
     has_time: bool
+    z: np.ndarray | None = None
 
     @classmethod
-    def from_dataset(cls, ds: xr.Dataset, what: str = "This step") -> FieldContext:
-        """The context of a validated field (leading dims must be () or ("t",))."""
-        lead = check_time_dims(ds["Q"], what)
-        x = np.asarray(ds["x"].values, dtype=float)
-        y = np.asarray(ds["y"].values, dtype=float)
-        h = float(min((x[-1] - x[0]) / (x.size - 1), (y[-1] - y[0]) / (y.size - 1)))
+    def from_dataset(
+        cls, ds: xr.Dataset, what: str = "This step", *, allow_3d: bool = False
+    ) -> FieldContext:
+        """The context of a validated field (leading dims must be () or ("t",)).
+
+        A 3-D field is refused with the fix unless ``allow_3d``.
+        """
+        lead = check_time_dims(ds["Q"], what, allow_3d=allow_3d)
+        axes = [np.asarray(ds[c].values, dtype=float) for c in ("x", "y")]
+        z = np.asarray(ds["z"].values, dtype=float) if "z" in ds["Q"].dims else None
+        x, y = axes
+        h = float(min((a[-1] - a[0]) / (a.size - 1) for a in axes + ([z] if z is not None else [])))
         read = l_n_of(ds)
         given = read is not None
         l_n = read if given else L_N_DEFAULT_CELLS * h
@@ -116,7 +133,7 @@ class FieldContext:
         else:
             times = (None,)
         mask = domain_mask(ds) if "mask" in ds.variables else None
-        return cls(x, y, mask, is_periodic(ds), l_n, given, times, bool(lead))
+        return cls(x, y, mask, is_periodic(ds), l_n, given, times, bool(lead), z)
 
     # ------------------------------------------------------------ grid
     @property
@@ -136,9 +153,27 @@ class FieldContext:
         return float((self.y[-1] - self.y[0]) / (self.ny - 1))
 
     @property
+    def nz(self) -> int:
+        return 1 if self.z is None else int(self.z.size)
+
+    @property
+    def dz(self) -> float:
+        return float("inf") if self.z is None else float((self.z[-1] - self.z[0]) / (self.nz - 1))
+
+    @property
+    def ndim(self) -> int:
+        """2 or 3."""
+        return 2 if self.z is None else 3
+
+    @property
+    def spacings(self) -> tuple[float, ...]:
+        """The grid spacings (dx, dy) or (dx, dy, dz)."""
+        return (self.dx, self.dy) if self.z is None else (self.dx, self.dy, self.dz)
+
+    @property
     def h(self) -> float:
-        """The smaller grid spacing."""
-        return min(self.dx, self.dy)
+        """The smallest grid spacing."""
+        return min(self.spacings)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -150,9 +185,14 @@ class FieldContext:
         return len(self.times)
 
     @property
+    def shape(self) -> tuple[int, ...]:
+        """The grid shape (ny, nx) or (nz, ny, nx)."""
+        return (self.ny, self.nx) if self.z is None else (self.nz, self.ny, self.nx)
+
+    @property
     def inside(self) -> np.ndarray:
         """The mask, or all True."""
-        return np.ones((self.ny, self.nx), bool) if self.mask is None else self.mask
+        return np.ones(self.shape, bool) if self.mask is None else self.mask
 
     # ------------------------------------------------------------ derived lengths
     @property
@@ -172,8 +212,9 @@ class FieldContext:
 
     def __repr__(self) -> str:
         src = "" if self.l_n_given else f" (default: {L_N_DEFAULT_CELLS:g} cells)"
+        size = "x".join(str(n) for n in self.shape[::-1])
         return (
-            f"FieldContext({self.nx}x{self.ny}, h={self.h:.4g}, l_n={self.l_n:.4g}{src}, "
+            f"FieldContext({size}, h={self.h:.4g}, l_n={self.l_n:.4g}{src}, "
             f"snapshots={self.n_times}, periodic={self.periodic}, "
             f"mask={'yes' if self.mask is not None else 'no'})"
         )
@@ -204,6 +245,6 @@ def inside_points(
 
 
 def snapshot(ds: xr.Dataset, k: int) -> np.ndarray:
-    """Q of snapshot ``k`` as a numpy array (ny, nx, 3, 3); loads only that snapshot."""
+    """Q of snapshot ``k`` as a numpy array ([nz,] ny, nx, 3, 3); loads only that snapshot."""
     Q = ds["Q"]
-    return np.asarray((Q.isel(t=k) if Q.ndim == 5 else Q).values)
+    return np.asarray((Q.isel(t=k) if "t" in Q.dims else Q).values)

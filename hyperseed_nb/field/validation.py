@@ -6,6 +6,9 @@
 * ``x`` and ``y`` are 1-D, strictly increasing, uniformly spaced coordinates.
 * ``mask`` (optional) is a boolean variable of dims ``("y", "x")``, True inside
   the domain. Outside it Q may hold anything, NaN included.
+* A 3-D field has dims ``(..., "z", "y", "x", "i", "j")`` with a uniform ``z``
+  coordinate and a ``("z", "y", "x")`` mask; with one z-plane it is the 2-D field of
+  that plane.
 * the ``l_n`` attribute (optional) is the nematic correlation length in units of x;
   it is read by :class:`~hyperseed_nb.field.context.FieldContext` only.
 """
@@ -107,6 +110,14 @@ def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) 
             "Rename yours, e.g. ds.rename({'Qtensor': 'Q'}), or build it with hs.from_components."
         )
     Q = ds["Q"]
+    if "z" in Q.dims and Q.ndim >= 5 and Q.dims[-5:] == ("z",) + Q_TAIL and Q.sizes["z"] == 1:
+        ds = _one_plane(ds)
+        Q = ds["Q"]
+    if "z" in Q.dims and (Q.ndim < 5 or Q.dims[-5:] != ("z",) + Q_TAIL):
+        raise FieldError(
+            f"Expected a 3-D Q with dims (..., 'z', 'y', 'x', 'i', 'j'); got {Q.dims}. "
+            "Use ds.transpose(..., 'z', 'y', 'x', 'i', 'j')."
+        )
     if Q.ndim < 4 or Q.dims[-4:] != Q_TAIL:
         raise FieldError(
             f"Expected Q dims (..., 'y', 'x', 'i', 'j'); got {Q.dims}. "
@@ -120,17 +131,19 @@ def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) 
         )
     if not np.issubdtype(Q.dtype, np.floating):
         raise FieldError(f"Q must be floating point; got dtype {Q.dtype}. Use Q.astype(float).")
-    for name in ("x", "y"):
+    three_d = "z" in Q.dims
+    for name in ("x", "y", "z") if three_d else ("x", "y"):
         _check_coord(ds, name)
     l_n_of(ds)  # (refuses a non-positive l_n)
 
     mask = None
     if "mask" in ds.variables:
         mv = ds["mask"]
-        if mv.dims != SPATIAL_DIMS:
+        want = ("z",) + SPATIAL_DIMS if three_d else SPATIAL_DIMS
+        if mv.dims != want:
             raise FieldError(
-                f"mask must have dims ('y', 'x'); got {mv.dims}. "
-                "Use ds['mask'] = ds['mask'].transpose('y', 'x')."
+                f"mask must have dims {want} (the field's grid dims); got {mv.dims}. "
+                f"Use ds['mask'] = ds['mask'].transpose{want}."
             )
         if mv.dtype != bool:
             raise FieldError(
@@ -158,6 +171,17 @@ def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) 
         return ds
     out = ds.copy()
     out["Q"] = (Q.dims, fixed)
+    return out
+
+
+def _one_plane(ds: xr.Dataset) -> xr.Dataset:
+    """A 3-D field of one z-plane as the 2-D field of that plane (``attrs["z_slice"]``)."""
+    out = ds.isel(z=0)
+    zval = float(out["z"]) if "z" in out.coords else 0.0
+    out = out.drop_vars("z", errors="ignore")
+    if "mask" in out and out["mask"].dims == SPATIAL_DIMS and bool(out["mask"].all()):
+        out = out.drop_vars("mask")
+    out.attrs = dict(ds.attrs, z_slice=zval)
     return out
 
 
@@ -236,8 +260,8 @@ def _lazily_checked(ds: xr.Dataset, mask: np.ndarray | None, tol: float, project
     def check(block, block_info=None):
         sub = None
         if mask is not None:
-            (y0, y1), (x0, x1) = block_info[0]["array-location"][-4:-2]
-            sub = mask[y0:y1, x0:x1]
+            where = block_info[0]["array-location"][-2 - mask.ndim : -2]
+            sub = mask[tuple(slice(a, b) for a, b in where)]
         fixed = _check_values(block, sub, tol, project, stacklevel=0)
         return block if fixed is None else fixed
 

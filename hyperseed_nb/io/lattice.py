@@ -39,7 +39,7 @@ def field_3d(
         if nz == 1:
             ds["mask"] = (("y", "x"), inside[0])
         else:
-            ds["inside"] = (("z", "y", "x"), inside)
+            ds["mask"] = (("z", "y", "x"), inside)
     for name, (vdims, values) in (extra or {}).items():
         if nz == 1:
             vdims, values = vdims[1:], values[0]

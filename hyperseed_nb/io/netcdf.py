@@ -43,16 +43,17 @@ def _from_xarray(
         attrs["l_n"] = float(l_n)
     if "Q" in ds.data_vars:
         out = ds.assign_attrs(attrs)
-        tail = ("y", "x", "i", "j")
-        if set(tail) <= set(out["Q"].dims) and out["Q"].dims[-4:] != tail:
+        grid = ("z", "y", "x") if "z" in out["Q"].dims else ("y", "x")
+        tail = grid + ("i", "j")
+        if set(tail) <= set(out["Q"].dims) and out["Q"].dims[-len(tail) :] != tail:
             out["Q"] = out["Q"].transpose(..., *tail)  # files often store (x, y, ...)
         for name in ("mask", "inside"):
             if name in out and out[name].dtype != bool:
                 out[name] = out[name] != 0
-        if "mask" not in out and "inside" in out and set(out["inside"].dims) == {"x", "y"}:
+        if "mask" not in out and "inside" in out and set(out["inside"].dims) == set(grid):
             out = out.rename({"inside": "mask"})
-        if "mask" in out and set(out["mask"].dims) == {"x", "y"}:
-            out["mask"] = out["mask"].transpose("y", "x")
+        if "mask" in out and set(out["mask"].dims) == set(grid):
+            out["mask"] = out["mask"].transpose(*grid)
         return validate_field(out, project=project)
     for names in COMPONENT_NAMES:
         if all(n in ds.data_vars for n in names):

@@ -410,9 +410,7 @@ def write_openqmin(
     ii = np.rint(x / h).astype(int)
     jj = np.rint(y / h).astype(int)
     kk = np.rint(ds["z"].values / h).astype(int) if "z" in ds["Q"].dims else np.zeros(1, int)
-    if "inside" in ds:
-        inside = ds["inside"].values
-    elif "mask" in ds:
+    if "mask" in ds:
         inside = np.broadcast_to(ds["mask"].values, (nz, ny, nx))
     else:
         inside = np.ones((nz, ny, nx), bool)

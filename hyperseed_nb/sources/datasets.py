@@ -18,6 +18,14 @@ import xarray as xr
 from .._validation import check_choice, check_nonnegative, check_positive
 from ..errors import HyperseedWarning, ParameterError
 from ..field.container import from_arrays, uniaxial_q
+from .lines3d import (  # noqa: F401  (the 3-D analytic datasets, in hs.datasets)
+    disclination_loop,
+    true_lines,
+    twist_line,
+    twist_loop,
+    wedge_line,
+    wedge_pair,
+)
 from .simulate import simulate
 
 CORES = ("melted", "biaxial", "none")
