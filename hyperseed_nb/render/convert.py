@@ -9,7 +9,7 @@ import numpy as np
 from .._validation import require
 from ..errors import FieldError
 from ..seeding import Seeds
-from ..topology import Defects, Domain, Template
+from ..topology import Defects, DisclinationLines, Domain, Template
 from ..topology.template import KINDS
 from ..tracing import Hyperstreamlines
 
@@ -49,6 +49,65 @@ def lines_to_pyvista(lines: Hyperstreamlines) -> Any:
     return poly
 
 
+def disclinations_to_pyvista(lines: DisclinationLines, *, wrap: bool = True) -> Any:
+    """PolyData of disclination lines with point data tangent, omega, beta, c_l and cell
+    data kind (index into ("loop", "spanning", "open")), length and mean_beta.
+
+    With ``wrap`` the points of lines that wrap through a periodic box are folded back
+    into it, the polyline broken where it crosses a face (one cell per piece, each
+    carrying its line's cell data); closed lines are closed with their first point.
+    """
+    from ..topology.disclinations import KINDS as LINE_KINDS
+
+    pv = _pv()
+    per = np.where(lines.period > 0, lines.period, np.inf)
+    origin = lines.origin
+    pts, cells, owner, idx = [], [], [], []
+    off = 0
+    for k in range(len(lines)):
+        a, b = lines.offsets[k], lines.offsets[k + 1]
+        sel = np.arange(a, b)
+        if lines.closed[k] and b - a > 2:
+            sel = np.append(sel, a)
+        p = lines.points[sel].copy()
+        if lines.kind[k] == "spanning" and b - a > 2:
+            p[-1] = lines.points[b - 1] + _closing(lines, k)
+        pieces = [np.arange(len(p))]
+        if wrap and np.any(lines.period > 0):
+            cell = np.floor((p - origin) / per)
+            p = p - cell * np.where(np.isfinite(per), per, 0.0)
+            jump = np.flatnonzero(np.any(np.diff(cell, axis=0) != 0, axis=1)) + 1
+            pieces = np.split(np.arange(len(p)), jump)
+        for piece in pieces:
+            if piece.size < 2:
+                continue
+            pts.append(p[piece])
+            idx.append(sel[piece] if sel.size == len(p) else sel[np.minimum(piece, sel.size - 1)])
+            cells.append(np.concatenate([[piece.size], off + np.arange(piece.size)]))
+            owner.append(k)
+            off += piece.size
+    if not pts:
+        return pv.PolyData()
+    poly = pv.PolyData(np.vstack(pts), lines=np.concatenate(cells))
+    at = np.concatenate(idx)
+    for name in ("tangent", "omega", "beta", "c_l"):
+        poly.point_data[name] = getattr(lines, name)[at]
+    owner = np.asarray(owner)
+    poly.cell_data["line"] = owner
+    poly.cell_data["kind"] = np.asarray([LINE_KINDS.index(str(c)) for c in lines.kind[owner]])
+    poly.cell_data["length"] = lines.lengths[owner]
+    poly.cell_data["mean_beta"] = lines.mean_beta[owner]
+    return poly
+
+
+def _closing(lines: DisclinationLines, k: int) -> np.ndarray:
+    """The closing step of a spanning line, from its last point back to its first image."""
+    a, b = lines.offsets[k], lines.offsets[k + 1]
+    d = lines.points[a] - lines.points[b - 1]
+    per = np.where(lines.period > 0, lines.period, 1.0)
+    return d - np.where(lines.period > 0, lines.period, 0.0) * np.round(d / per)
+
+
 def template_to_pyvista(template: Template) -> Any:
     """PolyData of the template curves as lines (``kind`` cell array: index into KINDS)."""
     poly = _polylines([(c.points, c.closed) for c in template.curves])
@@ -80,6 +139,7 @@ def to_pyvista(obj: Any) -> Any:
         return obj
     for kind, fn in (
         (Hyperstreamlines, lines_to_pyvista),
+        (DisclinationLines, disclinations_to_pyvista),
         (Template, template_to_pyvista),
         ((Defects, Seeds), points_to_pyvista),
         (Domain, outline_to_pyvista),
@@ -87,6 +147,6 @@ def to_pyvista(obj: Any) -> Any:
         if isinstance(obj, kind):
             return fn(obj)
     raise FieldError(
-        f"to_pyvista takes Hyperstreamlines, a Template, Defects, Seeds, a Domain or a pyvista "
-        f"mesh (tubes, glyphs); got {type(obj).__name__}."
+        "to_pyvista takes Hyperstreamlines, DisclinationLines, a Template, Defects, Seeds, a "
+        f"Domain or a pyvista mesh (tubes, glyphs); got {type(obj).__name__}."
     )

@@ -15,6 +15,7 @@ import xarray as xr
 from .._validation import check_window_size, require
 from ..pipeline import Pipeline
 from .scene import ViewOptions, compute_frame, frame_meshes
+from .scene3d import View3D, add_scene3d, set_camera3d
 
 _WASM_DIR: str | None = None
 
@@ -109,14 +110,20 @@ def plot(
     filename : path, optional
         Also save a PNG there.
     **view_options
-        Fields of :class:`hyperseed_nb.render.ViewOptions` (color_by, show_template, ...).
+        Fields of :class:`hyperseed_nb.render.ViewOptions` (color_by, show_template, ...);
+        for a 3-D field, of :class:`hyperseed_nb.render.scene3d.View3D` (slices,
+        slice_content, isosurface, ...): the disclination lines as tubes coloured by
+        beta and three slice planes carrying the 2-D pipeline's lines.
 
     Returns
     -------
     ndarray (H, W, 3)
         The image.
     """
-    pipe = Pipeline(ds, what="hs.plot")
+    pipe = Pipeline(ds, what="hs.plot", allow_3d=True)
+    if pipe.ctx.ndim == 3:
+        view = View3D.of(method=method, spacing=spacing, **view_options)
+        return render3d(pipe, _time_index(pipe, time), view, window_size, background, filename)[0]
     opts = ViewOptions.of(method=method, spacing=spacing, **view_options)
     img, _, _ = render_frame(
         pipe,
@@ -127,6 +134,29 @@ def plot(
         filename=filename,
     )
     return img
+
+
+def render3d(
+    pipeline: Pipeline,
+    k: int,
+    opts: View3D,
+    window_size: tuple[int, int] = (800, 800),
+    background: str = "white",
+    filename: Any = None,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Render snapshot ``k`` of a 3-D field offscreen: (image, meshes shown)."""
+    pv = require("pyvista", extra="viz", purpose="Rendering")
+    window_size = check_window_size(window_size)
+    with render_environment():
+        pl = pv.Plotter(off_screen=True, window_size=list(window_size))
+    try:
+        pl.set_background(background)
+        meshes = add_scene3d(pl, pipeline, k, opts)
+        set_camera3d(pl, pipeline)
+        img = pl.screenshot(filename, return_img=True)
+    finally:
+        pl.close()
+    return img, meshes
 
 
 def render_frame(

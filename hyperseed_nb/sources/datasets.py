@@ -27,6 +27,8 @@ from .lines3d import (  # noqa: F401  (the 3-D analytic datasets, in hs.datasets
     wedge_pair,
 )
 from .simulate import simulate
+from .simulate3d import quench3d as _quench3d
+from .simulate3d import saturn_ring as _saturn_ring
 
 CORES = ("melted", "biaxial", "none")
 
@@ -176,7 +178,7 @@ def _code_key() -> str:
     global _CODE_KEY
     if _CODE_KEY is None:
         h = hashlib.sha256()
-        for mod in ("simulate.py", "ldg.py", "stepper.py", "datasets.py"):
+        for mod in ("simulate.py", "simulate3d.py", "ldg.py", "stepper.py", "datasets.py"):
             h.update((Path(__file__).parent / mod).read_bytes())
         _CODE_KEY = h.hexdigest()[:12]
     return _CODE_KEY
@@ -208,15 +210,25 @@ def _load(path: Path) -> xr.Dataset:
     with np.load(path, allow_pickle=False) as z:
         attrs = {k[5:]: z[k][()] for k in z.files if k.startswith("attr_")}
         attrs = {k: (v.item() if np.ndim(v) == 0 else v) for k, v in attrs.items()}
-        mask = z["mask"] if "mask" in z.files else None
-        ds = from_arrays(z["Q"], x=z["x"], y=z["y"], t=z["t"], mask=mask, attrs=attrs)
-        ds["free_energy"] = ("t", z["free_energy"])
+        get = {k: z[k] for k in ("mask", "z", "t") if k in z.files}
+        ds = from_arrays(
+            z["Q"],
+            x=z["x"],
+            y=z["y"],
+            z=get.get("z"),
+            t=get.get("t"),
+            mask=get.get("mask"),
+            attrs=attrs,
+        )
+        if "free_energy" in z.files:
+            ds["free_energy"] = ("t", z["free_energy"])
         return ds
 
 
 def _store(path: Path, ds: xr.Dataset) -> xr.Dataset:
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {k: ds[k].values for k in ("Q", "x", "y", "t", "free_energy")}
+    names = ("Q", "x", "y", "z", "t", "free_energy")
+    arrays = {k: ds[k].values for k in names if k in ds.variables and (k != "t" or "t" in ds.dims)}
     if "mask" in ds:
         arrays["mask"] = ds["mask"].values
     arrays.update({f"attr_{k}": np.asarray(v) for k, v in ds.attrs.items()})
@@ -307,3 +319,23 @@ def many_defect_square(
             raise ParameterError("a cache folder needs an integer rng seed (the cache key).")
         cache = False
     return _cached(f"many_defect_square_{n}_{key}_{rng}", cache, make)
+
+
+def saturn_ring(*, n: int = 64, cache: Any = True, **options: Any) -> xr.Dataset:
+    """A colloid with strong homeotropic anchoring and its Saturn ring (3-D LdG, relaxed).
+
+    See :func:`hyperseed_nb.sources.simulate3d.saturn_ring` for ``options``; the
+    result is cached like the 2-D datasets (about 20 s to simulate at n = 64).
+    """
+    key = "saturn_ring_" + "_".join(f"{k}{v}" for k, v in sorted({"n": n, **options}.items()))
+    return _cached(key, cache, lambda: _saturn_ring(n=n, **options))
+
+
+def quench3d(*, n: int = 64, cache: Any = True, **options: Any) -> xr.Dataset:
+    """A periodic 3-D isotropic-nematic quench whose disclination lines coarsen (t = 10-80).
+
+    See :func:`hyperseed_nb.sources.simulate3d.quench3d` for ``options``; cached
+    (about 10 s to simulate at n = 64).
+    """
+    key = "quench3d_" + "_".join(f"{k}{v}" for k, v in sorted({"n": n, **options}.items()))
+    return _cached(key, cache, lambda: _quench3d(n=n, **options))

@@ -138,17 +138,18 @@ def quench3d(
 def saturn_ring(
     *,
     n: int = 64,
-    radius_cells: float = 8.0,
+    radius_cells: float = 14.0,
     l_n_cells: float = 1.5,
-    time: Any = 300.0,
+    time: Any = 150.0,
     dt: float = 0.5,
 ) -> xr.Dataset:
     """A spherical colloid with strong homeotropic anchoring in a nematic aligned along z.
 
     The director far away is z and radial on the sphere; the field relaxes to the
     Saturn ring, a -1/2 wedge loop around the equator (radius about 1.1-1.3 R for a
-    small colloid). The colloid is masked out (``mask`` False inside the sphere, but
-    for its outer shell of nodes, which carry the anchored Q).
+    small colloid; 1.07 R with the defaults, R = 9.3 l_n, still at t = 300). The
+    colloid is masked out (``mask`` False inside the sphere, but for its outer shell
+    of nodes, which carry the anchored Q).
 
     Parameters
     ----------

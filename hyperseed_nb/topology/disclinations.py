@@ -44,6 +44,8 @@ class DisclinationLines:
         The median c_l of the snapshot, for comparison.
     period : ndarray (3,)
         The box lengths of a periodic field (zeros otherwise).
+    origin : ndarray (3,)
+        The box's lowest corner (x0, y0, z0): a periodic box spans origin + [0, period).
     time : float or None
         The snapshot time.
     """
@@ -58,6 +60,7 @@ class DisclinationLines:
     c_l: np.ndarray = field(default=None)  # type: ignore[assignment]
     bulk_c_l: float = float("nan")
     period: np.ndarray = field(default=None)  # type: ignore[assignment]
+    origin: np.ndarray = field(default=None)  # type: ignore[assignment]
     time: float | None = None
 
     def __post_init__(self) -> None:
@@ -80,6 +83,8 @@ class DisclinationLines:
         object.__setattr__(self, "c_l", np.asarray(c_l, float).reshape(-1))
         per = np.zeros(3) if self.period is None else self.period
         object.__setattr__(self, "period", np.asarray(per, float).reshape(3))
+        org = np.zeros(3) if self.origin is None else self.origin
+        object.__setattr__(self, "origin", np.asarray(org, float).reshape(3))
         for name in ("tangent", "omega", "beta", "c_l"):
             if getattr(self, name).shape[0] != pts.shape[0]:
                 raise ParameterError(

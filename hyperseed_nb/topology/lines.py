@@ -294,6 +294,7 @@ def find_lines(
     bulk = float(np.nanmedian(c_l)) if valid.any() else float("nan")
     per = ctx.periodic
     period = np.array([ctx.nx * ctx.dx, ctx.ny * ctx.dy, ctx.nz * ctx.dz]) if per else np.zeros(3)
+    origin = np.array([ctx.x[0], ctx.y[0], ctx.z[0]])
     faces = pierced_faces(n, valid, ctx)
     link, slot = _link(faces, _cells(valid, per), per)
     lines, kinds, shifts, face_lists = [], [], [], []
@@ -313,7 +314,7 @@ def find_lines(
         shifts.append(shift if closed else None)
         face_lists.append(idx)
     if not lines:
-        return _empty(bulk, period, time)
+        return _empty(bulk, period, origin, time)
     points = np.concatenate(lines)
     offsets = np.concatenate([[0], np.cumsum([len(p) for p in lines])])
     fidx = np.concatenate(face_lists)
@@ -326,7 +327,7 @@ def find_lines(
     out = DisclinationLines(
         points,
         offsets,
-        [s is not None for s in shifts],
+        closed,
         kinds,
         tangent,
         omega,
@@ -334,14 +335,17 @@ def find_lines(
         c_l=core,
         bulk_c_l=bulk,
         period=period,
+        origin=origin,
         time=time,
     )
     return _confirmed(out, settings.threshold)
 
 
-def _empty(bulk: float, period: np.ndarray, time) -> DisclinationLines:
+def _empty(bulk: float, period: np.ndarray, origin: np.ndarray, time) -> DisclinationLines:
     z3 = np.zeros((0, 3))
-    return DisclinationLines(z3, [0], [], [], z3, z3, [], bulk_c_l=bulk, period=period, time=time)
+    return DisclinationLines(
+        z3, [0], [], [], z3, z3, [], bulk_c_l=bulk, period=period, origin=origin, time=time
+    )
 
 
 def _confirmed(lines: DisclinationLines, threshold: float) -> DisclinationLines:
@@ -357,7 +361,7 @@ def _confirmed(lines: DisclinationLines, threshold: float) -> DisclinationLines:
     pts = np.repeat(keep, np.diff(lines.offsets))
     sizes = np.diff(lines.offsets)[keep]
     if not keep.any():
-        return _empty(lines.bulk_c_l, lines.period, lines.time)
+        return _empty(lines.bulk_c_l, lines.period, lines.origin, lines.time)
     return DisclinationLines(
         lines.points[pts],
         np.concatenate([[0], np.cumsum(sizes)]),
@@ -369,6 +373,7 @@ def _confirmed(lines: DisclinationLines, threshold: float) -> DisclinationLines:
         c_l=lines.c_l[pts],
         bulk_c_l=lines.bulk_c_l,
         period=lines.period,
+        origin=lines.origin,
         time=lines.time,
     )
 

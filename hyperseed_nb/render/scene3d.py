@@ -1,0 +1,208 @@
+"""3-D scenes: disclination lines as tubes coloured by beta, an S isosurface, and slice
+planes carrying the 2-D pipeline's hyperstreamlines (or glyphs) of each plane."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+
+from .._validation import check_positive, require
+from ..errors import ParameterError
+from ..field.eigen import eigh3
+from ..field.slicing import _FRAMES, plane
+from ..pipeline import Pipeline
+from .convert import disclinations_to_pyvista
+from .scene import ViewOptions, compute_frame, frame_meshes
+
+BETA_CMAP = "coolwarm"
+"""beta 0 (a +1/2-profile wedge) blue, 90 (twist) white, 180 (a -1/2 wedge) red."""
+SLICE_CONTENT = ("lines", "glyphs", "none")
+
+
+@dataclass(frozen=True)
+class View3D:
+    """What a 3-D scene shows.
+
+    Attributes
+    ----------
+    slices : dict
+        Slice planes by axis, e.g. ``{"z": 0.5}`` (a coordinate); an empty dict
+        shows none. Default: the three back walls of the box (lowest x, y and z),
+        which do not hide the lines.
+    slice_content : {"lines", "glyphs", "none"}
+        What each plane carries: the 2-D pipeline's hyperstreamlines (default
+        placement), tensor glyphs of the in-plane field, or only the plane.
+    method, spacing, fill
+        The 2-D placement on each plane (see :class:`ViewOptions`).
+    isosurface : float or None
+        Draw the surface S = this value (translucent), e.g. 0.3; None for none.
+    tube_radius : float or None
+        Radius of the line tubes (default 0.6 l_n).
+    show_lines, show_outline : bool
+        Draw the disclination lines, the box.
+    """
+
+    slices: dict | None = None
+    slice_content: str = "lines"
+    method: str = "topological"
+    spacing: float | None = None
+    fill: bool | None = None
+    isosurface: float | None = None
+    tube_radius: float | None = None
+    show_lines: bool = True
+    show_outline: bool = True
+
+    @classmethod
+    def of(cls, **options: Any) -> View3D:
+        known = {f.name for f in fields(cls)}
+        bad = sorted(set(options) - known)
+        if bad:
+            raise TypeError(
+                f"3-D views got unexpected option(s) {bad}; valid: {', '.join(sorted(known))}."
+            )
+        return cls(**options).checked()
+
+    def checked(self) -> View3D:
+        if self.slice_content not in SLICE_CONTENT:
+            raise ParameterError(
+                f"slice_content must be one of {SLICE_CONTENT}; got {self.slice_content!r}."
+            )
+        if self.slices is not None:
+            if not isinstance(self.slices, dict) or set(self.slices) - {"x", "y", "z"}:
+                raise ParameterError(
+                    "slices is a dict of axis -> coordinate, e.g. {'z': 0.5}; got "
+                    f"{self.slices!r}."
+                )
+        if self.isosurface is not None:
+            check_positive(self.isosurface, name="isosurface")
+        if self.tube_radius is not None:
+            check_positive(self.tube_radius, name="tube_radius")
+        return self
+
+    def planes(self, pipeline: Pipeline) -> dict[str, float]:
+        """The slice planes, defaulting to the box's three back walls."""
+        if self.slices is not None:
+            return {k: float(v) for k, v in self.slices.items()}
+        c = pipeline.ctx
+        return {a: float(v[0]) for a, v in (("x", c.x), ("y", c.y), ("z", c.z))}
+
+
+def _to_3d(mesh: Any, axis: str, value: float) -> Any:
+    """Move a mesh drawn in a plane's own 2-D frame (at z = 0) into the 3-D box."""
+    _, _, R = _FRAMES[axis]
+    out = mesh.copy()
+    p = np.asarray(out.points)
+    q = p @ R  # rows of R are the plane's axes: old = R^T new
+    q[:, "xyz".index(axis)] += value
+    out.points = q
+    return out
+
+
+def slice_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
+    """Meshes of every slice plane of snapshot ``k``: name -> (mesh, add_mesh options)."""
+    pv = require("pyvista", extra="viz", purpose="3-D scenes")
+    snap = pipeline.ds.isel(t=k) if pipeline.ctx.has_time else pipeline.ds
+    out: dict[str, tuple] = {}
+    for axis, value in opts.planes(pipeline).items():
+        cut = plane(snap, **{axis: value})
+        actual = float(cut.attrs["plane"].split("=")[1])
+        x, y = cut.x.values, cut.y.values
+        patch = pv.Plane(
+            center=(0.5 * (x[0] + x[-1]), 0.5 * (y[0] + y[-1]), 0.0),
+            i_size=x[-1] - x[0],
+            j_size=y[-1] - y[0],
+        )
+        out[f"plane_{axis}"] = (
+            _to_3d(patch, axis, actual),
+            {"color": "lightgrey", "opacity": 0.25},
+        )
+        if opts.slice_content == "none":
+            continue
+        sub = Pipeline(cut, what="a slice plane")
+        view = ViewOptions.of(
+            method="glyphs" if opts.slice_content == "glyphs" else opts.method,
+            spacing=opts.spacing,
+            fill=opts.fill,
+            show_defects=False,
+            show_outline=False,
+            tube_scale=0.5,
+        )
+        frame = compute_frame(sub, 0, view)
+        for name, (mesh, _) in frame_meshes(sub, frame, view).items():
+            if mesh is None or mesh.n_points == 0 or name not in ("tubes", "glyphs"):
+                continue
+            # one muted colour: the planes give context, the lines' beta colours stand out
+            out[f"{name}_{axis}"] = (_to_3d(mesh, axis, actual), {"color": "slategray"})
+    return out
+
+
+def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
+    """The disclination lines as tubes coloured by beta, the outline and the isosurface."""
+    pv = require("pyvista", extra="viz", purpose="3-D scenes")
+    ctx = pipeline.ctx
+    out: dict[str, tuple] = {}
+    lines = pipeline.defects(k)
+    if opts.show_lines and len(lines):
+        poly = disclinations_to_pyvista(lines)
+        r = opts.tube_radius or max(
+            0.6 * ctx.l_n, 0.006 * max(ctx.x[-1] - ctx.x[0], ctx.z[-1] - ctx.z[0])
+        )
+        tubes = poly.tube(radius=r, n_sides=12)
+        out["disclinations"] = (
+            tubes,
+            {
+                "scalars": "beta",
+                "cmap": BETA_CMAP,
+                "clim": [0.0, 180.0],
+                "scalar_bar_args": {"title": "beta (deg): wedge 0, twist 90, wedge 180"},
+            },
+        )
+    bounds = (ctx.x[0], ctx.x[-1], ctx.y[0], ctx.y[-1], ctx.z[0], ctx.z[-1])
+    if opts.show_outline:
+        out["outline"] = (pv.Box(bounds=bounds).outline(), {"color": "black"})
+    if opts.isosurface is not None:
+        snap = np.asarray((pipeline.ds.isel(t=k) if ctx.has_time else pipeline.ds)["Q"].values)
+        lam, _ = eigh3(np.nan_to_num(snap) + np.eye(3) / 3.0)
+        S = 1.5 * (lam[..., 0] - 1.0 / 3.0)  # the uniaxial order of the leading eigenvalue
+        S = np.where(ctx.inside, S, np.nanmax(S))
+        grid = pv.ImageData(
+            dimensions=(ctx.nx, ctx.ny, ctx.nz),
+            spacing=(ctx.dx, ctx.dy, ctx.dz),
+            origin=(ctx.x[0], ctx.y[0], ctx.z[0]),
+        )
+        grid.point_data["S"] = S.ravel()  # (z, y, x) in C order: x fastest, as VTK wants
+        iso = grid.contour([float(opts.isosurface)], scalars="S")
+        if iso.n_points:
+            out["isosurface"] = (iso, {"color": "gold", "opacity": 0.35, "smooth_shading": True})
+    return out
+
+
+def scene3d_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
+    """Every mesh of a 3-D scene of snapshot ``k``."""
+    return {**line_meshes(pipeline, k, opts), **slice_meshes(pipeline, k, opts)}
+
+
+def add_scene3d(plotter: Any, pipeline: Pipeline, k: int, opts: View3D) -> dict[str, Any]:
+    """Add (or replace) the named actors of a 3-D scene; returns name -> mesh shown."""
+    meshes = scene3d_meshes(pipeline, k, opts)
+    stale = [n for n in list(plotter.renderer.actors) if n not in meshes]
+    for name in stale:
+        if name.startswith(("plane_", "tubes_", "glyphs_", "disclinations", "isosurface")):
+            plotter.renderer.remove_actor(name, reset_camera=False, render=False)
+    for name, (mesh, kw) in meshes.items():
+        plotter.add_mesh(mesh, name=name, render=False, **kw)
+    return {n: m for n, (m, _) in meshes.items()}
+
+
+def set_camera3d(plotter: Any, pipeline: Pipeline) -> None:
+    """An oblique view of the whole box."""
+    plotter.view_isometric()
+    plotter.reset_camera()
+    plotter.camera.zoom(1.1)
+
+
+def with_options(opts: View3D, **changes: Any) -> View3D:
+    """A copy of ``opts`` with ``changes``, checked."""
+    return replace(opts, **changes).checked()
