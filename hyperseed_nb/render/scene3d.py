@@ -156,7 +156,7 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
                 "scalars": "beta",
                 "cmap": BETA_CMAP,
                 "clim": [0.0, 180.0],
-                "scalar_bar_args": {"title": "beta (deg): wedge 0, twist 90, wedge 180"},
+                "scalar_bar_args": {"title": "beta (deg)"},
             },
         )
     bounds = (ctx.x[0], ctx.x[-1], ctx.y[0], ctx.y[-1], ctx.z[0], ctx.z[-1])

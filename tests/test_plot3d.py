@@ -1,0 +1,81 @@
+"""3-D scenes: disclination tubes coloured by beta, slice planes, the isosurface, VTK export."""
+
+import numpy as np
+import pytest
+
+import hyperseed_nb as hs
+from hyperseed_nb import datasets
+
+pv = pytest.importorskip("pyvista")
+pytestmark = pytest.mark.render
+
+
+def _share(img, rgb, tol=40):
+    """Fraction of pixels within ``tol`` of a colour."""
+    return float(np.mean(np.all(np.abs(img.astype(int) - np.asarray(rgb)) < tol, axis=-1)))
+
+
+def _hue(img, which):
+    """Fraction of clearly red or blue pixels above the colour bar (the lowest 20 %)."""
+    top = img[: int(0.8 * img.shape[0])].astype(int)
+    r, b = top[..., 0], top[..., 2]
+    return float(np.mean(r > b + 60 if which == "red" else b > r + 60))
+
+
+@pytest.fixture(scope="module")
+def pair():
+    return datasets.wedge_pair(n=32)
+
+
+def test_wedge_pair_scene_colours_the_two_lines_apart(pair):
+    img = hs.plot(pair, window_size=(400, 400), slices={})
+    assert img.shape == (400, 400, 3)
+    # one line blue (+1/2, beta 0) and one red (-1/2, beta 180): both colours present
+    assert _hue(img, "blue") > 0.003 and _hue(img, "red") > 0.003
+    # without lines, neither colour is drawn
+    bare = hs.plot(pair, window_size=(400, 400), slices={}, show_lines=False)
+    assert _hue(bare, "blue") < 1e-4 and _hue(bare, "red") < 1e-4
+
+
+def test_slices_carry_the_planes_lines(pair):
+    none = hs.plot(pair, window_size=(300, 300), slices={}, show_lines=False)
+    with_planes = hs.plot(pair, window_size=(300, 300), show_lines=False)
+    grey = (112, 128, 144)  # slategray: the planes' hyperstreamlines
+    assert _share(with_planes, grey, 30) > 5 * max(_share(none, grey, 30), 1e-4)
+    glyphs = hs.plot(pair, window_size=(300, 300), show_lines=False, slice_content="glyphs")
+    assert np.mean(np.abs(glyphs.astype(int) - with_planes.astype(int)) > 30) > 0.01
+
+
+def test_isosurface_and_bad_options(pair):
+    a = hs.plot(pair, window_size=(300, 300), slices={})
+    b = hs.plot(pair, window_size=(300, 300), slices={}, isosurface=0.3)
+    assert np.mean(np.abs(a.astype(int) - b.astype(int)) > 30) > 0.005
+    with pytest.raises(TypeError, match="slices"):
+        hs.plot(pair, slice=3)
+    with pytest.raises(hs.ParameterError, match="slice_content"):
+        hs.plot(pair, slice_content="arrows")
+    with pytest.raises(hs.ParameterError, match="slices"):
+        hs.plot(pair, slices={"w": 0.5})
+
+
+def test_disclinations_to_pyvista_and_vtp(tmp_path, pair):
+    lines = pair.hyperseed.defects()
+    poly = hs.render.to_pyvista(lines)
+    assert poly.n_cells == 2 and poly.n_points == lines.points.shape[0]
+    for name in ("tangent", "omega", "beta"):
+        assert name in poly.point_data
+    path = hs.io.write_vtp(lines, tmp_path / "lines.vtp")
+    back = pv.read(path)
+    np.testing.assert_allclose(np.sort(back.point_data["beta"]), np.sort(lines.beta))
+
+
+def test_periodic_lines_are_folded_into_the_box():
+    q = hs.sources.simulate3d.quench3d(n=24, times=(15.0,), rng=1)
+    lines = q.isel(t=0).hyperseed.defects()
+    poly = hs.render.to_pyvista(lines)
+    lo, hi = lines.origin, lines.origin + lines.period
+    assert (poly.points >= lo - 1e-9).all() and (poly.points <= hi + 1e-9).all()
+    # folding breaks lines where they wrap; no segment jumps across the box
+    for k in range(poly.n_cells):
+        seg = np.diff(poly.get_cell(k).points, axis=0)
+        assert np.abs(seg).max() < 0.25 * lines.period.max()
