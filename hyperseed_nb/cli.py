@@ -20,8 +20,9 @@ from hyperseed_nb._validation import check_window_size
 from hyperseed_nb.errors import HyperseedError, ParameterError
 from hyperseed_nb.evaluate import report
 from hyperseed_nb.pipeline import Pipeline
-from hyperseed_nb.render.figures import FILL_PANEL, PAPER_PANELS, render_frame
+from hyperseed_nb.render.figures import FILL_PANEL, PAPER_PANELS, render3d, render_frame
 from hyperseed_nb.render.scene import COLOR_BY, ViewOptions, view_methods
+from hyperseed_nb.render.scene3d import View3D
 from hyperseed_nb.sources import datasets
 
 T = TypeVar("T")
@@ -132,7 +133,8 @@ def _open(args: argparse.Namespace):
         options["spacing"] = args.spacing_lattice
     ds = hs.open(args.file, **options)
     if "z" in ds["Q"].dims:
-        ds = hs.io.zslice(ds, index=args.z)
+        if args.z is not None:  # one plane through the 2-D pipeline; else the 3-D lines
+            ds = hs.io.zslice(ds, index=args.z)
     elif args.z is not None:
         raise ParameterError(f"--z {args.z}: {args.file} holds a 2-D field (no z axis); drop --z.")
     return ds
@@ -155,12 +157,13 @@ def _info(args: argparse.Namespace) -> int:
     ds = _open(args)
     g = ds.hyperseed.context
     nt = ds.sizes["t"] if "t" in ds["Q"].dims else 1
+    three_d = g.ndim == 3
     info: dict[str, Any] = {
         "file": str(args.file),
-        "grid": [int(ds.sizes["x"]), int(ds.sizes["y"])],
+        "grid": [int(ds.sizes[a]) for a in ("x", "y", "z")[: g.ndim]],
         "x": [float(ds.x[0]), float(ds.x[-1])],
         "y": [float(ds.y[0]), float(ds.y[-1])],
-        "spacing": [g.dx, g.dy],
+        "spacing": list(g.spacings),
         "l_n": g.l_n if g.l_n_given else None,
         "domain_fraction": float(np.mean(ds["mask"].values)) if "mask" in ds else 1.0,
         "z_slice": ds.attrs.get("z_slice"),
@@ -169,30 +172,45 @@ def _info(args: argparse.Namespace) -> int:
     for k in progress(range(nt), total=nt, desc="snapshots", enabled=nt > 1 and not args.json):
         snap = ds.isel(t=k) if "t" in ds["Q"].dims else ds
         d = snap.hyperseed.defects()
-        info["snapshots"].append(
-            {
-                "t": float(ds["t"][k]) if "t" in ds["Q"].dims else None,
-                "defects": len(d),
-                "charges": [float(c) for c in d.charges],
-                "total_charge": float(np.sum(d.charges)),
-            }
-        )
+        entry: dict[str, Any] = {"t": float(ds["t"][k]) if "t" in ds["Q"].dims else None}
+        if three_d:
+            entry.update(
+                lines=len(d),
+                kinds=[str(c) for c in d.kind],
+                lengths=[float(v) for v in d.lengths],
+                mean_beta=[float(v) for v in d.mean_beta],
+            )
+        else:
+            entry.update(
+                defects=len(d),
+                charges=[float(c) for c in d.charges],
+                total_charge=float(np.sum(d.charges)),
+            )
+        info["snapshots"].append(entry)
     if args.json:
         print(json.dumps(info, indent=1))
         return 0
     print(f"{info['file']}")
     print(
-        f"  grid {info['grid'][0]} x {info['grid'][1]}, x in [{info['x'][0]:g}, {info['x'][1]:g}]"
-        f", y in [{info['y'][0]:g}, {info['y'][1]:g}], spacing {g.dx:g}"
+        f"  grid {' x '.join(str(v) for v in info['grid'])}, x in [{info['x'][0]:g}, "
+        f"{info['x'][1]:g}], y in [{info['y'][0]:g}, {info['y'][1]:g}]"
+        + (f", z in [{g.z[0]:g}, {g.z[-1]:g}]" if three_d else "")
+        + f", spacing {g.h:g}"
     )
     ln = info["l_n"]
     print(f"  l_n = {ln:g}" if ln is not None else "  l_n not set (pass --l-n)")
     print(f"  domain: {info['domain_fraction']:.1%} of the grid")
     if info["z_slice"] is not None:
         print(f"  3-D lattice: the plane z = {info['z_slice']:g} (choose with --z)")
+    elif three_d:
+        print("  3-D lattice: disclination lines (--z K takes one plane through the 2-D pipeline)")
     for s in info["snapshots"]:
         head = f"  t = {s['t']:g}: " if s["t"] is not None else "  "
-        print(f"{head}{s['defects']} defects ({_charges(s['charges'])})")
+        if three_d:
+            kinds = ", ".join(f"{k} {b:.0f} deg" for k, b in zip(s["kinds"], s["mean_beta"]))
+            print(f"{head}{s['lines']} lines ({kinds or 'none'}), length {sum(s['lengths']):.4g}")
+        else:
+            print(f"{head}{s['defects']} defects ({_charges(s['charges'])})")
     return 0
 
 
@@ -219,7 +237,9 @@ def _render(args: argparse.Namespace) -> int:
             out = out / "frame.png"
         out.parent.mkdir(parents=True, exist_ok=True)
         targets = [out]
-    pipe = Pipeline(ds, what="render")  # one pipeline: the field is prepared once for all snapshots
+    pipe = Pipeline(ds, what="render", allow_3d=True)  # prepared once for all snapshots
+    if pipe.ctx.ndim == 3:
+        return _render3d(args, pipe, ks, targets, many)
     opts = ViewOptions(
         method=args.method,
         fill=args.fill,
@@ -235,6 +255,32 @@ def _render(args: argparse.Namespace) -> int:
         )
         if args.vtk:
             _write_vtk(ds, frame, meshes, png.with_suffix(""))
+        if not many:
+            print(f"wrote {png}")
+    if many:
+        print(f"wrote {len(targets)} images: {targets[0]} ... {targets[-1]}")
+    return 0
+
+
+def _render3d(args: argparse.Namespace, pipe: Pipeline, ks, targets, many: bool) -> int:
+    """3-D fields: the disclination lines, three wall planes with their 2-D lines."""
+    view = View3D.of(
+        method=args.method,
+        spacing=args.spacing,
+        fill=args.fill,
+        isosurface=args.isosurface,
+        slices=None if args.slices else {},
+    )
+    for k, png in progress(
+        zip(ks, targets), total=len(ks), desc="snapshots", enabled=many and not args.quiet
+    ):
+        _, meshes = render3d(pipe, k, view, (args.size, args.size), filename=png)
+        if args.vtk:
+            snap = pipe.ds.isel(t=k) if pipe.ctx.has_time else pipe.ds
+            items = {"field": snap, **meshes, "disclination_lines": pipe.defects(k)}
+            folder = png.with_suffix("").parent / f"{png.stem}_vtk"
+            paths = hs.io.write_vtk(items, folder)
+            print(f"  VTK: {', '.join(p.name for p in paths)} in {folder}/")
         if not many:
             print(f"wrote {png}")
     if many:
@@ -299,7 +345,11 @@ def build_parser() -> argparse.ArgumentParser:
             help="open-Qmin: lattice spacing (coordinates = spacing * site; default 1)",
         )
         p.add_argument(
-            "--z", type=int, default=None, help="3-D files: the z plane index (default: middle)"
+            "--z",
+            type=int,
+            default=None,
+            help="3-D files: take the z plane of this index through the 2-D pipeline "
+            "(default: the whole lattice and its disclination lines)",
         )
 
     render = sub.add_parser(
@@ -326,6 +376,15 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--size", type=_pixels, default=800, help="image size in pixels (800)")
     render.add_argument(
         "--vtk", action="store_true", help="also write field.vti, lines/tubes/... .vtp"
+    )
+    render.add_argument(
+        "--isosurface", type=float, default=None, metavar="S", help="3-D: draw the surface S = S"
+    )
+    render.add_argument(
+        "--slices",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="3-D: the three wall planes with their 2-D hyperstreamlines (default on)",
     )
     render.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 

@@ -1,4 +1,5 @@
 import csv
+import json
 import subprocess
 import sys
 
@@ -62,6 +63,26 @@ def test_info_on_an_openqmin_3d_set(tmp_path, capsys):
     assert main(["info", str(tmp_path / "cube"), "--l-n", "2", "--z", "0"]) == 0
     out = capsys.readouterr().out
     assert "2 defects (2 x +0.5; total +1)" in out and "3-D lattice" in out
+    # without --z: the whole lattice, whose two +1/2 point defects stack into wedge lines
+    assert main(["info", str(tmp_path / "cube"), "--l-n", "2", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    snap = info["snapshots"][0]
+    assert info["grid"][2] == 3 and snap["lines"] == 2 and snap["kinds"] == ["open", "open"]
+    assert snap["mean_beta"] == pytest.approx([0, 0], abs=5)
+
+
+@pytest.mark.render
+def test_render_3d_png_and_line_vtk(tmp_path, capsys):
+    pv = pytest.importorskip("pyvista")
+    path = tmp_path / "loop.nc"
+    hs.io.write_field(datasets.twist_loop(n=24), path)
+    png = tmp_path / "out" / "loop.png"
+    assert main(["render", str(path), "-o", str(png), "--size", "240", "--vtk", "--no-slices"]) == 0
+    assert png.exists() and "wrote" in capsys.readouterr().out
+    lines = pv.read(tmp_path / "out" / "loop_vtk" / "disclination_lines.vtp")
+    assert lines.n_cells == 1 and {"tangent", "omega", "beta"} <= set(lines.point_data)
+    assert np.mean(lines.point_data["beta"]) == pytest.approx(90, abs=5)  # a twist loop
+    assert not (tmp_path / "out" / "loop_vtk" / "tubes_z.vtp").exists()  # --no-slices
 
 
 @pytest.mark.render
