@@ -40,9 +40,10 @@ from .render import figures as _figures
 from .render.template_plot import plot_template as _plot_template
 from .seeding import Seeds
 from .sources import datasets, simulate
-from .topology import Curve, Defects, Template
+from .topology import Curve, Defects, DisclinationLines, Template
 from .tracing import STOP_REASONS, Hyperstreamlines, StopReason, TraceSettings
 from .widget import Explorer as _Explorer
+from .widget import Explorer3D as _Explorer3D
 
 
 def plot(ds, method: str = "topological", spacing: float | None = None, **options):
@@ -67,8 +68,10 @@ def plot_template(template, ds=None, **options):
 
 
 def Explorer(ds, **options):  # noqa: N802 - a factory that reads like the class
-    """The interactive explorer of a field; see :class:`hyperseed_nb.widget.Explorer`."""
-    return _Explorer(validate_field(ds), **options)
+    """The interactive explorer of a field; see :class:`hyperseed_nb.widget.Explorer`
+    (for a 3-D field :class:`hyperseed_nb.widget.Explorer3D`)."""
+    ds = validate_field(ds)
+    return (_Explorer3D if "z" in ds["Q"].dims else _Explorer)(ds, **options)
 
 
 __version__ = "0.1.0"
@@ -77,6 +80,7 @@ __all__ = [
     "STOP_REASONS",
     "Curve",
     "Defects",
+    "DisclinationLines",
     "Explorer",
     "FieldContext",
     "FieldError",

@@ -100,41 +100,45 @@ def _to_3d(mesh: Any, axis: str, value: float) -> Any:
     return out
 
 
-def slice_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
-    """Meshes of every slice plane of snapshot ``k``: name -> (mesh, add_mesh options)."""
+def plane_meshes(pipeline: Pipeline, k: int, axis: str, value: float, opts: View3D) -> dict:
+    """Meshes of one slice plane of snapshot ``k``: the plane and its 2-D lines or glyphs,
+    moved into the box; name -> (mesh, add_mesh options)."""
     pv = require("pyvista", extra="viz", purpose="3-D scenes")
     snap = pipeline.ds.isel(t=k) if pipeline.ctx.has_time else pipeline.ds
+    cut = plane(snap, **{axis: value})
+    actual = float(cut.attrs["plane"].split("=")[1])
+    x, y = cut.x.values, cut.y.values
+    patch = pv.Plane(
+        center=(0.5 * (x[0] + x[-1]), 0.5 * (y[0] + y[-1]), 0.0),
+        i_size=x[-1] - x[0],
+        j_size=y[-1] - y[0],
+    )
+    out = {f"plane_{axis}": (_to_3d(patch, axis, actual), {"color": "lightgrey", "opacity": 0.25})}
+    if opts.slice_content == "none":
+        return out
+    sub = Pipeline(cut, what="a slice plane")
+    view = ViewOptions.of(
+        method="glyphs" if opts.slice_content == "glyphs" else opts.method,
+        spacing=opts.spacing,
+        fill=opts.fill,
+        show_defects=False,
+        show_outline=False,
+        tube_scale=0.5,
+    )
+    frame = compute_frame(sub, 0, view)
+    for name, (mesh, _) in frame_meshes(sub, frame, view).items():
+        if mesh is None or mesh.n_points == 0 or name not in ("tubes", "glyphs"):
+            continue
+        # one muted colour: the planes give context, the lines' beta colours stand out
+        out[f"{name}_{axis}"] = (_to_3d(mesh, axis, actual), {"color": "slategray"})
+    return out
+
+
+def slice_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
+    """Meshes of every slice plane of snapshot ``k``: name -> (mesh, add_mesh options)."""
     out: dict[str, tuple] = {}
     for axis, value in opts.planes(pipeline).items():
-        cut = plane(snap, **{axis: value})
-        actual = float(cut.attrs["plane"].split("=")[1])
-        x, y = cut.x.values, cut.y.values
-        patch = pv.Plane(
-            center=(0.5 * (x[0] + x[-1]), 0.5 * (y[0] + y[-1]), 0.0),
-            i_size=x[-1] - x[0],
-            j_size=y[-1] - y[0],
-        )
-        out[f"plane_{axis}"] = (
-            _to_3d(patch, axis, actual),
-            {"color": "lightgrey", "opacity": 0.25},
-        )
-        if opts.slice_content == "none":
-            continue
-        sub = Pipeline(cut, what="a slice plane")
-        view = ViewOptions.of(
-            method="glyphs" if opts.slice_content == "glyphs" else opts.method,
-            spacing=opts.spacing,
-            fill=opts.fill,
-            show_defects=False,
-            show_outline=False,
-            tube_scale=0.5,
-        )
-        frame = compute_frame(sub, 0, view)
-        for name, (mesh, _) in frame_meshes(sub, frame, view).items():
-            if mesh is None or mesh.n_points == 0 or name not in ("tubes", "glyphs"):
-                continue
-            # one muted colour: the planes give context, the lines' beta colours stand out
-            out[f"{name}_{axis}"] = (_to_3d(mesh, axis, actual), {"color": "slategray"})
+        out.update(plane_meshes(pipeline, k, axis, value, opts))
     return out
 
 
@@ -184,16 +188,30 @@ def scene3d_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]
     return {**line_meshes(pipeline, k, opts), **slice_meshes(pipeline, k, opts)}
 
 
-def add_scene3d(plotter: Any, pipeline: Pipeline, k: int, opts: View3D) -> dict[str, Any]:
-    """Add (or replace) the named actors of a 3-D scene; returns name -> mesh shown."""
-    meshes = scene3d_meshes(pipeline, k, opts)
+SCENE_ACTORS = ("plane_", "tubes_", "glyphs_", "disclinations", "isosurface", "outline")
+
+
+def show_meshes(
+    plotter: Any, meshes: dict[str, tuple], shown: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Replace the plotter's scene actors by ``meshes`` (name -> (mesh, options)).
+
+    ``shown`` (name -> mesh, as returned before) skips meshes already on screen.
+    """
+    shown = shown or {}
     stale = [n for n in list(plotter.renderer.actors) if n not in meshes]
     for name in stale:
-        if name.startswith(("plane_", "tubes_", "glyphs_", "disclinations", "isosurface")):
+        if name.startswith(SCENE_ACTORS):
             plotter.renderer.remove_actor(name, reset_camera=False, render=False)
     for name, (mesh, kw) in meshes.items():
-        plotter.add_mesh(mesh, name=name, render=False, **kw)
+        if shown.get(name) is not mesh:
+            plotter.add_mesh(mesh, name=name, render=False, **kw)
     return {n: m for n, (m, _) in meshes.items()}
+
+
+def add_scene3d(plotter: Any, pipeline: Pipeline, k: int, opts: View3D) -> dict[str, Any]:
+    """Add (or replace) the named actors of a 3-D scene; returns name -> mesh shown."""
+    return show_meshes(plotter, scene3d_meshes(pipeline, k, opts))
 
 
 def set_camera3d(plotter: Any, pipeline: Pipeline) -> None:

@@ -14,11 +14,8 @@ scene is never rebuilt.
 
 from __future__ import annotations
 
-import base64
 import os
-import secrets
 import time as _time
-import warnings
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
@@ -30,6 +27,7 @@ from ..errors import MissingDependencyError, ParameterError
 from ..pipeline import Pipeline
 from ..render.figures import add_frame, render_environment, set_camera
 from ..render.scene import COLOR_BY, ViewOptions, view_methods
+from .view import TrameView, proxy_settings, server_key
 
 _TOGGLES = {
     "show_defects": "defects",
@@ -40,57 +38,7 @@ _TOGGLES = {
 }
 
 
-def proxy_settings(server_proxy: bool | str | None = None) -> tuple[bool, str | None]:
-    """(enabled, prefix) for jupyter-server-proxy.
-
-    ``None``: detect JupyterHub/Binder from ``JUPYTERHUB_SERVICE_PREFIX`` (prefix
-    ``<service prefix>proxy/``) or honour ``PYVISTA_TRAME_SERVER_PROXY_PREFIX``;
-    ``True``: ``/proxy/`` (plain JupyterLab with jupyter-server-proxy); a string:
-    that prefix; ``False``: direct ``localhost`` URLs.
-    """
-    if server_proxy is False:
-        return False, None
-    if isinstance(server_proxy, str):
-        return True, server_proxy if server_proxy.endswith("/") else server_proxy + "/"
-    env = os.environ.get("PYVISTA_TRAME_SERVER_PROXY_PREFIX")
-    hub = os.environ.get("JUPYTERHUB_SERVICE_PREFIX")
-    if server_proxy is True:
-        return True, env or ((hub.rstrip("/") + "/proxy/") if hub else "/proxy/")
-    if env:
-        return True, env
-    if hub:
-        return True, hub.rstrip("/") + "/proxy/"
-    return False, None
-
-
-_KEY: str | None = None
-
-
-def _server_key() -> str | None:
-    """The websocket key of this kernel's trame server: random, one per process, set
-    before the server starts (wslink's default, "wslink-secret", is public, so on a
-    shared host any local user could connect to another user's view). None when a
-    trame server was already running with a key we did not choose."""
-    global _KEY
-    try:
-        import pyvista as pv
-        from trame_pyvista.widgets import get_server
-        from trame_server.protocol import CoreServer
-    except ImportError:  # no widget extras: no server either
-        return None
-
-    if _KEY is None:
-        server = get_server(name=pv.global_theme.trame.jupyter_server_name)
-        if server.running:  # started by other code, with its key
-            return None
-        _KEY = secrets.token_urlsafe(24)
-        # the server reads --authKey from its command line at start: default it to ours
-        server.cli.set_defaults(authKey=_KEY)
-        CoreServer.authentication_token = _KEY
-    return _KEY if CoreServer.authentication_token == _KEY else None
-
-
-class Explorer:
+class Explorer(TrameView):
     """Interactive view of a field: hyperstreamlines (or glyphs) with controls.
 
     Parameters
@@ -127,7 +75,7 @@ class Explorer:
         **options: Any,
     ) -> None:
         self._pv = require("pyvista", extra="viz", purpose="The explorer")
-        _server_key()  # before anything (an HTML export, the view) starts the server
+        server_key()  # before anything (an HTML export, the view) starts the server
         self.pipeline = Pipeline(ds, what="The explorer")
         self.options = ViewOptions(method=method, **options).checked()
         self.compare = compare
@@ -146,6 +94,10 @@ class Explorer:
         self._make_plotter()
         self.update()
         self._reset_camera()
+
+    @property
+    def _columns(self) -> int:
+        return 2 if self.compare else 1
 
     # ---------------------------------------------------------------- scene
     def _make_plotter(self) -> None:
@@ -190,13 +142,7 @@ class Explorer:
         timings["render"] = _time.perf_counter() - t1
         timings["total"] = _time.perf_counter() - t0
         self.timings = timings
-        if self._viewer is not None:
-            try:
-                self._viewer.viewer.update()
-            except Exception:  # pragma: no cover - the browser view is gone
-                pass
-        if "status" in self._controls:
-            self._controls["status"].value = self.status
+        self._refresh_view()
         if "fill" in self._controls:  # show the fill in force (the method's default or set)
             self._syncing = True
             try:
@@ -221,13 +167,7 @@ class Explorer:
             )
         options = ViewOptions.of(**{**asdict(self.options), **changes}) if changes else None
         if time is not None:
-            try:
-                k = int(time)
-            except (TypeError, ValueError, OverflowError):
-                raise ParameterError(
-                    f"time must be a snapshot index (0..{self.pipeline.n_times - 1}); got {time!r}."
-                ) from None
-            self.time_index = k % self.pipeline.n_times
+            self.time_index = self._time_of(time)
         if options is not None:
             self.options = options
         if compare != self.compare:
@@ -241,17 +181,6 @@ class Explorer:
         return out
 
     @property
-    def controls(self) -> dict[str, Any]:
-        """The ipywidgets controls by name, once :meth:`widget` has built them (setting a
-        control's ``value`` drives the scene as a click would)."""
-        return dict(self._controls)
-
-    @property
-    def view_url(self) -> str | None:
-        """The URL the 3-D view's iframe loads (None before :meth:`widget`)."""
-        return None if self._viewer is None else self._viewer.src
-
-    @property
     def status(self) -> str:
         """One line: lines, defects, time per stage."""
         f = self.frames[0]
@@ -262,21 +191,6 @@ class Explorer:
         what = f"{ng} glyphs" if self.options.method == "glyphs" else f"{nl} lines"
         stages = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in self.timings.items())
         return f"{when}{what}, {len(f.defects)} defects | {stages}"
-
-    # ---------------------------------------------------------------- export
-    def screenshot(self, filename: str | os.PathLike | None = None):
-        """The current view as an image array (and a PNG file when given)."""
-        return self.plotter.screenshot(filename, return_img=True)
-
-    def export_html(self, filename: str | os.PathLike) -> Path:
-        """A standalone HTML page of the current scene (vtk.js, works offline)."""
-        path = Path(filename)
-        trame = getattr(self.plotter, "trame", None)
-        if trame is not None and hasattr(trame, "export_html"):
-            trame.export_html(str(path))
-        else:  # pragma: no cover - older pyvista
-            self.plotter.export_html(str(path))
-        return path
 
     def export_vtk(self, folder: str | os.PathLike) -> list[Path]:
         """The current meshes as .vtp files (tubes, glyphs, defects, ...)."""
@@ -291,37 +205,11 @@ class Explorer:
         return out
 
     # ---------------------------------------------------------------- widgets
-    def _attach_viewer(self) -> None:
-        enabled, prefix = self.server_proxy
-        kw: dict[str, Any] = {"server_proxy_enabled": enabled}
-        if enabled:
-            kw["server_proxy_prefix"] = prefix
-        with warnings.catch_warnings(), render_environment():
-            warnings.simplefilter("ignore", FutureWarning)
-            from trame_pyvista.jupyter import Widget, show_trame
-
-            key = _server_key()
-
-            def page(viewer, src, iframe_attrs=None, **options):
-                # only this page learns the key: the trame client sends it in its hello
-                src = f"{src}{'&' if '?' in src else '?'}secret={key}" if key else src
-                return Widget(viewer, src, iframe_attrs=iframe_attrs, **options)
-
-            self._viewer = show_trame(
-                self.plotter, mode="server", collapse_menu=True, handler=page, **kw
-            )
-        self._viewer.layout.width = f"{self.window_size[0] * (2 if self.compare else 1) + 20}px"
-        self._viewer.layout.height = f"{self.window_size[1] + 20}px"
-        if self._widget is not None:
-            self._widget.children = (self._viewer,) + tuple(self._widget.children[1:])
-
     def widget(self):
         """The ipywidgets layout: the 3-D view and the controls."""
         if self._widget is not None:
             return self._widget
-        w = require("ipywidgets", extra="widget", purpose="The explorer widget")
-        require("trame", extra="widget", purpose="The explorer widget")
-        require("trame_pyvista", extra="widget", purpose="The explorer widget")
+        w = self._widget_modules()
         ctx = self.pipeline.ctx
         ln = ctx.l_n
         unit = "l_n" if ctx.l_n_given else f"{ctx.l_n / ctx.h:g}h"  # l_n by default: 2 cells
@@ -379,24 +267,10 @@ class Explorer:
             c["tube_scale"],
             c["color_by"],
         ]
-        if self.pipeline.n_times > 1:
-            n = self.pipeline.n_times - 1
-            c["time"] = w.IntSlider(
-                value=self.time_index, min=0, max=n, description="time", continuous_update=False
-            )
-            c["play"] = w.Play(value=self.time_index, min=0, max=n, interval=1500)
-            w.jslink((c["play"], "value"), (c["time"], "value"))
-            rows.append(w.HBox([c["play"], c["time"]]))
+        rows += self._time_rows(w, 1500)
         c["fill"] = w.Checkbox(value=o.fill, description="fill the gaps (l_s apart)", indent=False)
         rows += [c["fill"]] + [c[k] for k in _TOGGLES]
-        c["prefix"] = w.Text(value="hyperseed_view", description="export as")
-        buttons = []
-        for kind in ("png", "html", "vtk"):
-            b = w.Button(description=kind.upper(), layout=w.Layout(width="60px"))
-            b.on_click(lambda _b, kind=kind: self._export(kind))
-            buttons.append(b)
-        rows += [c["prefix"], w.HBox(buttons)]
-        c["status"] = w.HTML(value=self.status)
+        rows += self._export_rows(w)
 
         def on(name, convert=lambda v: v):
             def handler(change):
@@ -421,57 +295,12 @@ class Explorer:
         c["fill"].observe(on("fill"), "value")
         if "time" in c:
             c["time"].observe(on("time"), "value")
-        panel = w.VBox(rows, layout=w.Layout(width="330px"))
-        self._widget = w.VBox([w.HTML(), panel, c["status"]])
-        self._attach_viewer()
-        self._widget.children = (w.HBox([self._viewer, panel]), c["status"])
-        return self._widget
-
-    def _export(self, kind: str) -> None:
-        prefix = self._controls["prefix"].value or "hyperseed_view"
-        if kind == "png":
-            self.screenshot(prefix + ".png")
-            msg = prefix + ".png"
-        elif kind == "html":
-            msg = str(self.export_html(prefix + ".html"))
-        else:
-            msg = f"{len(self.export_vtk(prefix + '_vtk'))} files in {prefix}_vtk/"
-        self._controls["status"].value = f"saved {msg} | {self.status}"
-
-    def png(self) -> bytes:
-        """The current view as PNG bytes (the static fallback)."""
-        from io import BytesIO
-
-        from PIL import Image
-
-        buf = BytesIO()
-        Image.fromarray(self.screenshot()).save(buf, format="PNG")
-        return buf.getvalue()
-
-    def _repr_mimebundle_(self, include=None, exclude=None):
-        """The live widget, with a PNG of the view as the fallback for static renderers
-        (nbconvert, nbviewer, CI logs) that cannot run the widget."""
-        bundle = {
-            "image/png": base64.b64encode(self.png()).decode("ascii"),
-            "text/plain": f"<hyperseed_nb Explorer: {self.status}>",
-        }
-        try:
-            bundle.update(self.widget()._repr_mimebundle_(include=include, exclude=exclude))
-        except MissingDependencyError:
-            pass
-        return bundle
-
-    def close(self) -> None:
-        """Release the plotter (the trame server lives and dies with the kernel)."""
-        try:
-            self.plotter.close()
-        finally:
-            self._viewer = None
-            self._closed = True
+        return self._layout(w, rows, "330px")
 
 
 def explore(ds: xr.Dataset, *, static: bool = False, **options: Any):
-    """Open the explorer; with ``static=True`` (or without the widget extras) a PNG.
+    """Open the explorer (for a 3-D field, :class:`~hyperseed_nb.widget.explorer3d.Explorer3D`);
+    with ``static=True`` (or without the widget extras) a PNG.
 
     Returns
     -------
@@ -483,7 +312,12 @@ def explore(ds: xr.Dataset, *, static: bool = False, **options: Any):
     except MissingDependencyError as exc:
         print(f"hyperseed_nb explorer unavailable: {exc}")
         return None
-    ex = Explorer(ds, **options)
+    if isinstance(ds, xr.Dataset) and "Q" in ds and "z" in ds["Q"].dims:
+        from .explorer3d import Explorer3D
+
+        ex: Any = Explorer3D(ds, **options)
+    else:
+        ex = Explorer(ds, **options)
     if static:
         from IPython.display import Image
 

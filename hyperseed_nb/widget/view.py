@@ -1,0 +1,233 @@
+"""What the notebook views share: the trame server (its key, jupyter-server-proxy), the
+served pyvista scene, exports and the static PNG fallback."""
+
+from __future__ import annotations
+
+import base64
+import os
+import secrets
+import warnings
+from pathlib import Path
+from typing import Any
+
+from .._validation import require
+from ..errors import MissingDependencyError, ParameterError
+from ..render.figures import render_environment
+
+
+def proxy_settings(server_proxy: bool | str | None = None) -> tuple[bool, str | None]:
+    """(enabled, prefix) for jupyter-server-proxy.
+
+    ``None``: detect JupyterHub/Binder from ``JUPYTERHUB_SERVICE_PREFIX`` (prefix
+    ``<service prefix>proxy/``) or honour ``PYVISTA_TRAME_SERVER_PROXY_PREFIX``;
+    ``True``: ``/proxy/`` (plain JupyterLab with jupyter-server-proxy); a string:
+    that prefix; ``False``: direct ``localhost`` URLs.
+    """
+    if server_proxy is False:
+        return False, None
+    if isinstance(server_proxy, str):
+        return True, server_proxy if server_proxy.endswith("/") else server_proxy + "/"
+    env = os.environ.get("PYVISTA_TRAME_SERVER_PROXY_PREFIX")
+    hub = os.environ.get("JUPYTERHUB_SERVICE_PREFIX")
+    if server_proxy is True:
+        return True, env or ((hub.rstrip("/") + "/proxy/") if hub else "/proxy/")
+    if env:
+        return True, env
+    if hub:
+        return True, hub.rstrip("/") + "/proxy/"
+    return False, None
+
+
+_KEY: str | None = None
+
+
+def server_key() -> str | None:
+    """The websocket key of this kernel's trame server: random, one per process, set
+    before the server starts (wslink's default, "wslink-secret", is public, so on a
+    shared host any local user could connect to another user's view). None when a
+    trame server was already running with a key we did not choose."""
+    global _KEY
+    try:
+        import pyvista as pv
+        from trame_pyvista.widgets import get_server
+        from trame_server.protocol import CoreServer
+    except ImportError:  # no widget extras: no server either
+        return None
+
+    if _KEY is None:
+        server = get_server(name=pv.global_theme.trame.jupyter_server_name)
+        if server.running:  # started by other code, with its key
+            return None
+        _KEY = secrets.token_urlsafe(24)
+        # the server reads --authKey from its command line at start: default it to ours
+        server.cli.set_defaults(authKey=_KEY)
+        CoreServer.authentication_token = _KEY
+    return _KEY if CoreServer.authentication_token == _KEY else None
+
+
+class TrameView:
+    """A pyvista plotter served to the notebook by trame, with ipywidgets controls.
+
+    Subclasses set ``plotter``, ``window_size``, ``server_proxy``, ``status`` and
+    ``_columns`` and build ``_widget``/``_controls``; this class attaches the served view,
+    exports, and gives the PNG fallback.
+    """
+
+    _columns = 1
+    _viewer: Any = None
+    _widget: Any = None
+    _closed = False
+
+    def _refresh_view(self) -> None:
+        """Push the re-rendered scene to the browser and the status line."""
+        if self._viewer is not None:
+            try:
+                self._viewer.viewer.update()
+            except Exception:  # pragma: no cover - the browser view is gone
+                pass
+        if "status" in self._controls:
+            self._controls["status"].value = self.status
+
+    def _time_of(self, time: Any) -> int:
+        """A snapshot index, checked (negative counts from the end)."""
+        try:
+            k = int(time)
+        except (TypeError, ValueError, OverflowError):
+            raise ParameterError(
+                f"time must be a snapshot index (0..{self.pipeline.n_times - 1}); got {time!r}."
+            ) from None
+        return k % self.pipeline.n_times
+
+    # ---------------------------------------------------------------- shared controls
+    @staticmethod
+    def _widget_modules():
+        """ipywidgets, once the widget extras are known to be installed."""
+        w = require("ipywidgets", extra="widget", purpose="The explorer widget")
+        require("trame", extra="widget", purpose="The explorer widget")
+        require("trame_pyvista", extra="widget", purpose="The explorer widget")
+        return w
+
+    def _time_rows(self, w, interval: int) -> list:
+        """A time slider and its play button (none for a single snapshot)."""
+        n = self.pipeline.n_times - 1
+        if n < 1:
+            return []
+        c = self._controls
+        c["time"] = w.IntSlider(
+            value=self.time_index, min=0, max=n, description="time", continuous_update=False
+        )
+        c["play"] = w.Play(value=self.time_index, min=0, max=n, interval=interval)
+        w.jslink((c["play"], "value"), (c["time"], "value"))
+        return [w.HBox([c["play"], c["time"]])]
+
+    def _export_rows(self, w) -> list:
+        """The export prefix, the PNG/HTML/VTK buttons, and the status line."""
+        c = self._controls
+        c["prefix"] = w.Text(value="hyperseed_view", description="export as")
+        buttons = []
+        for kind in ("png", "html", "vtk"):
+            b = w.Button(description=kind.upper(), layout=w.Layout(width="60px"))
+            b.on_click(lambda _b, kind=kind: self._export(kind))
+            buttons.append(b)
+        c["status"] = w.HTML(value=self.status)
+        return [c["prefix"], w.HBox(buttons)]
+
+    def _layout(self, w, rows: list, width: str):
+        """The view beside the control panel, the status line below."""
+        panel = w.VBox(rows, layout=w.Layout(width=width))
+        self._widget = w.VBox([w.HTML(), panel, self._controls["status"]])
+        self._attach_viewer()
+        self._widget.children = (w.HBox([self._viewer, panel]), self._controls["status"])
+        return self._widget
+
+    @property
+    def controls(self) -> dict[str, Any]:
+        """The ipywidgets controls by name, once :meth:`widget` has built them (setting a
+        control's ``value`` drives the scene as a click would)."""
+        return dict(self._controls)
+
+    @property
+    def view_url(self) -> str | None:
+        """The URL the 3-D view's iframe loads (None before :meth:`widget`)."""
+        return None if self._viewer is None else self._viewer.src
+
+    # ---------------------------------------------------------------- export
+    def screenshot(self, filename: str | os.PathLike | None = None):
+        """The current view as an image array (and a PNG file when given)."""
+        return self.plotter.screenshot(filename, return_img=True)
+
+    def export_html(self, filename: str | os.PathLike) -> Path:
+        """A standalone HTML page of the current scene (vtk.js, works offline)."""
+        path = Path(filename)
+        trame = getattr(self.plotter, "trame", None)
+        if trame is not None and hasattr(trame, "export_html"):
+            trame.export_html(str(path))
+        else:  # pragma: no cover - older pyvista
+            self.plotter.export_html(str(path))
+        return path
+
+    def _attach_viewer(self) -> None:
+        enabled, prefix = self.server_proxy
+        kw: dict[str, Any] = {"server_proxy_enabled": enabled}
+        if enabled:
+            kw["server_proxy_prefix"] = prefix
+        with warnings.catch_warnings(), render_environment():
+            warnings.simplefilter("ignore", FutureWarning)
+            from trame_pyvista.jupyter import Widget, show_trame
+
+            key = server_key()
+
+            def page(viewer, src, iframe_attrs=None, **options):
+                # only this page learns the key: the trame client sends it in its hello
+                src = f"{src}{'&' if '?' in src else '?'}secret={key}" if key else src
+                return Widget(viewer, src, iframe_attrs=iframe_attrs, **options)
+
+            self._viewer = show_trame(
+                self.plotter, mode="server", collapse_menu=True, handler=page, **kw
+            )
+        self._viewer.layout.width = f"{self.window_size[0] * self._columns + 20}px"
+        self._viewer.layout.height = f"{self.window_size[1] + 20}px"
+        if self._widget is not None:
+            self._widget.children = (self._viewer,) + tuple(self._widget.children[1:])
+
+    def _export(self, kind: str) -> None:
+        prefix = self._controls["prefix"].value or "hyperseed_view"
+        if kind == "png":
+            self.screenshot(prefix + ".png")
+            msg = prefix + ".png"
+        elif kind == "html":
+            msg = str(self.export_html(prefix + ".html"))
+        else:
+            msg = f"{len(self.export_vtk(prefix + '_vtk'))} files in {prefix}_vtk/"
+        self._controls["status"].value = f"saved {msg} | {self.status}"
+
+    def png(self) -> bytes:
+        """The current view as PNG bytes (the static fallback)."""
+        from io import BytesIO
+
+        from PIL import Image
+
+        buf = BytesIO()
+        Image.fromarray(self.screenshot()).save(buf, format="PNG")
+        return buf.getvalue()
+
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        """The live widget, with a PNG of the view as the fallback for static renderers
+        (nbconvert, nbviewer, CI logs) that cannot run the widget."""
+        bundle = {
+            "image/png": base64.b64encode(self.png()).decode("ascii"),
+            "text/plain": f"<hyperseed_nb Explorer: {self.status}>",
+        }
+        try:
+            bundle.update(self.widget()._repr_mimebundle_(include=include, exclude=exclude))
+        except MissingDependencyError:
+            pass
+        return bundle
+
+    def close(self) -> None:
+        """Release the plotter (the trame server lives and dies with the kernel)."""
+        try:
+            self.plotter.close()
+        finally:
+            self._viewer = None
+            self._closed = True

@@ -1,0 +1,77 @@
+"""The 3-D explorer: slice planes, lines, isosurface and time, scripted and through its controls."""
+
+import numpy as np
+import pytest
+
+import hyperseed_nb as hs
+from hyperseed_nb import datasets
+
+pytest.importorskip("pyvista")
+pytest.importorskip("ipywidgets")
+pytest.importorskip("trame_pyvista")
+from hyperseed_nb.widget import Explorer3D  # noqa: E402
+
+pytestmark = pytest.mark.render
+
+
+@pytest.fixture(scope="module")
+def quench():
+    return hs.sources.simulate3d.quench3d(n=24, times=(10.0, 40.0), rng=2)
+
+
+def test_explorer_dispatches_3d_and_shows_lines_and_planes(quench):
+    ex = hs.Explorer(quench, window_size=(240, 240))
+    assert isinstance(ex, Explorer3D)
+    actors = set(ex.plotter.renderer.actors)
+    assert {"disclinations", "plane_x", "plane_y", "plane_z", "tubes_z"} <= actors
+    beta = ex._shown["disclinations"].point_data["beta"]
+    assert 0 <= beta.min() and beta.max() <= 180
+    assert "spanning" in ex.status or "loop" in ex.status
+    ex.close()
+
+
+def test_moving_hiding_planes_and_time(quench):
+    ex = Explorer3D(quench, window_size=(200, 200))
+    before = ex._shown["tubes_z"]
+    ex.set(z=0.5)
+    moved = ex._shown["tubes_z"]
+    assert moved is not before
+    assert np.allclose(ex._shown["plane_z"].points[:, 2], quench.z.values[12])
+    ex.set(z=float(quench.z[0]))  # back to a position seen: the cached meshes
+    assert ex._shown["tubes_z"] is before
+    ex.set(x=None)
+    assert "plane_x" not in ex.plotter.renderer.actors
+    length0 = ex.pipeline.defects(0).total_length
+    ex.set(time=1)
+    assert ex.pipeline.defects(1).total_length < length0  # the lines coarsen
+    ex.set(isosurface=0.3, slice_content="glyphs")
+    assert "glyphs_z" in ex.plotter.renderer.actors and "tubes_z" not in ex.plotter.renderer.actors
+    with pytest.raises(hs.ParameterError, match="outside"):
+        ex.set(z=5.0)
+    with pytest.raises(TypeError, match="valid"):
+        ex.set(colour="red")
+    assert ex.time_index == 1  # a refused change changes nothing
+    ex.close()
+
+
+def test_controls_drive_the_scene_and_export(quench, tmp_path):
+    ex = Explorer3D(quench, window_size=(200, 200))
+    ex.widget()
+    c = ex.controls
+    assert {"x", "y", "z", "show_x", "spacing", "time", "iso", "status"} <= set(c)
+    c["show_y"].value = False
+    assert "plane_y" not in ex.plotter.renderer.actors
+    c["show_y"].value = True
+    c["y"].value = float(quench.y[10])
+    assert np.allclose(ex._shown["plane_y"].points[:, 1], quench.y.values[10])
+    c["show_lines"].value = False
+    assert "disclinations" not in ex.plotter.renderer.actors
+    paths = ex.export_vtk(tmp_path / "v")
+    assert any(p.name == "disclination_lines.vtp" for p in paths)
+    assert ex.view_url is not None
+    ex.close()
+
+
+def test_2d_explorer_refuses_3d_with_the_fix():
+    with pytest.raises(hs.FieldError, match="3-D"):
+        hs.widget.Explorer(datasets.twist_line(n=16))
