@@ -286,10 +286,14 @@ def find_lines(
             f"find_lines needs a 3-D Q of the grid's shape {ctx.shape} + (3, 3); got {Q.shape}."
         )
     valid = ctx.inside & np.isfinite(Q).all(axis=(-1, -2))
-    Qs = np.where(valid[..., None, None], Q, 0.0)
-    lam, vec = eigh3(Qs + np.eye(3) / 3.0)
+    Qs = Q if valid.all() else np.where(valid[..., None, None], Q, 0.0)
+    # Q and D = Q + I/3 share eigenvectors; their eigenvalues differ by 1/3 (no copy of D)
+    lam, vec = eigh3(Qs)
+    lam += 1.0 / 3.0
     n = np.ascontiguousarray(vec[..., 0, :])
+    del vec
     c_l = westin_from_eigenvalues(lam)[..., 0]
+    del lam
     c_l = np.where(valid, c_l, np.nan)
     bulk = float(np.nanmedian(c_l)) if valid.any() else float("nan")
     per = ctx.periodic
