@@ -195,3 +195,25 @@ def test_slices_feed_the_2d_pipeline():
         ds.hyperseed.slice(x=0.1, z=0.2)
     with pytest.raises(hs.ParameterError, match="outside"):
         ds.hyperseed.slice(y=3.0)
+
+
+@pytest.mark.parametrize("ext", [".nc", ".vti", ".zarr"])
+def test_readers_keep_the_3d_lattice_and_its_lines(tmp_path, ext):
+    if ext == ".nc":
+        pytest.importorskip("netCDF4")
+    if ext == ".vti":
+        pytest.importorskip("pyvista")
+    if ext == ".zarr":
+        pytest.importorskip("zarr")
+    ds = datasets.disclination_loop(tilt=30, n=24)
+    inside = np.ones((24, 24, 24), bool)
+    inside[:, :3, :3] = False  # a corner object: the mask is (z, y, x)
+    ds = ds.assign(mask=(("z", "y", "x"), inside))
+    paths = hs.write_field(ds, tmp_path / f"loop{ext}")
+    back = hs.open(paths[0])
+    assert back["Q"].dims == ("z", "y", "x", "i", "j")
+    np.testing.assert_array_equal(back["mask"].values, inside)
+    a, b = ds.hyperseed.defects(), back.hyperseed.defects()
+    assert len(b) == len(a) == 1 and b.kind[0] == "loop"
+    np.testing.assert_allclose(b.points, a.points, atol=1e-6)
+    np.testing.assert_allclose(b.beta, a.beta, atol=1e-3)
