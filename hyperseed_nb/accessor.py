@@ -19,6 +19,7 @@ from .field.validation import DEFAULT_TOL, validate_field
 from .pipeline import Pipeline
 from .render.figures import PAPER_PANELS, plot, plot_comparison
 from .seeding import METHODS, Seeds, SeedSettings, default_fill
+from .seeding.region3d import Region
 from .topology import DefectSettings, LineSettings
 from .tracing import TraceSettings
 from .widget import explore
@@ -26,6 +27,7 @@ from .widget import explore
 _SEED_OPTIONS = ("vertex_radius", "edge_ratio", "rng", "include_boundary", "force")
 _DEFECT_OPTIONS = tuple(f.name for f in dataclasses.fields(DefectSettings))
 _LINE_OPTIONS = tuple(f.name for f in dataclasses.fields(LineSettings))
+_3D_OPTIONS = ("vertex_radius", "edge_ratio", "region", "near")
 
 
 def check_keywords(options: dict, valid: tuple[str, ...] | list[str], where: str) -> None:
@@ -197,9 +199,30 @@ class HyperseedAccessor:
             see :class:`~hyperseed_nb.tracing.TraceSettings`), seed settings
             (vertex_radius, edge_ratio, rng, include_boundary) and the detector's options.
         """
+        if "z" in self.validate()["Q"].dims:
+            return self._lines3d(seeds, spacing, method, fill, options)[1]
         return self._lines(
             seeds, spacing, method, fill, stop_at_defects, on_outside, defects, options
         )[1]
+
+    def _lines3d(self, seeds, spacing, method, fill, options):
+        """(pipeline, lines) of a 3-D field: the 3-D template and fill in a region."""
+        trace_kw = {k: options.pop(k) for k in TraceSettings.fields() if k in options}
+        seed_kw = {k: options.pop(k) for k in ("vertex_radius", "edge_ratio") if k in options}
+        region = Region.of(options.pop("region", None), distance=options.pop("near", None))
+        check_keywords(options, (*TraceSettings.fields(), *_3D_OPTIONS), "hyperstreamlines()")
+        if seeds is not None:
+            raise ParameterError(
+                "3-D fields place their lines from the disclination lines' template "
+                "(spacing=...); tracing explicit seeds is hs.tracing.trace3d(...)."
+            )
+        if method != "topological":
+            raise ParameterError(f"3-D fields use method 'topological'; got {method!r}.")
+        p = Pipeline(self.validate(), what="hyperstreamlines()", allow_3d=True)
+        settings = SeedSettings(p.ctx.default_spacing if spacing is None else spacing, **seed_kw)
+        trace = TraceSettings(**trace_kw)
+        keep = True if fill is None else bool(fill)
+        return p, p.each(lambda k: p.lines3d(k, settings, region, trace, fill=keep)[1])
 
     def _lines(self, seeds, spacing, method, fill, stop_at_defects, on_outside, defects, options):
         """(pipeline, lines) of :meth:`hyperstreamlines`."""

@@ -22,6 +22,7 @@ from .errors import FieldError, HyperseedWarning, ParameterError
 from .field.context import FieldContext, snapshot
 from .field.interpolate import TensorInterpolator
 from .field.validation import validate_field
+from .pipeline3d import Stages3D
 from .seeding import SeedSettings, get_method, seed_points
 from .seeding.fill import place_separated
 from .seeding.result import Seeds
@@ -58,8 +59,8 @@ class Frame:
     timings: dict = field(default_factory=dict)
 
 
-class Pipeline:
-    """Cached stages of one field.
+class Pipeline(Stages3D):
+    """Cached stages of one field (the 3-D ones in :class:`~hyperseed_nb.pipeline3d.Stages3D`).
 
     Parameters
     ----------

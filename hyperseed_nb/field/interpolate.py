@@ -65,3 +65,28 @@ class TensorInterpolator:
         """Major eigenvector n (N, 3) at points."""
         _, vec = eigh3(self(points))
         return vec[:, 0, :]
+
+
+def sample_q3d(Q: np.ndarray, ctx, points: np.ndarray) -> np.ndarray:
+    """Trilinear Q (k, 3, 3) at points (k, 3) of a 3-D field (wrapping periodic fields;
+    NaN outside a non-periodic box). ``Q`` is (nz, ny, nx, 3, 3) with no NaN."""
+    from scipy import ndimage
+
+    p = np.asarray(points, float).reshape(-1, 3)
+    u = np.stack(
+        [
+            (p[:, 2] - ctx.z[0]) / ctx.dz,
+            (p[:, 1] - ctx.y[0]) / ctx.dy,
+            (p[:, 0] - ctx.x[0]) / ctx.dx,
+        ]
+    )
+    mode = "grid-wrap" if ctx.periodic else "nearest"
+    out = np.empty((p.shape[0], 3, 3))
+    for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
+        v = ndimage.map_coordinates(Q[..., a, b], u, order=1, mode=mode)
+        out[:, a, b] = out[:, b, a] = v
+    if not ctx.periodic:
+        n = np.array(ctx.shape)[:, None]
+        outside = np.any((u < -1e-9) | (u > n - 1 + 1e-9), axis=0)
+        out[outside] = np.nan
+    return out

@@ -13,12 +13,15 @@ from ..errors import ParameterError
 from ..field.eigen import eigh3
 from ..field.slicing import _FRAMES, plane
 from ..pipeline import Pipeline
+from ..seeding import SeedSettings
+from ..seeding.region3d import Region
 from .convert import disclinations_to_pyvista
 from .scene import ViewOptions, compute_frame, frame_meshes
 
 BETA_CMAP = "coolwarm"
 """beta 0 (a +1/2-profile wedge) blue, 90 (twist) white, 180 (a -1/2 wedge) red."""
 SLICE_CONTENT = ("lines", "glyphs", "none")
+STREAM_COLOURS = ("lambda1", "lambda2", "lambda3")
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,18 @@ class View3D:
         Radius of the line tubes (default 0.6 l_n).
     show_lines, show_outline : bool
         Draw the disclination lines, the box.
+    hyperstreamlines : bool
+        Draw the 3-D hyperstreamlines placed from the lines' template in ``region``
+        (elliptic tubes coloured by ``color_by``).
+    region : str or tuple
+        Where they go (:class:`~hyperseed_nb.seeding.region3d.Region`): "near-lines"
+        (default, within ``near`` of the lines, 6 l_n), a slab, a box, "all".
+    near : float or None
+        The near-lines distance.
+    color_by : {"lambda1", "lambda2", "lambda3"}
+        Colour of the hyperstreamline tubes.
+    tube_scale : float
+        Relative size of the hyperstreamline tubes.
     """
 
     slices: dict | None = None
@@ -53,6 +68,11 @@ class View3D:
     tube_radius: float | None = None
     show_lines: bool = True
     show_outline: bool = True
+    hyperstreamlines: bool = True
+    region: Any = "near-lines"
+    near: float | None = None
+    color_by: str = "lambda1"
+    tube_scale: float = 1.0
 
     @classmethod
     def of(cls, **options: Any) -> View3D:
@@ -79,7 +99,22 @@ class View3D:
             check_positive(self.isosurface, name="isosurface")
         if self.tube_radius is not None:
             check_positive(self.tube_radius, name="tube_radius")
+        check_positive(self.tube_scale, name="tube_scale")
+        if self.color_by not in STREAM_COLOURS:
+            raise ParameterError(
+                f"color_by must be one of {STREAM_COLOURS} in 3-D; got {self.color_by!r}."
+            )
+        region = Region.of(self.region, distance=self.near)
+        if region.kind == "planes":
+            raise ParameterError(
+                "in a 3-D scene the planes are the slices (slices={...}); choose region "
+                "'near-lines', a slab, a box or 'all' for the 3-D lines."
+            )
         return self
+
+    @property
+    def region_spec(self) -> Region:
+        return Region.of(self.region, distance=self.near)
 
     def planes(self, pipeline: Pipeline) -> dict[str, float]:
         """The slice planes, defaulting to the box's three back walls."""
@@ -183,12 +218,50 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
     return out
 
 
+def stream_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
+    """The 3-D hyperstreamlines of the region as elliptic tubes (empty when off)."""
+    if not opts.hyperstreamlines:
+        return {}
+    from .geometry import elliptic_tubes
+
+    s = SeedSettings(opts.spacing or pipeline.ctx.default_spacing)
+    _, lines = pipeline.lines3d(
+        k, s, opts.region_spec, fill=True if opts.fill is None else opts.fill
+    )
+    if not len(lines):
+        return {}
+    tubes = elliptic_tubes(lines, spacing=opts.tube_scale * s.spacing, scalars=opts.color_by)
+    return {
+        "streamtubes": (
+            tubes,
+            {
+                "scalars": opts.color_by,
+                "cmap": "viridis",
+                "smooth_shading": True,
+                "scalar_bar_args": {"title": opts.color_by, "vertical": True},
+            },
+        )
+    }
+
+
 def scene3d_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
     """Every mesh of a 3-D scene of snapshot ``k``."""
-    return {**line_meshes(pipeline, k, opts), **slice_meshes(pipeline, k, opts)}
+    return {
+        **line_meshes(pipeline, k, opts),
+        **stream_meshes(pipeline, k, opts),
+        **slice_meshes(pipeline, k, opts),
+    }
 
 
-SCENE_ACTORS = ("plane_", "tubes_", "glyphs_", "disclinations", "isosurface", "outline")
+SCENE_ACTORS = (
+    "plane_",
+    "tubes_",
+    "glyphs_",
+    "disclinations",
+    "isosurface",
+    "outline",
+    "streamtubes",
+)
 
 
 def show_meshes(

@@ -1,0 +1,147 @@
+"""Placement measures of 3-D hyperstreamlines over a region (the 2-D measures, in 3-D).
+
+=====================  ======================================================
+measure                meaning (better)
+=====================  ======================================================
+``coverage``           fraction of the region's volume within l_s of a line (higher)
+``coverage_half``      fraction within l_s / 2 (higher)
+``clutter``            fraction of line length closer than l_s / 4 to another line (lower)
+``spacing_cv``         coefficient of variation of the distance to the nearest other line
+``mean_spacing``       its mean (near l_s is the target)
+``lines_in_cores``     lines coming within l_n of a disclination line (0)
+``interior_ends``      line ends away from the region's boundary and from the
+                       disclination cores: early terminations (lower)
+``alignment_error``    length-weighted mean of 1 - abs(t . n) (lower)
+``reversals``          consecutive segments pointing backwards (0)
+``lines``, ``total_length``
+=====================  ======================================================
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from .._validation import check_positive
+from ..field.context import snapshot
+from ..field.eigen import eigh3
+from ..field.interpolate import sample_q3d
+from ..seeding.region3d import Region
+from .metrics import _clutter, _spacing, nearest_other_line
+
+
+def resample3d(pts: np.ndarray, off: np.ndarray, step: float):
+    """Samples every ``step`` (at most) of arc length: (samples (M, 3), line (M,), weight (M,))."""
+    out, lid, wts = [], [], []
+    for k in range(off.size - 1):
+        p = pts[off[k] : off[k + 1]]
+        if len(p) < 2:
+            continue
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        total = s[-1]
+        if total <= 0:
+            continue
+        n = max(int(np.ceil(total / step)), 1)
+        u = (np.arange(n) + 0.5) * (total / n)
+        out.append(np.column_stack([np.interp(u, s, p[:, c]) for c in range(3)]))
+        lid.append(np.full(n, k))
+        wts.append(np.full(n, total / n))
+    if not out:
+        return np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0)
+    return np.vstack(out), np.concatenate(lid), np.concatenate(wts)
+
+
+def _reversals(pts: np.ndarray, off: np.ndarray) -> int:
+    total = 0
+    for k in range(off.size - 1):
+        d = np.diff(pts[off[k] : off[k + 1]], axis=0)
+        d = d[np.linalg.norm(d, axis=1) > 0]
+        if len(d) > 1:
+            total += int(np.sum(np.einsum("ij,ij->i", d[1:], d[:-1]) < 0))
+    return total
+
+
+def measure3d(
+    lines: Any, pipeline: Any, k: int, spacing: float, region: Region | None = None
+) -> dict[str, float]:
+    """The measures of 3-D ``lines`` of snapshot ``k`` over ``region`` at spacing l_s."""
+    spacing = check_positive(spacing, name="spacing")
+    ctx = pipeline.ctx
+    region = region or Region()
+    dist = pipeline.line_distance(k, region.reach(ctx) if region.kind == "near-lines" else None)
+    inside = ctx.inside & np.isfinite(snapshot(pipeline.ds, k)).all(axis=(-1, -2))
+    mask = inside & region.mask(ctx, dist)
+    pts, off = lines.points, lines.offsets
+    out: dict[str, float] = {"lines": float(len(lines))}
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1) if len(pts) > 1 else np.zeros(0)
+    line = np.repeat(np.arange(off.size - 1), np.diff(off))
+    within = line[1:] == line[:-1] if len(pts) > 1 else np.zeros(0, bool)
+    out["total_length"] = float(seg[within].sum())
+    Z, Y, X = np.meshgrid(ctx.z, ctx.y, ctx.x, indexing="ij")
+    nodes = np.column_stack([X[mask], Y[mask], Z[mask]])
+    s, lid, w = resample3d(pts, off, spacing / 10)
+    if len(s) and len(nodes):
+        d, _ = cKDTree(s).query(nodes, distance_upper_bound=spacing, workers=-1)
+        out["coverage"] = float(np.mean(np.isfinite(d)))
+        out["coverage_half"] = float(np.mean(d < 0.5 * spacing))
+    else:
+        out["coverage"] = out["coverage_half"] = 0.0
+    near = nearest_other_line(s, lid)
+    out["clutter"] = _clutter(near, w, 0.25 * spacing)
+    out["mean_spacing"], out["spacing_cv"] = _spacing(near, w)
+    # lines within l_n of a disclination line (trilinear distance at the points)
+    dl = _sample(dist, ctx, pts) if len(pts) else np.zeros(0)
+    out["lines_in_cores"] = float(np.unique(line[dl < ctx.l_n]).size)
+    out["interior_ends"] = float(_interior_ends(pts, off, mask, ctx, dl, spacing, pipeline))
+    if within.any():
+        mid = 0.5 * (pts[1:] + pts[:-1])[within]
+        t = np.diff(pts, axis=0)[within]
+        length = np.linalg.norm(t, axis=1)
+        q = sample_q3d(np.nan_to_num(snapshot(pipeline.ds, k)), ctx, mid)
+        ok = np.isfinite(q).all(axis=(1, 2))
+        _, vec = eigh3(np.where(ok[:, None, None], q, 0.0))
+        err = 1.0 - np.abs(
+            np.einsum("ij,ij->i", t / np.maximum(length, 1e-300)[:, None], vec[:, 0])
+        )
+        out["alignment_error"] = float(np.sum((err * length)[ok]) / max(length[ok].sum(), 1e-300))
+    else:
+        out["alignment_error"] = 0.0
+    out["reversals"] = float(_reversals(pts, off))
+    return out
+
+
+def _sample(grid: np.ndarray, ctx, pts: np.ndarray) -> np.ndarray:
+    u = np.stack(
+        [
+            (pts[:, 2] - ctx.z[0]) / ctx.dz,
+            (pts[:, 1] - ctx.y[0]) / ctx.dy,
+            (pts[:, 0] - ctx.x[0]) / ctx.dx,
+        ]
+    )
+    mode = "grid-wrap" if ctx.periodic else "nearest"
+    g = np.where(np.isfinite(grid), grid, 1e30).astype(float)
+    return ndimage.map_coordinates(g, u, order=1, mode=mode)
+
+
+def _interior_ends(pts, off, mask, ctx, dl, spacing, pipeline) -> int:
+    """Ends farther than l_s / 2 from the region's boundary and from the line cores
+    (r_core + l_s / 2); closed loops have none."""
+    ends = []
+    for k in range(off.size - 1):
+        a, b = off[k], off[k + 1]
+        if b - a < 2 or np.linalg.norm(pts[b - 1] - pts[a]) < 1e-9:
+            continue
+        ends += [a, b - 1]
+    if not ends:
+        return 0
+    ends = np.asarray(ends)
+    edge = ndimage.distance_transform_edt(
+        np.pad(mask, 1, constant_values=False), sampling=(ctx.dz, ctx.dy, ctx.dx)
+    )[1:-1, 1:-1, 1:-1]
+    margin = 0.5 * spacing
+    free = _sample(edge, ctx, pts[ends]) > margin
+    free &= dl[ends] > pipeline.r_core() + margin
+    return int(np.sum(free))

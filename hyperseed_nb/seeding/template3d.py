@@ -1,0 +1,173 @@
+"""The 3-D topological template: rings around the disclination lines, segments joining
+nearby lines, and their seeds by the paper's weight w = 1 - |t . n|."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..field.eigen import eigh3
+from ..field.interpolate import sample_q3d
+
+RING_SAMPLES = 96
+
+
+@dataclass(frozen=True, eq=False)
+class Template3D:
+    """Seeds of the 3-D template, in priority order (rings first, then segments).
+
+    Attributes
+    ----------
+    seeds : ndarray (S, 3)
+    sign : ndarray (S,)
+        +1 / -1: trace one way, along +-n (ring seeds, away from their line); 0: both ways.
+    kind : ndarray (S,)
+        0 for ring seeds, 1 for segment seeds.
+    rings : ndarray (R, 2, 3)
+        Centre and unit normal (the line's tangent) of every ring.
+    segments : ndarray (E, 2, 3)
+        End points of the segments joining nearby lines (trimmed at the rings).
+    radius : float
+        The ring radius r_v.
+    """
+
+    seeds: np.ndarray
+    sign: np.ndarray
+    kind: np.ndarray
+    rings: np.ndarray
+    segments: np.ndarray
+    radius: float
+
+    def __len__(self) -> int:
+        return int(self.seeds.shape[0])
+
+    def __repr__(self) -> str:
+        return (
+            f"Template3D({len(self.rings)} rings, {len(self.segments)} segments, "
+            f"{len(self)} seeds, r_v={self.radius:.3g})"
+        )
+
+
+def _weighted(points: np.ndarray, w: np.ndarray, ds: float, spacing: float, closed: bool):
+    """Indices into ``points`` of alpha = S'/l_s + 1 seeds at equal increments of int w."""
+    cw = np.cumsum(w * ds)
+    total = float(cw[-1]) if cw.size else 0.0
+    count = int(total / spacing) + 1
+    targets = (np.arange(count) + 0.5) * total / count if total > 0 else np.zeros(1)
+    idx = np.searchsorted(cw, targets)
+    return np.clip(idx, 0, len(points) - 1)
+
+
+def _director(Q: np.ndarray, ctx, pts: np.ndarray) -> np.ndarray:
+    q = sample_q3d(Q, ctx, pts)
+    bad = ~np.isfinite(q).all(axis=(1, 2))
+    q[bad] = 0.0
+    _, vec = eigh3(q)
+    n = vec[:, 0, :]
+    n[bad] = np.nan
+    return n
+
+
+def build_template3d(
+    lines,
+    Q: np.ndarray,
+    ctx,
+    valid: np.ndarray,
+    *,
+    spacing: float,
+    vertex_radius: float,
+    edge_ratio: float = 2.0,
+    max_gap: float | None = None,
+) -> Template3D:
+    """Rings of radius ``vertex_radius`` around every line, one every ``spacing`` of arc, in
+    the plane normal to the tangent, seeded by w = 1 - |t . n| (t the ring's tangent) and
+    traced away from the line; then segments joining the closest points of every two lines
+    less than ``max_gap`` apart (default 8 r_v), trimmed at the rings and seeded by the same
+    weight at ``edge_ratio * spacing``."""
+    Q = np.where(np.isfinite(Q), Q, 0.0)
+    seeds, signs, kinds, rings, segments = [], [], [], [], []
+    theta = np.linspace(0.0, 2 * np.pi, RING_SAMPLES, endpoint=False)
+    r = float(vertex_radius)
+    for k in range(len(lines)):
+        a, b = lines.offsets[k], lines.offsets[k + 1]
+        p, t = lines.points[a:b], lines.tangent[a:b]
+        if len(p) < 2:
+            continue
+        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(seg)])
+        length = float(arc[-1])
+        count = max(1, int(round(length / spacing)))
+        at = (np.arange(count) + 0.5) * length / count
+        for s in at:
+            i = min(int(np.searchsorted(arc, s)), len(p) - 1)
+            c, T = p[i], t[i]
+            e1 = np.cross(T, [0.0, 0.0, 1.0])
+            if np.linalg.norm(e1) < 1e-6:
+                e1 = np.cross(T, [1.0, 0.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(T, e1)
+            radial = np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2
+            ring = c + r * radial
+            tang = -np.sin(theta)[:, None] * e1 + np.cos(theta)[:, None] * e2
+            n = _director(Q, ctx, ring)
+            ok = np.isfinite(n).all(axis=1) & _inside(ring, ctx, valid)
+            if not ok.any():
+                continue
+            w = np.where(ok, 1.0 - np.abs(np.einsum("ij,ij->i", np.nan_to_num(n), tang)), 0.0)
+            pick = _weighted(ring, w, r * (theta[1] - theta[0]), spacing, True)
+            pick = pick[ok[pick]]
+            along = np.einsum("ij,ij->i", n[pick], radial[pick])
+            sign = np.where(np.abs(along) > 0.3, np.sign(along), 0).astype(np.int64)
+            seeds.append(ring[pick])
+            signs.append(sign)
+            kinds.append(np.zeros(len(pick), np.int64))
+            rings.append((c, T))
+    # segments between lines, at their closest approach
+    gap = 8.0 * r if max_gap is None else float(max_gap)
+    trees = [cKDTree(lines.line(k)) for k in range(len(lines))]
+    for i in range(len(lines)):
+        for j in range(i + 1, len(lines)):
+            d, idx = trees[j].query(lines.line(i))
+            m = int(np.argmin(d))
+            if not 2 * r < d[m] < gap:
+                continue
+            pa, pb = lines.line(i)[m], lines.line(j)[idx[m]]
+            u = (pb - pa) / d[m]
+            a, b = pa + r * u, pb - r * u
+            segments.append((a, b))
+            L = float(np.linalg.norm(b - a))
+            ss = np.linspace(0.0, L, max(8, int(L / (0.1 * spacing)) + 1))
+            pts = a + ss[:, None] * u
+            n = _director(Q, ctx, pts)
+            ok = np.isfinite(n).all(axis=1) & _inside(pts, ctx, valid)
+            w = np.where(ok, 1.0 - np.abs(np.nan_to_num(n) @ u), 0.0)
+            pick = _weighted(pts, w, ss[1] - ss[0], edge_ratio * spacing, False)
+            pick = pick[ok[pick]]
+            seeds.append(pts[pick])
+            signs.append(np.zeros(len(pick), np.int64))
+            kinds.append(np.ones(len(pick), np.int64))
+    cat = lambda v, shape: np.concatenate(v) if v else np.zeros(shape)  # noqa: E731
+    return Template3D(
+        cat(seeds, (0, 3)),
+        cat(signs, (0,)).astype(np.int64),
+        cat(kinds, (0,)).astype(np.int64),
+        np.array([np.stack(x) for x in rings]).reshape(-1, 2, 3),
+        np.array([np.stack(x) for x in segments]).reshape(-1, 2, 3),
+        r,
+    )
+
+
+def _inside(pts: np.ndarray, ctx, valid: np.ndarray) -> np.ndarray:
+    """Points whose nearest node is valid (wrapping periodic fields)."""
+    u = np.rint((pts - [ctx.x[0], ctx.y[0], ctx.z[0]]) / [ctx.dx, ctx.dy, ctx.dz]).astype(int)
+    u = u[:, ::-1]
+    n = np.array(ctx.shape)
+    if ctx.periodic:
+        u %= n
+        inside = np.ones(len(pts), bool)
+    else:
+        inside = np.all((u >= 0) & (u < n), axis=1)
+        u = np.clip(u, 0, n - 1)
+    return inside & valid[u[:, 0], u[:, 1], u[:, 2]]

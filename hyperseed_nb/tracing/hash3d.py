@@ -1,0 +1,93 @@
+"""A linked-list voxel hash of line samples for the 3-D separated placement (numba).
+
+``hg`` packs the hash grid: origin (3), inverse cell size (3), cells per axis (3),
+periodic flag. Cells are at least as wide as the largest radius asked, so a query
+looks at the 27 cells around a point.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._numba import njit
+
+
+@njit(cache=True)
+def _hcell(p0, p1, p2, hg):  # pragma: no cover - compiled
+    """Linear index of the hash cell of p (hg: origin 3, inverse cell 3, dims 3, periodic)."""
+    lin = 0
+    for a, p in enumerate((p0, p1, p2)):
+        n = int(hg[6 + a])
+        c = int(math.floor((p - hg[a]) * hg[3 + a]))
+        if hg[9] > 0:
+            c %= n
+        else:
+            c = min(max(c, 0), n - 1)
+        lin = lin * n + c if a else c
+    return lin
+
+
+@njit(cache=True)
+def _push(h, p0, p1, p2, line, arc, hg, head, nxt, pos, owner, arcs):  # pragma: no cover
+    """Insert sample number h (the caller keeps the count); returns h + 1 or -1 when full."""
+    if h >= pos.shape[0]:
+        return -1
+    c = _hcell(p0, p1, p2, hg)
+    pos[h, 0], pos[h, 1], pos[h, 2] = p0, p1, p2
+    owner[h] = line
+    arcs[h] = arc
+    nxt[h] = head[c]
+    head[c] = h
+    return h + 1
+
+
+@njit(cache=True)
+def _pop_line(h, hg, head, nxt, pos, owner, line):  # pragma: no cover - compiled
+    """Remove the newest samples while they belong to ``line``; returns the new count."""
+    while h > 0 and owner[h - 1] == line:
+        h -= 1
+        c = _hcell(pos[h, 0], pos[h, 1], pos[h, 2], hg)
+        head[c] = nxt[h]
+    return h
+
+
+@njit(cache=True)
+def _near(
+    p0, p1, p2, radius, line, arc, lag, hg, head, nxt, pos, owner, arcs, period
+):  # pragma: no cover
+    """Is a sample of another line (or of this one, more than ``lag`` of arc away)
+    within ``radius`` of p? The hash cells are at least ``radius`` wide."""
+    r2 = radius * radius
+    dims = (int(hg[6]), int(hg[7]), int(hg[8]))
+    cx = int(math.floor((p0 - hg[0]) * hg[3]))
+    cy = int(math.floor((p1 - hg[1]) * hg[4]))
+    cz = int(math.floor((p2 - hg[2]) * hg[5]))
+    for dz in range(-1, 2):
+        for dy in range(-1, 2):
+            for dx in range(-1, 2):
+                c = (cx + dx, cy + dy, cz + dz)
+                lin = 0
+                ok = True
+                for a in range(3):
+                    v = c[a]
+                    if hg[9] > 0:
+                        v %= dims[a]
+                    elif v < 0 or v >= dims[a]:
+                        ok = False
+                    lin = lin * dims[a] + v if a else v
+                if not ok:
+                    continue
+                s = head[lin]
+                while s >= 0:
+                    if owner[s] != line or abs(arcs[s] - arc) > lag:
+                        d0 = pos[s, 0] - p0
+                        d1 = pos[s, 1] - p1
+                        d2 = pos[s, 2] - p2
+                        if hg[9] > 0:
+                            d0 -= period[0] * round(d0 / period[0])
+                            d1 -= period[1] * round(d1 / period[1])
+                            d2 -= period[2] * round(d2 / period[2])
+                        if d0 * d0 + d1 * d1 + d2 * d2 < r2:
+                            return True
+                    s = nxt[s]
+    return False

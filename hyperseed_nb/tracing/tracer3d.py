@@ -1,0 +1,266 @@
+"""The 3-D tracer: independent lines from seed arrays, and the separated placement.
+
+Both take a :class:`TraceField3D` (the five Q components, the valid nodes, and the
+distance to the nearest disclination line, computed by the caller) and
+:class:`~hyperseed_nb.tracing.settings.TraceSettings`; they return
+:class:`~hyperseed_nb.tracing.result.Hyperstreamlines` with 3-D points.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from .kernels3d import _place, _trace_batch
+from .result import Hyperstreamlines
+from .settings import StopReason, TraceSettings
+
+BUFFER_BYTES = 256 * 2**20  # the trace buffer of one chunk of independent seeds
+MAX_POINTS = 2**23  # the separated placement's point buffer (at most 0.8 GiB)
+
+
+@dataclass(frozen=True, eq=False)
+class TraceField3D:
+    """What the 3-D kernels read: Q's five components (5, nz, ny, nx), the valid nodes,
+    the distance of every node to the nearest disclination line, and the geometry."""
+
+    q: np.ndarray
+    valid: np.ndarray
+    core: np.ndarray
+    geo: np.ndarray
+    h: float
+    cl_bulk: float
+    diagonal: float
+
+    @classmethod
+    def from_arrays(
+        cls,
+        Q: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        z: np.ndarray,
+        *,
+        valid: np.ndarray,
+        periodic: bool,
+        line_distance: np.ndarray | None = None,
+    ) -> TraceField3D:
+        """From Q (nz, ny, nx, 3, 3) on the nodes x, y, z (NaN allowed where not valid)."""
+        valid = np.asarray(valid, bool) & np.isfinite(Q).all(axis=(-1, -2))
+        Qs = np.where(valid[..., None, None], Q, 0.0)
+        q = np.ascontiguousarray(
+            np.stack([Qs[..., 0, 0], Qs[..., 0, 1], Qs[..., 1, 1], Qs[..., 0, 2], Qs[..., 1, 2]])
+        )
+        d = [float((a[-1] - a[0]) / (a.size - 1)) for a in (x, y, z)]
+        n = [a.size for a in (x, y, z)]
+        period = [n[i] * d[i] if periodic else (n[i] - 1) * d[i] for i in range(3)]
+        geo = np.array(
+            [x[0], y[0], z[0], 1 / d[0], 1 / d[1], 1 / d[2], *period, *n, 1.0 if periodic else 0.0]
+        )
+        lam = np.linalg.eigvalsh(Qs[valid][:: max(1, int(valid.sum()) // 20000)])
+        cl_bulk = float(np.median(lam[:, 2] - lam[:, 1])) if lam.size else 0.0
+        core = (
+            np.full(valid.shape, np.inf, np.float32)
+            if line_distance is None
+            else np.ascontiguousarray(line_distance, np.float32)
+        )
+        return cls(q, np.ascontiguousarray(valid), core, geo, min(d), cl_bulk, math.hypot(*period))
+
+    def restricted(self, region: np.ndarray) -> TraceField3D:
+        """The same field with lines confined to ``region`` (nz, ny, nx bool)."""
+        return TraceField3D(
+            self.q, self.valid & region, self.core, self.geo, self.h, self.cl_bulk, self.diagonal
+        )
+
+
+def _cfg(field: TraceField3D, settings: TraceSettings, r_core: float, spacing: float, fill: bool):
+    base = settings.kernel_config(field.h, field.diagonal, field.cl_bulk)
+    hlen, max_steps = base[0], base[1]
+    d_sep = spacing
+    d_test = 0.5 * spacing
+    lag = max(2.0 * spacing, 4 * hlen)  # own samples this much arc away count as other lines
+    return np.array(
+        [
+            hlen,
+            max_steps,
+            base[3],
+            base[4],
+            r_core,
+            d_test,
+            d_sep,
+            lag,
+            max(1.5 * hlen, 0.25 * d_test),
+            spacing,  # minimum line length: l_s
+            1.0 if fill else 0.0,
+            max(1, int(round(spacing / hlen))),
+        ]
+    )
+
+
+def _fold(rows: np.ndarray, offsets: np.ndarray, seed, codes, geo: np.ndarray):
+    """Periodic fields: points folded into the box, lines split where they cross a face
+    (the pieces keep their seed; the cut ends stop as "boundary")."""
+    origin, period = geo[:3], geo[6:9]
+    cell = np.floor((rows[:, :3] - origin) / period)
+    rows = rows.copy()
+    rows[:, :3] -= cell * period
+    line = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    cut = np.flatnonzero(np.any(cell[1:] != cell[:-1], axis=1) & (line[1:] == line[:-1])) + 1
+    if cut.size == 0:
+        return rows, offsets, seed, codes
+    starts = np.union1d(offsets[:-1], cut)
+    new_off = np.append(starts, offsets[-1])
+    keep = np.diff(new_off) > 1
+    owner = line[starts]
+    first = np.isin(starts, offsets[:-1])
+    last = np.isin(np.append(starts[1:], offsets[-1]), offsets[1:])
+    c = np.full((len(starts), 2), int(StopReason.BOUNDARY), np.int64)
+    c[first, 0] = np.asarray(codes)[owner[first], 0]
+    c[last, 1] = np.asarray(codes)[owner[last], 1]
+    pieces = np.flatnonzero(keep)
+    sel = (
+        np.concatenate([np.arange(new_off[i], new_off[i + 1]) for i in pieces])
+        if len(pieces)
+        else np.zeros(0, int)
+    )
+    sizes = np.diff(new_off)[pieces]
+    return (
+        rows[sel],
+        np.concatenate([[0], np.cumsum(sizes)]),
+        np.asarray(seed)[owner[pieces]],
+        c[pieces],
+    )
+
+
+def _result(rows, offsets, seed, codes, step, time) -> Hyperstreamlines:
+    n = rows[:, 6:9]
+    m = rows[:, 9:12]
+    return Hyperstreamlines(
+        np.ascontiguousarray(rows[:, :3]),
+        np.asarray(offsets, np.int64),
+        rows[:, 3:6] + 1.0 / 3.0,  # eigenvalues of Q -> of D = Q + I/3
+        np.ascontiguousarray(n),
+        np.ascontiguousarray(m),
+        np.cross(n, m),
+        np.asarray(seed, np.int64),
+        np.asarray(codes[:, 0], np.int64),
+        np.asarray(codes[:, 1], np.int64),
+        step=step,
+        time=time,
+    )
+
+
+def trace3d(
+    field: TraceField3D,
+    seeds: np.ndarray,
+    settings: TraceSettings | None = None,
+    *,
+    r_core: float = 0.0,
+    time: float | None = None,
+) -> Hyperstreamlines:
+    """Independent lines through every seed (both directions), traced in parallel.
+
+    Lines stop within ``r_core`` of a disclination line (the field's distance array).
+    """
+    settings = settings or TraceSettings()
+    seeds = np.ascontiguousarray(np.asarray(seeds, float).reshape(-1, 3))
+    cfg = _cfg(field, settings, r_core, 1.0, False)
+    cap = int(cfg[1]) + 2
+    per_seed = 2 * cap * 12 * 8
+    chunk = max(1, BUFFER_BYTES // per_seed)
+    pts, offs, seed_of, codes = [], [0], [], []
+    for a in range(0, len(seeds), chunk):
+        part = seeds[a : a + chunk]
+        both = np.concatenate([part, part])
+        signs = np.concatenate([np.ones(len(part), np.int64), -np.ones(len(part), np.int64)])
+        out = np.empty((len(both), cap, 12))
+        counts = np.zeros(len(both), np.int64)
+        stop = np.zeros(len(both), np.int64)
+        _trace_batch(
+            field.q, field.valid, field.core, field.geo, cfg, both, signs, out, counts, stop
+        )
+        m = len(part)
+        for s in range(m):
+            kf, kb = counts[s], counts[m + s]
+            if kf + kb < 3:
+                continue
+            back = out[m + s, 1:kb][::-1].copy()
+            back[:, 6:9] *= -1.0
+            rows = np.concatenate([back, out[s, :kf]])
+            pts.append(rows)
+            offs.append(offs[-1] + len(rows))
+            seed_of.append(a + s)
+            codes.append((stop[m + s], stop[s]))
+    rows = np.concatenate(pts) if pts else np.zeros((0, 12))
+    c = np.asarray(codes, np.int64).reshape(-1, 2)
+    offs = np.asarray(offs, np.int64)
+    if field.geo[12] > 0:
+        rows, offs, seed_of, c = _fold(rows, offs, seed_of, c, field.geo)
+    return _result(rows, offs, seed_of, c, settings.step, time)
+
+
+def place3d(
+    field: TraceField3D,
+    seeds: np.ndarray,
+    seed_sign: np.ndarray | None,
+    spacing: float,
+    settings: TraceSettings | None = None,
+    *,
+    r_core: float = 0.0,
+    fill: bool = True,
+    time: float | None = None,
+) -> Hyperstreamlines:
+    """The separated placement: ``seeds`` in their order (``seed_sign`` +1/-1 traces one
+    way along +-n, 0 both ways), each line stopping within l_s/2 of those placed before;
+    with ``fill``, then candidates l_s from placed lines (along m and l) until no gap is
+    left. Lines shorter than l_s are dropped."""
+    settings = settings or TraceSettings()
+    seeds = np.ascontiguousarray(np.asarray(seeds, float).reshape(-1, 3))
+    sign = (
+        np.zeros(len(seeds), np.int64)
+        if seed_sign is None
+        else np.ascontiguousarray(np.asarray(seed_sign, np.int64).reshape(-1))
+    )
+    if sign.size != len(seeds):
+        raise ParameterError(f"seed_sign needs one entry per seed ({len(seeds)}); got {sign.size}.")
+    cfg = _cfg(field, settings, r_core, spacing, fill)
+    hlen = cfg[0]
+    volume = float(field.valid.sum()) * field.h**3
+    # every length l_s^2 of cross-section holds one line: the points that fills the region
+    est = int(2.5 * volume / (spacing * spacing * hlen)) + 64 * len(seeds) + 10_000
+    if est > MAX_POINTS:
+        raise ParameterError(
+            f"filling this region at spacing {spacing:.3g} takes about {est:.3g} points; at most "
+            f"{MAX_POINTS:.3g} are allowed. Use a larger spacing or a smaller region."
+        )
+    cap_lines = max(1024, est // 8)
+    hash_cell = cfg[6]
+    period = field.geo[6:9]
+    # cells at least d_sep wide (the largest radius asked); periodic: they tile the period
+    dims = np.maximum(1, np.floor(period / hash_cell)).astype(np.int64)
+    hg = np.array([*field.geo[:3], *(dims / period), *dims, field.geo[12]])
+    head = np.full(int(np.prod(dims)), -1, np.int64)
+    nxt = np.empty(est, np.int64)
+    pos = np.empty((est, 3))
+    owner = np.empty(est, np.int64)
+    arcs = np.empty(est)
+    out = np.empty((est, 12))
+    line_off = np.zeros(cap_lines + 1, np.int64)
+    line_seed = np.full(cap_lines, -1, np.int64)
+    line_codes = np.zeros((cap_lines, 2), np.int64)
+    half = int(cfg[1]) + 2
+    tmp = np.empty((2 * half, 12))
+    queue = np.empty((4 * est // max(1, int(cfg[11])) + 4 * len(seeds) + 64, 3))
+    nl, npt, _h, _overflow = _place(
+        field.q, field.valid, field.core, field.geo, cfg, seeds, sign, hg, head, nxt, pos,
+        owner, arcs, out, line_off, line_seed, line_codes, tmp, queue,
+    )  # fmt: skip
+    rows, offs, seed_of, c = out[:npt].copy(), line_off[: nl + 1], line_seed[:nl], line_codes[:nl]
+    if field.geo[12] > 0:
+        rows, offs, seed_of, c = _fold(rows, offs, seed_of, c, field.geo)
+    return _result(rows, offs, seed_of, c, settings.step, time)
+
+
+__all__ = ["TraceField3D", "place3d", "trace3d", "StopReason"]
