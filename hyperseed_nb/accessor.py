@@ -11,6 +11,7 @@ import xarray as xr
 
 from .errors import FieldError, ParameterError
 from .evaluate.metrics import measure, placement_metrics
+from .evaluate.metrics3d import measure3d
 from .field.context import FieldContext
 from .field.eigen import eigen as _eigen_of
 from .field.eigen import westin as _westin_of
@@ -278,6 +279,14 @@ class HyperseedAccessor:
                 f"metrics() measures one snapshot; this field has {ds.sizes['t']} (dim 't'). "
                 "Select one: ds.isel(t=-1).hyperseed.metrics(...)."
             )
+        if "z" in ds["Q"].dims:  # 3-D: the measures over the region (default near-lines)
+            region = Region.of(options.get("region"), distance=options.get("near"))
+            if lines is None:
+                p, lines = self._lines3d(None, spacing, method, options.pop("fill", None), options)
+            else:
+                check_keywords(options, _3D_OPTIONS, "metrics() of a 3-D field")
+                p = Pipeline(ds, what="metrics()", allow_3d=True)
+            return measure3d(lines, p, 0, spacing, region)
         if lines is not None:
             return placement_metrics(lines, ds, spacing)
         fill, defects = options.pop("fill", None), options.pop("defects", None)

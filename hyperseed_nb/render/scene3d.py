@@ -56,7 +56,8 @@ class View3D:
     color_by : {"lambda1", "lambda2", "lambda3"}
         Colour of the hyperstreamline tubes.
     tube_scale : float
-        Relative size of the hyperstreamline tubes.
+        Size of the hyperstreamline tubes: the widest is ``0.8 tube_scale l_s`` across
+        (default 0.5: thin, so the lines inside stay visible).
     """
 
     slices: dict | None = None
@@ -72,7 +73,7 @@ class View3D:
     region: Any = "near-lines"
     near: float | None = None
     color_by: str = "lambda1"
-    tube_scale: float = 1.0
+    tube_scale: float = 0.5
 
     @classmethod
     def of(cls, **options: Any) -> View3D:
@@ -195,7 +196,13 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
                 "scalars": "beta",
                 "cmap": BETA_CMAP,
                 "clim": [0.0, 180.0],
-                "scalar_bar_args": {"title": "beta (deg)"},
+                "scalar_bar_args": {
+                    "title": "beta (deg)",
+                    "position_x": 0.12,
+                    "position_y": 0.03,
+                    "width": 0.6,
+                    "height": 0.07,
+                },
             },
         )
     bounds = (ctx.x[0], ctx.x[-1], ctx.y[0], ctx.y[-1], ctx.z[0], ctx.z[-1])
@@ -238,7 +245,14 @@ def stream_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
                 "scalars": opts.color_by,
                 "cmap": "viridis",
                 "smooth_shading": True,
-                "scalar_bar_args": {"title": opts.color_by, "vertical": True},
+                "scalar_bar_args": {
+                    "title": opts.color_by,
+                    "vertical": True,
+                    "position_x": 0.88,
+                    "position_y": 0.25,
+                    "width": 0.08,
+                    "height": 0.5,
+                },
             },
         )
     }

@@ -227,6 +227,10 @@ def _trace_dir(
         ):
             code = PROXIMITY
             break
+    if code == CLOSED and start + k < cap:  # close the loop on the seed itself
+        for c in range(12):
+            out[start + k, c] = out[start, c]
+        k += 1
     return k, code, h
 
 
@@ -306,6 +310,7 @@ def _place(
     cfg,
     seeds,
     seed_sign,
+    extra,
     hg,
     head,
     nxt,
@@ -320,7 +325,9 @@ def _place(
     queue,
 ):  # pragma: no cover - compiled
     """Place lines one at a time: the seeds in order, then (with the fill flag) the queued
-    candidates d_sep from placed lines, first in first out. Every line stops within d_test
+    candidates d_sep from placed lines, first in first out, and when the queue runs dry
+    the next of the ``extra`` seeds (a coarse lattice over the region, so that parts no
+    line reaches get lines too). Every line stops within d_test
     of the lines placed before it (and of itself, ``lag`` of arc away); a seed closer than
     d_test (template) or d_sep (fill) to a placed line is skipped; lines shorter than the
     minimum length are dropped. Returns (lines, points, samples, overflow)."""
@@ -332,6 +339,7 @@ def _place(
     qhead = 0
     qtail = 0
     next_seed = 0
+    next_extra = 0
     overflow = False
     hlen = cfg[STEP]
     cap_pts = out.shape[0]
@@ -352,6 +360,11 @@ def _place(
         elif cfg[FILL] > 0 and qhead < qtail:
             s0, s1, s2 = queue[qhead, 0], queue[qhead, 1], queue[qhead, 2]
             qhead += 1
+            sgn = 0
+            radius = cfg[DSEP] * 0.99
+        elif cfg[FILL] > 0 and next_extra < extra.shape[0]:
+            s0, s1, s2 = extra[next_extra, 0], extra[next_extra, 1], extra[next_extra, 2]
+            next_extra += 1
             sgn = 0
             radius = cfg[DSEP] * 0.99
         else:

@@ -76,7 +76,9 @@ class TraceField3D:
 
 
 def _cfg(field: TraceField3D, settings: TraceSettings, r_core: float, spacing: float, fill: bool):
-    base = settings.kernel_config(field.h, field.diagonal, field.cl_bulk)
+    # lines end at walls, cores or other lines long before; the default max_length (None)
+    # only guards against runaways: 4 diagonals, so the largest loops close
+    base = settings.kernel_config(field.h, 4.0 * field.diagonal, field.cl_bulk)
     hlen, max_steps = base[0], base[1]
     d_sep = spacing
     d_test = 0.5 * spacing
@@ -91,11 +93,28 @@ def _cfg(field: TraceField3D, settings: TraceSettings, r_core: float, spacing: f
             d_test,
             d_sep,
             lag,
-            max(1.5 * hlen, 0.25 * d_test),
+            d_test,  # a line back within l_s/2 of its own seed closes there
             spacing,  # minimum line length: l_s
             1.0 if fill else 0.0,
             max(1, int(round(spacing / hlen))),
         ]
+    )
+
+
+def _lattice(field: TraceField3D, step: float) -> np.ndarray:
+    """Valid nodes on a coarse lattice ``step`` apart: the fill's last-resort seeds."""
+    geo = field.geo
+    stride = [max(1, int(round(step * geo[3 + a]))) for a in range(3)]
+    sub = field.valid[:: stride[2], :: stride[1], :: stride[0]]
+    k, j, i = np.nonzero(sub)
+    return np.ascontiguousarray(
+        np.column_stack(
+            [
+                geo[0] + i * stride[0] / geo[3],
+                geo[1] + j * stride[1] / geo[4],
+                geo[2] + k * stride[2] / geo[5],
+            ]
+        )
     )
 
 
@@ -253,9 +272,10 @@ def place3d(
     half = int(cfg[1]) + 2
     tmp = np.empty((2 * half, 12))
     queue = np.empty((4 * est // max(1, int(cfg[11])) + 4 * len(seeds) + 64, 3))
+    extra = _lattice(field, 3.0 * spacing) if fill else np.zeros((0, 3))
     nl, npt, _h, _overflow = _place(
-        field.q, field.valid, field.core, field.geo, cfg, seeds, sign, hg, head, nxt, pos,
-        owner, arcs, out, line_off, line_seed, line_codes, tmp, queue,
+        field.q, field.valid, field.core, field.geo, cfg, seeds, sign, extra, hg, head, nxt,
+        pos, owner, arcs, out, line_off, line_seed, line_codes, tmp, queue,
     )  # fmt: skip
     rows, offs, seed_of, c = out[:npt].copy(), line_off[: nl + 1], line_seed[:nl], line_codes[:nl]
     if field.geo[12] > 0:
