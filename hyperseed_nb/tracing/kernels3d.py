@@ -444,15 +444,10 @@ def _place(
             for c in range(6, 9):
                 out[r, c] = -tmp[t, c]
             r += 1
-        first = r
         for t in range(kf):
             for c in range(12):
                 out[r, c] = tmp[t, c]
             r += 1
-        if sgn < 0:  # a one-way line traced along -n: flip it so n points along travel
-            for t in range(first, r):
-                for c in range(6, 9):
-                    out[t, c] = -out[t, c]
         line_seed[nl] = src
         line_codes[nl, 0] = cb if sgn == 0 else SEED
         line_codes[nl, 1] = cf
