@@ -1,6 +1,7 @@
 """Compiled kernels of the 3-D tracer and of the separated 3-D placement (numba).
 
-Q is interpolated trilinearly from its five components (xx, xy, yy, xz, yz), its
+Q is interpolated trilinearly from its five components (xx, xy, yy, xz, yz; stored
+(nz, ny, nx, 5), a node's components side by side: tracing is bound by memory), its
 major eigenvector computed by the closed-form solver and its sign aligned with the
 previous step and, within a step, with the first stage (Heun's RK2): n and -n are the
 same direction, so lines never reverse. Lines stop on leaving the domain, the mask or
@@ -56,57 +57,145 @@ def _cell(p, a, geo):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _trilinear(q, p0, p1, p2, geo):  # pragma: no cover - compiled
-    """The five components at (p0, p1, p2); q is (5, nz, ny, nx)."""
+    """The five components at (p0, p1, p2); q is (nz, ny, nx, 5): a node's components
+    side by side, so the eight corners touch a few cache lines. No allocation: a tuple."""
     i, tx, i1 = _cell(p0, 0, geo)
     j, ty, j1 = _cell(p1, 1, geo)
     k, tz, k1 = _cell(p2, 2, geo)
-    out = np.empty(5)
-    for c in range(5):
-        c00 = q[c, k, j, i] * (1 - tx) + q[c, k, j, i1] * tx
-        c01 = q[c, k, j1, i] * (1 - tx) + q[c, k, j1, i1] * tx
-        c10 = q[c, k1, j, i] * (1 - tx) + q[c, k1, j, i1] * tx
-        c11 = q[c, k1, j1, i] * (1 - tx) + q[c, k1, j1, i1] * tx
-        out[c] = (c00 * (1 - ty) + c01 * ty) * (1 - tz) + (c10 * (1 - ty) + c11 * ty) * tz
-    return out
+    w000 = (1 - tx) * (1 - ty) * (1 - tz)
+    w001 = tx * (1 - ty) * (1 - tz)
+    w010 = (1 - tx) * ty * (1 - tz)
+    w011 = tx * ty * (1 - tz)
+    w100 = (1 - tx) * (1 - ty) * tz
+    w101 = tx * (1 - ty) * tz
+    w110 = (1 - tx) * ty * tz
+    w111 = tx * ty * tz
+    a = q[k, j, i]
+    b = q[k, j, i1]
+    c = q[k, j1, i]
+    d = q[k, j1, i1]
+    e = q[k1, j, i]
+    f = q[k1, j, i1]
+    g = q[k1, j1, i]
+    h = q[k1, j1, i1]
+    out0 = w000 * a[0] + w001 * b[0] + w010 * c[0] + w011 * d[0]
+    out0 += w100 * e[0] + w101 * f[0] + w110 * g[0] + w111 * h[0]
+    out1 = w000 * a[1] + w001 * b[1] + w010 * c[1] + w011 * d[1]
+    out1 += w100 * e[1] + w101 * f[1] + w110 * g[1] + w111 * h[1]
+    out2 = w000 * a[2] + w001 * b[2] + w010 * c[2] + w011 * d[2]
+    out2 += w100 * e[2] + w101 * f[2] + w110 * g[2] + w111 * h[2]
+    out3 = w000 * a[3] + w001 * b[3] + w010 * c[3] + w011 * d[3]
+    out3 += w100 * e[3] + w101 * f[3] + w110 * g[3] + w111 * h[3]
+    out4 = w000 * a[4] + w001 * b[4] + w010 * c[4] + w011 * d[4]
+    out4 += w100 * e[4] + w101 * f[4] + w110 * g[4] + w111 * h[4]
+    return out0, out1, out2, out3, out4
 
 
-@njit(cache=True)
-def _node(p0, p1, p2, geo):  # pragma: no cover - compiled
-    """Nearest node (k, j, i), or k = -1 outside a non-periodic box."""
-    idx = np.empty(3, np.int64)
-    for a, p in enumerate((p0, p1, p2)):
-        n = int(geo[9 + a])
-        u = (p - geo[a]) * geo[3 + a]
-        if geo[12] > 0:
-            idx[a] = int(math.floor(u + 0.5)) % n
-        else:
-            lo = -1e-9
-            if u < lo or u > n - 1 + 1e-9:
-                idx[0] = -1
-                return idx
-            idx[a] = min(max(int(math.floor(u + 0.5)), 0), n - 1)
-    return idx
+@njit(cache=True, inline="always")
+def _nearest(p, a, geo):  # pragma: no cover - compiled
+    """Nearest node index of coordinate p along axis a, or -1 outside a non-periodic box."""
+    n = int(geo[9 + a])
+    u = (p - geo[a]) * geo[3 + a]
+    if geo[12] > 0:
+        return int(math.floor(u + 0.5)) % n
+    if u < -1e-9 or u > n - 1 + 1e-9:
+        return -1
+    return min(max(int(math.floor(u + 0.5)), 0), n - 1)
 
 
 @njit(cache=True)
 def _direction(q, p0, p1, p2, r0, r1, r2, geo, cl_stop):  # pragma: no cover
     """Major direction at p, sign-aligned with r; (ok, n, m, eigenvalues of Q)."""
-    c = _trilinear(q, p0, p1, p2, geo)
-    xx, xy, yy, xz, yz = c[0], c[1], c[2], c[3], c[4]
+    xx, xy, yy, xz, yz = _trilinear(q, p0, p1, p2, geo)
     l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
     if n0 * r0 + n1 * r1 + n2 * r2 < 0:
         n0, n1, n2 = -n0, -n1, -n2
     return (l0 - l1) >= cl_stop, n0, n1, n2, m0, m1, m2, l0, l1, l2
 
 
+@njit(cache=True, inline="always")
+def _power(xx, xy, yy, xz, yz, r0, r1, r2, iters):  # pragma: no cover - compiled
+    """The major eigenvector of D = Q + I/3 by ``iters`` power iterations from the unit
+    vector r. D is positive semi-definite, so the result keeps r's sign: the sign
+    alignment comes free. (0, 0, 0) when D r vanishes."""
+    a, b, c = xx + 1.0 / 3.0, yy + 1.0 / 3.0, 1.0 / 3.0 - xx - yy
+    v0, v1, v2 = r0, r1, r2
+    for _ in range(iters):
+        w0 = a * v0 + xy * v1 + xz * v2
+        w1 = xy * v0 + b * v1 + yz * v2
+        w2 = xz * v0 + yz * v1 + c * v2
+        nw = w0 * w0 + w1 * w1 + w2 * w2
+        if nw == 0.0:
+            return 0.0, 0.0, 0.0
+        inv = 1.0 / math.sqrt(nw)
+        v0, v1, v2 = w0 * inv, w1 * inv, w2 * inv
+    return v0, v1, v2
+
+
+@njit(cache=True, inline="always")
+def _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2):  # pragma: no cover - compiled
+    """Eigenvalues of Q given its major eigenvector v: lambda1 by the Rayleigh quotient,
+    lambda2 and lambda3 from the invariants (trace 0, the sum of the 2x2 minors)."""
+    zz = -xx - yy
+    l1 = (
+        xx * v0 * v0 + yy * v1 * v1 + zz * v2 * v2
+        + 2.0 * (xy * v0 * v1 + xz * v0 * v2 + yz * v1 * v2)
+    )  # fmt: skip
+    p2q = -0.5 * (xx * xx + yy * yy + zz * zz + 2.0 * (xy * xy + xz * xz + yz * yz))
+    disc = l1 * l1 - 4.0 * (p2q + l1 * l1)
+    root = math.sqrt(disc) if disc > 0.0 else 0.0
+    return l1, 0.5 * (-l1 + root), 0.5 * (-l1 - root)
+
+
+@njit(cache=True)
+def _predict(q, p0, p1, p2, r0, r1, r2, geo, cl_stop):  # pragma: no cover - compiled
+    """The major direction at p near the unit vector r (the previous direction), for the
+    Euler stage of a step; and whether c_l = lambda1 - lambda2 passes the stop."""
+    xx, xy, yy, xz, yz = _trilinear(q, p0, p1, p2, geo)
+    v0, v1, v2 = _power(xx, xy, yy, xz, yz, r0, r1, r2, 2)
+    l1, l2, _l3 = _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2)
+    return (l1 - l2) >= cl_stop and (v0 != 0.0 or v1 != 0.0 or v2 != 0.0), v0, v1, v2
+
+
+@njit(cache=True)
+def _frame(q, p0, p1, p2, n0, n1, n2, m0, m1, m2, geo, cl_stop):  # pragma: no cover
+    """The frame at p from the previous one: n (power iterations of D from the direction
+    of travel, so its sign follows), m (power iterations of D with n projected out, from
+    the previous m: continuous along the line), and the eigenvalues of Q. Returns
+    (c_l passes, n, m, l0, l1, l2)."""
+    xx, xy, yy, xz, yz = _trilinear(q, p0, p1, p2, geo)
+    v0, v1, v2 = _power(xx, xy, yy, xz, yz, n0, n1, n2, 2)
+    if v0 == 0.0 and v1 == 0.0 and v2 == 0.0:
+        return False, n0, n1, n2, m0, m1, m2, 0.0, 0.0, 0.0
+    l1, l2, l3 = _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2)
+    a, b, c = xx + 1.0 / 3.0, yy + 1.0 / 3.0, 1.0 / 3.0 - xx - yy
+    u0, u1, u2 = m0, m1, m2
+    for _ in range(2):
+        d = u0 * v0 + u1 * v1 + u2 * v2
+        u0, u1, u2 = u0 - d * v0, u1 - d * v1, u2 - d * v2
+        w0 = a * u0 + xy * u1 + xz * u2
+        w1 = xy * u0 + b * u1 + yz * u2
+        w2 = xz * u0 + yz * u1 + c * u2
+        d = w0 * v0 + w1 * v1 + w2 * v2
+        w0, w1, w2 = w0 - d * v0, w1 - d * v1, w2 - d * v2
+        nw = w0 * w0 + w1 * w1 + w2 * w2
+        if nw < 1e-30:  # m along n: any normal of n
+            w0, w1, w2 = -v1, v0, 0.0
+            nw = w0 * w0 + w1 * w1
+            if nw < 1e-30:
+                w0, w1, w2, nw = 0.0, -v2, v1, v1 * v1 + v2 * v2
+        inv = 1.0 / math.sqrt(nw)
+        u0, u1, u2 = w0 * inv, w1 * inv, w2 * inv
+    return (l1 - l2) >= cl_stop, v0, v1, v2, u0, u1, u2, l1, l2, l3
+
+
 @njit(cache=True)
 def _allowed(p0, p1, p2, geo, valid, core, cfg):  # pragma: no cover - compiled
     """0 when p may be on a line, else the stop code (boundary/mask/region, line core)."""
-    idx = _node(p0, p1, p2, geo)
-    if idx[0] < 0:
-        return BOUNDARY
-    k, j, i = idx[2], idx[1], idx[0]
-    if not valid[k, j, i]:
+    i = _nearest(p0, 0, geo)
+    j = _nearest(p1, 1, geo)
+    k = _nearest(p2, 2, geo)
+    if i < 0 or j < 0 or k < 0 or not valid[k, j, i]:
         return BOUNDARY
     if core[k, j, i] < cfg[RCORE]:
         return DEFECT
@@ -166,24 +255,13 @@ def _trace_dir(
         if k > max_steps:
             code = STEPS
             break
-        # Heun: the first stage fixes the sign of the second
-        okd, a0, a1, a2, _m0, _m1, _m2, _l0, _l1, _l2 = _direction(
-            q, p0, p1, p2, n0, n1, n2, geo, cfg[CLSTOP]
-        )
+        # Heun: n is the direction at p; the Euler point's, aligned with it, the second
+        e0, e1, e2 = p0 + hlen * n0, p1 + hlen * n1, p2 + hlen * n2
+        okd, b0, b1, b2 = _predict(q, e0, e1, e2, n0, n1, n2, geo, cfg[CLSTOP])
         if not okd:
             code = DEGENERATE
             break
-        e0, e1, e2 = p0 + hlen * a0, p1 + hlen * a1, p2 + hlen * a2
-        if _allowed(e0, e1, e2, geo, valid, core, cfg) != 0:
-            code = _allowed(e0, e1, e2, geo, valid, core, cfg)
-            break
-        okd, b0, b1, b2, m0, m1, m2, l0, l1, l2 = _direction(
-            q, e0, e1, e2, a0, a1, a2, geo, cfg[CLSTOP]
-        )
-        if not okd:
-            code = DEGENERATE
-            break
-        d0, d1, d2 = 0.5 * (a0 + b0), 0.5 * (a1 + b1), 0.5 * (a2 + b2)
+        d0, d1, d2 = 0.5 * (n0 + b0), 0.5 * (n1 + b1), 0.5 * (n2 + b2)
         dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         if dn == 0.0:
             code = DEGENERATE
@@ -196,6 +274,13 @@ def _trace_dir(
         stop = _allowed(p0, p1, p2, geo, valid, core, cfg)
         if stop != 0:
             code = stop
+            break
+        # (masked nodes hold Q = 0: an Euler point in them stops the line as degenerate)
+        okd, b0, b1, b2, m0, m1, m2, l0, l1, l2 = _frame(
+            q, p0, p1, p2, d0, d1, d2, m0, m1, m2, geo, cfg[CLSTOP]
+        )
+        if not okd:
+            code = DEGENERATE
             break
         n0, n1, n2 = b0, b1, b2
         arc += hlen
@@ -459,3 +544,35 @@ def _place(
             qtail, full = _accept_candidates(out, a, npt, int(cfg[STRIDE]), cfg[DSEP], queue, qtail)
             overflow = overflow or full
     return nl, npt, h, overflow
+
+
+@pjit(cache=True)
+def _gather(out, counts, m, kept, off, points, lam, n, mm, ll):  # pragma: no cover
+    """Final arrays of a batch: line r (seed kept[r]) is its backward rows ``out[m + s]``
+    reversed without the seed's copy (n flipped to the direction of travel), then its
+    forward rows ``out[s]``; eigenvalues of D; l = n x m."""
+    for r in prange(kept.size):
+        s = kept[r]
+        kb = counts[m + s]
+        kf = counts[s]
+        w = off[r]
+        for t in range(kb - 1, 0, -1):
+            _put(out[m + s, t], -1.0, w, points, lam, n, mm, ll)
+            w += 1
+        for t in range(kf):
+            _put(out[s, t], 1.0, w, points, lam, n, mm, ll)
+            w += 1
+
+
+@njit(cache=True, inline="always")
+def _put(row, sgn, w, points, lam, n, mm, ll):  # pragma: no cover - compiled
+    points[w, 0], points[w, 1], points[w, 2] = row[0], row[1], row[2]
+    third = 1.0 / 3.0
+    lam[w, 0], lam[w, 1], lam[w, 2] = row[3] + third, row[4] + third, row[5] + third
+    n0, n1, n2 = sgn * row[6], sgn * row[7], sgn * row[8]
+    m0, m1, m2 = row[9], row[10], row[11]
+    n[w, 0], n[w, 1], n[w, 2] = n0, n1, n2
+    mm[w, 0], mm[w, 1], mm[w, 2] = m0, m1, m2
+    ll[w, 0] = n1 * m2 - n2 * m1
+    ll[w, 1] = n2 * m0 - n0 * m2
+    ll[w, 2] = n0 * m1 - n1 * m0

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from .kernels3d import _place, _trace_batch
+from .kernels3d import _gather, _place, _trace_batch
 from .result import Hyperstreamlines
 from .settings import StopReason, TraceSettings
 
@@ -24,7 +24,7 @@ MAX_POINTS = 2**23  # the separated placement's point buffer (at most 0.8 GiB)
 
 @dataclass(frozen=True, eq=False)
 class TraceField3D:
-    """What the 3-D kernels read: Q's five components (5, nz, ny, nx), the valid nodes,
+    """What the 3-D kernels read: Q's five components (nz, ny, nx, 5), the valid nodes,
     the distance of every node to the nearest disclination line, and the geometry."""
 
     q: np.ndarray
@@ -50,8 +50,13 @@ class TraceField3D:
         """From Q (nz, ny, nx, 3, 3) on the nodes x, y, z (NaN allowed where not valid)."""
         valid = np.asarray(valid, bool) & np.isfinite(Q).all(axis=(-1, -2))
         Qs = np.where(valid[..., None, None], Q, 0.0)
+        # float32: half the memory traffic of the interpolation (tracing is bound by it);
+        # 1e-7 relative is far below the alignment the lines need
         q = np.ascontiguousarray(
-            np.stack([Qs[..., 0, 0], Qs[..., 0, 1], Qs[..., 1, 1], Qs[..., 0, 2], Qs[..., 1, 2]])
+            np.stack(
+                [Qs[..., 0, 0], Qs[..., 0, 1], Qs[..., 1, 1], Qs[..., 0, 2], Qs[..., 1, 2]], -1
+            ),
+            dtype=np.float32,
         )
         d = [float((a[-1] - a[0]) / (a.size - 1)) for a in (x, y, z)]
         n = [a.size for a in (x, y, z)]
@@ -99,6 +104,19 @@ def _cfg(field: TraceField3D, settings: TraceSettings, r_core: float, spacing: f
             max(1, int(round(spacing / hlen))),
         ]
     )
+
+
+def _assemble(out: np.ndarray, counts: np.ndarray, m: int):
+    """Lines of a batch (see ``_gather``): (points, eigenvalues, n, m, l, offsets, seeds
+    kept); seeds giving fewer than 3 points give no line."""
+    kf, kb = counts[:m], counts[m:]
+    kept = np.flatnonzero(kf + kb >= 3)
+    sizes = np.maximum(kb[kept] - 1, 0) + kf[kept]
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    P = int(off[-1])
+    arrays = [np.empty((P, 3)) for _ in range(5)]
+    _gather(out, counts, m, kept, off, *arrays)
+    return arrays, off, kept
 
 
 def _lattice(field: TraceField3D, step: float) -> np.ndarray:
@@ -189,7 +207,7 @@ def trace3d(
     cap = int(cfg[1]) + 2
     per_seed = 2 * cap * 12 * 8
     chunk = max(1, BUFFER_BYTES // per_seed)
-    pts, offs, seed_of, codes = [], [0], [], []
+    parts, offs, seed_of, codes = [], [np.zeros(1, np.int64)], [], []
     for a in range(0, len(seeds), chunk):
         part = seeds[a : a + chunk]
         both = np.concatenate([part, part])
@@ -200,24 +218,26 @@ def trace3d(
         _trace_batch(
             field.q, field.valid, field.core, field.geo, cfg, both, signs, out, counts, stop
         )
-        m = len(part)
-        for s in range(m):
-            kf, kb = counts[s], counts[m + s]
-            if kf + kb < 3:
-                continue
-            back = out[m + s, 1:kb][::-1].copy()
-            back[:, 6:9] *= -1.0
-            rows = np.concatenate([back, out[s, :kf]])
-            pts.append(rows)
-            offs.append(offs[-1] + len(rows))
-            seed_of.append(a + s)
-            codes.append((stop[m + s], stop[s]))
-    rows = np.concatenate(pts) if pts else np.zeros((0, 12))
-    c = np.asarray(codes, np.int64).reshape(-1, 2)
-    offs = np.asarray(offs, np.int64)
+        arrays, off, kept = _assemble(out, counts, len(part))
+        parts.append(arrays)
+        offs.append(offs[-1][-1] + off[1:])
+        seed_of.append(a + kept)
+        codes.append(np.column_stack([stop[len(part) + kept], stop[kept]]))
+    if len(parts) == 1:
+        pts, lam, n, m, ll = parts[0]
+    else:
+        pts, lam, n, m, ll = (np.concatenate([p[i] for p in parts]) for i in range(5))
+    c = np.concatenate(codes).reshape(-1, 2) if codes else np.zeros((0, 2), np.int64)
+    offs = np.concatenate(offs).astype(np.int64)
+    seed_of = np.concatenate(seed_of) if seed_of else np.zeros(0, np.int64)
     if field.geo[12] > 0:
+        rows = np.column_stack([pts, lam - 1.0 / 3.0, n, m])
         rows, offs, seed_of, c = _fold(rows, offs, seed_of, c, field.geo)
-    return _result(rows, offs, seed_of, c, settings.step, time)
+        return _result(rows, offs, seed_of, c, settings.step, time)
+    return Hyperstreamlines(
+        pts, offs, lam, n, m, ll, seed_of, c[:, 0].copy(), c[:, 1].copy(),
+        step=settings.step, time=time,
+    )  # fmt: skip
 
 
 def place3d(

@@ -1,0 +1,117 @@
+"""3-D tracing: 2000 random seeds in a 128^3 field with a disclination loop and two wedge
+lines, step 0.5 cell, max length 0.5, both directions.
+
+(a) vtkStreamTracer (RK2) on the major-eigenvector field as a vector array (it cannot
+    know that n and -n are the same direction: its lines reverse where the stored sign
+    flips, and the benchmark counts those reversals),
+(b) hyperseed_nb's 3-D tracer (trilinear Q, sign-aligned eigenvector, RK2), with no stop
+    near the lines, so both trace comparable lengths.
+
+Prints wall times over the runs (range, not the best), points per second, the ratio
+measured in the same run and the reversals of each. Target (issue 15): >= 3x. Run by
+hand:
+
+    python benchmarks/bench_tracing3d.py [--n 128] [--seeds 2000] [--runs 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from hyperseed_nb.field.eigen import eigh3
+from hyperseed_nb.sources.lines3d import _field, _loop
+from hyperseed_nb.tracing import TraceSettings
+from hyperseed_nb.tracing.tracer3d import TraceField3D, trace3d
+
+STEP, MAX_LEN = 0.5, 0.5
+
+
+def reversals(lines: list[np.ndarray]) -> int:
+    total = 0
+    for p in lines:
+        d = np.diff(p, axis=0)
+        d = d[np.linalg.norm(d, axis=1) > 0]
+        if len(d) > 1:
+            total += int(np.sum(np.einsum("ij,ij->i", d[1:], d[:-1]) < 0))
+    return total
+
+
+def vtk_lines(poly) -> list[np.ndarray]:
+    pts = np.asarray(poly.points)
+    cells = poly.lines
+    out, i = [], 0
+    while i < len(cells):
+        n = cells[i]
+        out.append(pts[cells[i + 1 : i + 1 + n]])
+        i += n + 1
+    return out
+
+
+def main() -> None:
+    import pyvista as pv
+    import vtk
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=128)
+    ap.add_argument("--seeds", type=int, default=2000)
+    ap.add_argument("--runs", type=int, default=3)
+    args = ap.parse_args()
+    director, distance, _ = _loop(0.25, 30.0)
+    ds = _field(director, distance, args.n, 0.02, 0.6, 0.0, None, [np.zeros((1, 3))], [True],
+                ["loop"], "bench")  # fmt: skip
+    Q = ds["Q"].values
+    x = ds.x.values
+    h = float(x[1] - x[0])
+    seeds = np.random.default_rng(0).uniform(0.05, 0.95, size=(args.seeds, 3))
+
+    _, vec = eigh3(Q)
+    grid = pv.ImageData(dimensions=(args.n,) * 3, spacing=(h, h, h), origin=(x[0],) * 3)
+    grid.point_data["n"] = vec[..., 0, :].reshape(-1, 3)
+    grid.point_data.active_vectors_name = "n"
+    src = pv.PolyData(seeds)
+    st = vtk.vtkStreamTracer()
+    st.SetInputData(grid)
+    st.SetSourceData(src)
+    st.SetIntegratorTypeToRungeKutta2()
+    st.SetIntegrationStepUnit(2)  # cell length
+    st.SetInitialIntegrationStep(STEP)
+    st.SetMaximumPropagation(MAX_LEN)
+    st.SetMaximumNumberOfSteps(int(2 * MAX_LEN / (STEP * h)) + 10)
+    st.SetIntegrationDirectionToBoth()
+    st.SetComputeVorticity(False)
+
+    valid = np.ones(Q.shape[:3], bool)
+    field = TraceField3D.from_arrays(Q, x, x, x, valid=valid, periodic=False)
+    settings = TraceSettings(step=STEP, max_length=MAX_LEN, cl_stop=0.0)  # (max_angle 45)
+    trace3d(field, seeds[:10], settings)  # compile once
+    t_vtk, t_ours = [], []
+    for _ in range(args.runs):
+        t0 = time.perf_counter()
+        st.Modified()
+        st.Update()
+        t1 = time.perf_counter()
+        ours = trace3d(field, seeds, settings)
+        t2 = time.perf_counter()
+        t_vtk.append(t1 - t0)
+        t_ours.append(t2 - t1)
+    out = pv.wrap(st.GetOutput())
+    rev_vtk = reversals(vtk_lines(out))
+    rev_ours = reversals([ours.line(k) for k in range(len(ours))])
+    ratio = np.array(t_vtk) / np.array(t_ours)
+    print(f"field {args.n}^3, {args.seeds} seeds, step {STEP} cell, max length {MAX_LEN}")
+    print(
+        f"vtkStreamTracer : {min(t_vtk):.3f}-{max(t_vtk):.3f} s, {out.n_points} points "
+        f"({out.n_points / np.median(t_vtk) / 1e6:.2f} M/s), reversals {rev_vtk}"
+    )
+    print(
+        f"hyperseed_nb    : {min(t_ours):.3f}-{max(t_ours):.3f} s, {ours.n_points} points "
+        f"({ours.n_points / np.median(t_ours) / 1e6:.2f} M/s), reversals {rev_ours}"
+    )
+    print(f"ratio           : {ratio.min():.1f}-{ratio.max():.1f}x (target >= 3x)")
+
+
+if __name__ == "__main__":
+    main()
