@@ -136,12 +136,20 @@ def _to_3d(mesh: Any, axis: str, value: float) -> Any:
     return out
 
 
-def plane_meshes(pipeline: Pipeline, k: int, axis: str, value: float, opts: View3D) -> dict:
+def plane_meshes(
+    pipeline: Pipeline, k: int, axis: str, value: float, opts: View3D, pipes: dict | None = None
+) -> dict:
     """Meshes of one slice plane of snapshot ``k``: the plane and its 2-D lines or glyphs,
-    moved into the box; name -> (mesh, add_mesh options)."""
+    moved into the box; name -> (mesh, add_mesh options). ``pipes`` caches the planes'
+    2-D pipelines (their defects and templates) by (snapshot, axis, position)."""
     pv = require("pyvista", extra="viz", purpose="3-D scenes")
-    snap = pipeline.ds.isel(t=k) if pipeline.ctx.has_time else pipeline.ds
-    cut = plane(snap, **{axis: value})
+    pipes = {} if pipes is None else pipes
+    key = (k, axis, value)
+    if key not in pipes:
+        snap = pipeline.ds.isel(t=k) if pipeline.ctx.has_time else pipeline.ds
+        pipes[key] = Pipeline(plane(snap, **{axis: value}), what="a slice plane")
+    sub = pipes[key]
+    cut = sub.ds
     actual = float(cut.attrs["plane"].split("=")[1])
     x, y = cut.x.values, cut.y.values
     patch = pv.Plane(
@@ -152,7 +160,6 @@ def plane_meshes(pipeline: Pipeline, k: int, axis: str, value: float, opts: View
     out = {f"plane_{axis}": (_to_3d(patch, axis, actual), {"color": "lightgrey", "opacity": 0.25})}
     if opts.slice_content == "none":
         return out
-    sub = Pipeline(cut, what="a slice plane")
     view = ViewOptions.of(
         method="glyphs" if opts.slice_content == "glyphs" else opts.method,
         spacing=opts.spacing,

@@ -87,43 +87,37 @@ def build_template3d(
     less than ``max_gap`` apart (default 8 r_v), trimmed at the rings and seeded by the same
     weight at ``edge_ratio * spacing``."""
     Q = np.where(np.isfinite(Q), Q, 0.0)
-    seeds, signs, kinds, rings, segments = [], [], [], [], []
+    seeds, signs, kinds, segments = [], [], [], []
     theta = np.linspace(0.0, 2 * np.pi, RING_SAMPLES, endpoint=False)
     r = float(vertex_radius)
-    for k in range(len(lines)):
-        a, b = lines.offsets[k], lines.offsets[k + 1]
-        p, t = lines.points[a:b], lines.tangent[a:b]
-        if len(p) < 2:
-            continue
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        arc = np.concatenate([[0.0], np.cumsum(seg)])
-        length = float(arc[-1])
-        count = max(1, int(round(length / spacing)))
-        at = (np.arange(count) + 0.5) * length / count
-        for s in at:
-            i = min(int(np.searchsorted(arc, s)), len(p) - 1)
-            c, T = p[i], t[i]
-            e1 = np.cross(T, [0.0, 0.0, 1.0])
-            if np.linalg.norm(e1) < 1e-6:
-                e1 = np.cross(T, [1.0, 0.0, 0.0])
-            e1 /= np.linalg.norm(e1)
-            e2 = np.cross(T, e1)
-            radial = np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2
-            ring = c + r * radial
-            tang = -np.sin(theta)[:, None] * e1 + np.cos(theta)[:, None] * e2
-            n = _director(Q, ctx, ring)
-            ok = np.isfinite(n).all(axis=1) & _inside(ring, ctx, valid)
-            if not ok.any():
-                continue
-            w = np.where(ok, 1.0 - np.abs(np.einsum("ij,ij->i", np.nan_to_num(n), tang)), 0.0)
-            pick = _weighted(ring, w, r * (theta[1] - theta[0]), spacing, True)
-            pick = pick[ok[pick]]
-            along = np.einsum("ij,ij->i", n[pick], radial[pick])
-            sign = np.where(np.abs(along) > 0.3, np.sign(along), 0).astype(np.int64)
-            seeds.append(ring[pick])
-            signs.append(sign)
+    centres, normals = _ring_centres(lines, spacing)
+    rings = np.stack([centres, normals], axis=1) if len(centres) else np.zeros((0, 2, 3))
+    if len(centres):
+        # every ring at once: one interpolation and one eigen-solve for all ring points
+        e1 = np.cross(normals, [0.0, 0.0, 1.0])
+        flat = np.linalg.norm(e1, axis=1) < 1e-6
+        e1[flat] = np.cross(normals[flat], [1.0, 0.0, 0.0])
+        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+        e2 = np.cross(normals, e1)
+        c, s_ = np.cos(theta)[None, :, None], np.sin(theta)[None, :, None]
+        radial = c * e1[:, None, :] + s_ * e2[:, None, :]  # (R, T, 3)
+        tang = -s_ * e1[:, None, :] + c * e2[:, None, :]
+        ring_pts = centres[:, None, :] + r * radial
+        flat_pts = ring_pts.reshape(-1, 3)
+        n = _director(Q, ctx, flat_pts).reshape(ring_pts.shape)
+        ok = np.isfinite(n).all(axis=2) & _inside(flat_pts, ctx, valid).reshape(n.shape[:2])
+        w = np.where(ok, 1.0 - np.abs(np.einsum("rtk,rtk->rt", np.nan_to_num(n), tang)), 0.0)
+        cw = np.cumsum(w, axis=1) * r * (theta[1] - theta[0])
+        total = cw[:, -1]
+        count = (total / spacing).astype(int) + 1
+        for i in np.flatnonzero(ok.any(axis=1)):
+            targets = (np.arange(count[i]) + 0.5) * total[i] / count[i]
+            pick = np.clip(np.searchsorted(cw[i], targets), 0, RING_SAMPLES - 1)
+            pick = pick[ok[i, pick]]
+            along = np.einsum("ij,ij->i", n[i, pick], radial[i, pick])
+            seeds.append(ring_pts[i, pick])
+            signs.append(np.where(np.abs(along) > 0.3, np.sign(along), 0).astype(np.int64))
             kinds.append(np.zeros(len(pick), np.int64))
-            rings.append((c, T))
     # segments between lines, at their closest approach
     gap = 8.0 * r if max_gap is None else float(max_gap)
     trees = [cKDTree(lines.line(k)) for k in range(len(lines))]
@@ -153,10 +147,29 @@ def build_template3d(
         cat(seeds, (0, 3)),
         cat(signs, (0,)).astype(np.int64),
         cat(kinds, (0,)).astype(np.int64),
-        np.array([np.stack(x) for x in rings]).reshape(-1, 2, 3),
+        rings,
         np.array([np.stack(x) for x in segments]).reshape(-1, 2, 3),
         r,
     )
+
+
+def _ring_centres(lines, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centres and unit normals (the line's tangent) of rings every ``spacing`` of arc."""
+    centres, normals = [], []
+    for k in range(len(lines)):
+        a, b = lines.offsets[k], lines.offsets[k + 1]
+        p, t = lines.points[a:b], lines.tangent[a:b]
+        if len(p) < 2:
+            continue
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        count = max(1, int(round(arc[-1] / spacing)))
+        at = (np.arange(count) + 0.5) * arc[-1] / count
+        i = np.minimum(np.searchsorted(arc, at), len(p) - 1)
+        centres.append(p[i])
+        normals.append(t[i])
+    if not centres:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    return np.concatenate(centres), np.concatenate(normals)
 
 
 def _inside(pts: np.ndarray, ctx, valid: np.ndarray) -> np.ndarray:

@@ -27,6 +27,7 @@ from ..render.scene3d import (
     plane_meshes,
     set_camera3d,
     show_meshes,
+    stream_meshes,
 )
 from .view import TrameView, proxy_settings, server_key
 
@@ -78,6 +79,7 @@ class Explorer3D(TrameView):
         self._controls: dict[str, Any] = {}
         self._syncing = False
         self._plane_cache: OrderedDict = OrderedDict()
+        self._plane_pipes: dict = {}  # the planes' 2-D pipelines (defects, templates)
         self._line_cache: OrderedDict = OrderedDict()
         self._shown: dict[str, Any] = {}
         with render_environment():
@@ -94,7 +96,9 @@ class Explorer3D(TrameView):
         o = self.options
         key = (self.time_index, axis, value, o.slice_content, o.method, o.spacing, o.fill)
         if key not in self._plane_cache:
-            self._plane_cache[key] = plane_meshes(self.pipeline, self.time_index, axis, value, o)
+            self._plane_cache[key] = plane_meshes(
+                self.pipeline, self.time_index, axis, value, o, self._plane_pipes
+            )
             while len(self._plane_cache) > _CACHE:
                 self._plane_cache.popitem(last=False)
         self._plane_cache.move_to_end(key)
@@ -109,10 +113,23 @@ class Explorer3D(TrameView):
                 self._line_cache.popitem(last=False)
         return self._line_cache[key]
 
+    def _streams(self) -> dict:
+        o = self.options
+        key = (
+            "streams", self.time_index, o.hyperstreamlines, str(o.region), o.near, o.spacing,
+            o.fill, o.tube_scale, o.color_by,
+        )  # fmt: skip
+        if key not in self._line_cache:
+            self._line_cache[key] = stream_meshes(self.pipeline, self.time_index, o)
+            while len(self._line_cache) > 16:
+                self._line_cache.popitem(last=False)
+        return self._line_cache[key]
+
     def update(self) -> dict[str, float]:
         """Recompute what the current options and time need; replace the actors."""
         t0 = _time.perf_counter()
         meshes = dict(self._lines())
+        meshes.update(self._streams())
         t1 = _time.perf_counter()
         for axis, value in self.planes.items():
             meshes.update(self._plane(axis, value))
@@ -208,11 +225,34 @@ class Explorer3D(TrameView):
             continuous_update=False,
         )
         c["show_lines"] = w.Checkbox(value=o.show_lines, description="lines", indent=False)
+        c["hyperstreamlines"] = w.Checkbox(
+            value=o.hyperstreamlines, description="hyperstreamlines", indent=False
+        )
+        kind = o.region if isinstance(o.region, str) else str(o.region[0])
+        c["region"] = w.Dropdown(
+            options=["near-lines", "slab", "all"], value=kind if kind != "box" else "all",
+            description="region",
+        )  # fmt: skip
+        c["near"] = w.FloatSlider(
+            value=(o.near or 6 * ln) / ln, min=2.0, max=20.0, step=1.0,
+            description="near / l_n", continuous_update=False,
+        )  # fmt: skip
+        c["slab_axis"] = w.Dropdown(options=["x", "y", "z"], value="z", description="slab axis")
+        c["slab_at"] = w.FloatSlider(
+            value=0.5, min=0.0, max=1.0, step=0.02, description="slab at",
+            continuous_update=False,
+        )  # fmt: skip
+        c["slab_width"] = w.FloatSlider(
+            value=0.2, min=0.02, max=1.0, step=0.02, description="thickness",
+            continuous_update=False,
+        )  # fmt: skip
         c["iso"] = w.Checkbox(value=o.isosurface is not None, description="S surface", indent=False)
         c["isosurface"] = w.FloatSlider(
             value=o.isosurface or 0.3, min=0.05, max=0.6, step=0.05, description="S ="
         )
         rows += [c["slice_content"], c["method"], c["spacing"], c["show_lines"]]
+        rows += [c["hyperstreamlines"], c["region"], c["near"]]
+        rows += [c["slab_axis"], c["slab_at"], c["slab_width"]]
         rows.append(w.HBox([c["iso"], c["isosurface"]]))
         rows += self._time_rows(w, 2000)
         rows += self._export_rows(w)
@@ -237,6 +277,20 @@ class Explorer3D(TrameView):
         c["method"].observe(lambda ch: apply(method=ch["new"]), "value")
         c["spacing"].observe(lambda ch: apply(spacing=ch["new"] * ln), "value")
         c["show_lines"].observe(lambda ch: apply(show_lines=ch["new"]), "value")
+        c["hyperstreamlines"].observe(lambda ch: apply(hyperstreamlines=ch["new"]), "value")
+
+        def region(_change=None):
+            kind = c["region"].value
+            if kind == "slab":
+                axis = c["slab_axis"].value
+                lo, hi = {"x": ctx.x, "y": ctx.y, "z": ctx.z}[axis][[0, -1]]
+                at = lo + c["slab_at"].value * (hi - lo)
+                apply(region=("slab", axis, float(at), c["slab_width"].value * (hi - lo)))
+            else:
+                apply(region=kind, near=c["near"].value * ln if kind == "near-lines" else None)
+
+        for name in ("region", "near", "slab_axis", "slab_at", "slab_width"):
+            c[name].observe(region, "value")
         c["iso"].observe(
             lambda ch: apply(isosurface=c["isosurface"].value if ch["new"] else None), "value"
         )
