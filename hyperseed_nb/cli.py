@@ -263,13 +263,17 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _render3d(args: argparse.Namespace, pipe: Pipeline, ks, targets, many: bool) -> int:
-    """3-D fields: the disclination lines, three wall planes with their 2-D lines."""
+    """3-D fields: the disclination lines, the hyperstreamlines of the region, and three
+    wall planes with their 2-D lines."""
     view = View3D.of(
         method=args.method,
         spacing=args.spacing,
         fill=args.fill,
         isosurface=args.isosurface,
         slices=None if args.slices else {},
+        hyperstreamlines=args.hyperstreamlines,
+        region=args.region,
+        near=args.near,
     )
     for k, png in progress(
         zip(ks, targets), total=len(ks), desc="snapshots", enabled=many and not args.quiet
@@ -379,6 +383,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     render.add_argument(
         "--isosurface", type=float, default=None, metavar="S", help="3-D: draw the surface S = S"
+    )
+    render.add_argument(
+        "--hyperstreamlines",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="3-D: the hyperstreamlines placed from the disclination lines (default on)",
+    )
+    render.add_argument(
+        "--region",
+        default="near-lines",
+        choices=("near-lines", "all"),
+        help="3-D: where the hyperstreamlines go (default near-lines: within --near)",
+    )
+    render.add_argument(
+        "--near", type=float, default=None, help="3-D: the near-lines distance (default 6 l_n)"
     )
     render.add_argument(
         "--slices",

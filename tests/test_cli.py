@@ -83,6 +83,12 @@ def test_render_3d_png_and_line_vtk(tmp_path, capsys):
     assert lines.n_cells == 1 and {"tangent", "omega", "beta"} <= set(lines.point_data)
     assert np.mean(lines.point_data["beta"]) == pytest.approx(90, abs=5)  # a twist loop
     assert not (tmp_path / "out" / "loop_vtk" / "tubes_z.vtp").exists()  # --no-slices
+    tubes = pv.read(tmp_path / "out" / "loop_vtk" / "streamtubes.vtp")  # the 3-D lines' tubes
+    assert tubes.n_points > 0
+    bare = tmp_path / "bare" / "loop.png"
+    args = ["render", str(path), "-o", str(bare), "--size", "200", "--vtk"]
+    assert main([*args, "--no-hyperstreamlines"]) == 0
+    assert bare.exists() and not (tmp_path / "bare" / "loop_vtk" / "streamtubes.vtp").exists()
 
 
 @pytest.mark.render

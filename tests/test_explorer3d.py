@@ -75,3 +75,26 @@ def test_controls_drive_the_scene_and_export(quench, tmp_path):
 def test_2d_explorer_refuses_3d_with_the_fix():
     with pytest.raises(hs.FieldError, match="3-D"):
         hs.widget.Explorer(datasets.twist_line(n=16))
+
+
+def test_hyperstreamlines_and_region_controls(quench):
+    ex = Explorer3D(quench, window_size=(200, 200))
+    assert "streamtubes" in ex.plotter.renderer.actors  # the default: lines near the lines
+    near = ex._shown["streamtubes"].n_points
+    ex.widget()
+    c = ex.controls
+    c["region"].value = "slab"
+    assert ex.options.region[0] == "slab" and ex.options.region[1] == "z"
+    slab = ex._shown["streamtubes"]
+    zs = quench.z.values
+    half = 0.5 * ex.options.region[3]
+    assert np.abs(slab.points[:, 2] - ex.options.region[2]).max() <= half + 0.2 * (zs[-1] - zs[0])
+    c["slab_width"].value = 0.1
+    assert ex.options.region[3] == pytest.approx(0.1 * (zs[-1] - zs[0]))
+    c["region"].value = "near-lines"
+    c["near"].value = 3.0
+    assert ex.options.near == pytest.approx(3.0 * quench.attrs["l_n"])
+    assert ex._shown["streamtubes"].n_points < near  # a thinner tube of lines
+    c["hyperstreamlines"].value = False
+    assert "streamtubes" not in ex.plotter.renderer.actors
+    ex.close()
