@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from .kernels3d import _gather, _place, _trace_batch
+from .kernels3d import _gather, _trace_batch
+from .placement3d import _place
 from .result import Hyperstreamlines
 from .settings import StopReason, TraceSettings
 
