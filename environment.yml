@@ -9,6 +9,10 @@ dependencies:
   - xarray
   - numba
   - dask
+  - distributed
+  - pandas
+  - imageio
+  - imageio-ffmpeg
   - netcdf4
   - matplotlib
   - pyvista

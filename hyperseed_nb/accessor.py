@@ -12,6 +12,7 @@ import xarray as xr
 from .errors import FieldError, ParameterError
 from .evaluate.metrics import measure, placement_metrics
 from .evaluate.metrics3d import measure3d
+from .evaluate.track import track_defects
 from .field.context import FieldContext
 from .field.eigen import eigen as _eigen_of
 from .field.eigen import westin as _westin_of
@@ -114,6 +115,24 @@ class HyperseedAccessor:
             return p.each(p.defects)
         p = self._pipeline("defects()", options)
         return p.each(p.defects)
+
+    def track(self, *, max_distance: float | None = None, **options: Any):
+        """Defects through time: :class:`~hyperseed_nb.evaluate.track.Tracks` (trajectories,
+        events, the coarsening law) of a field with a ``t`` dim.
+
+        ``max_distance``: the farthest a defect moves between snapshots (default the
+        larger of 5 l_n and half the median distance between neighbouring defects).
+        Other options go to the detector (as in :meth:`defects`).
+        """
+        ds = self.validate()
+        if "t" not in ds["Q"].dims or ds.sizes["t"] < 2:
+            raise FieldError(
+                "track() links defects across snapshots; this field has none or one (no 't' "
+                "dim of length >= 2). Give a time series, e.g. hs.datasets.many_defect_square()."
+            )
+        found = self.defects(**options)
+        p = Pipeline(ds, what="track()", allow_3d=True)
+        return track_defects(found, p.ctx, max_distance)
 
     def slice(
         self, *, x: float | None = None, y: float | None = None, z: float | None = None
