@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from . import accessor as _accessor  # noqa: F401  (registers ds.hyperseed)
 from . import io
+from .batch import process
 from .errors import (
     FieldError,
     FieldTypeError,
@@ -109,6 +110,7 @@ __all__ = [
     "plot",
     "plot_comparison",
     "plot_template",
+    "process",
     "report",
     "simulate",
     "validate_field",

@@ -16,8 +16,15 @@ try:  # pragma: no cover - exercised by the environment, not by a test
     import numba
 
     HAVE_NUMBA = True
-    njit = numba.njit
     prange = numba.prange
+
+    def njit(*args, **kwargs):
+        """``numba.njit`` with ``nogil=True``: the kernels hold no Python objects, so dask's
+        threaded workers (and any caller's threads) run them side by side."""
+        kwargs.setdefault("nogil", True)
+        if len(args) == 1 and callable(args[0]):
+            return numba.njit(**kwargs)(args[0])
+        return numba.njit(*args, **kwargs)
 except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
@@ -67,6 +74,6 @@ def pjit(**options):
     def deco(fn):
         if not HAVE_NUMBA:  # pragma: no cover
             return fn
-        return _Serialised(numba.njit(parallel=True, **options)(fn))
+        return _Serialised(numba.njit(parallel=True, nogil=True, **options)(fn))
 
     return deco

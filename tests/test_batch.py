@@ -1,0 +1,64 @@
+"""hs.process on dask.distributed: process and thread LocalClusters, restarts, lazy input."""
+
+import json
+
+import numpy as np
+import pytest
+
+import hyperseed_nb as hs
+from hyperseed_nb import datasets
+
+distributed = pytest.importorskip("distributed")
+pytest.importorskip("pandas")
+
+
+@pytest.fixture(scope="module")
+def square():
+    return datasets.many_defect_square(times=(10.0, 40.0, 80.0))
+
+
+def _expected(ds):
+    return sum(len(d) for d in ds.hyperseed.defects())
+
+
+def test_process_cluster_writes_results_and_restarts(square, tmp_path):
+    df = hs.process(square, steps=("defects", "lines", "metrics"), workers=2, out=tmp_path,
+                    progress=False)  # fmt: skip
+    assert list(df.columns) == ["t", "x", "y", "charge"]
+    assert len(df) == _expected(square) and df.attrs["computed"] == 3
+    first = square.isel(t=0).hyperseed.defects()
+    got = df[df["t"] == 10.0][["x", "y"]].to_numpy()
+    np.testing.assert_allclose(np.sort(got, axis=0), np.sort(first.positions, axis=0))
+    for k in range(3):
+        assert (tmp_path / f"lines_{k:04d}.zarr").exists()
+        m = json.loads((tmp_path / f"metrics_{k:04d}.json").read_text())
+        assert m["coverage"] > 0.8 and m["reversals"] == 0
+    # a restart skips what is done; a lost record is recomputed alone
+    (tmp_path / "done" / "0001.json").unlink()
+    again = hs.process(square, steps=("defects", "lines", "metrics"), workers=1, out=tmp_path,
+                       progress=False)  # fmt: skip
+    assert again.attrs["computed"] == 1 and again.equals(df)
+
+
+def test_threaded_client_and_lazy_input(square):
+    pytest.importorskip("dask.array")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        with distributed.Client(cluster) as client:
+            lazy = square.chunk({"t": 1})
+            df = hs.process(lazy, client=client, progress=False)
+    assert len(df) == _expected(square)
+
+
+def test_3d_rows_and_bad_steps(tmp_path):
+    q = hs.sources.simulate3d.quench3d(n=24, times=(8.0, 12.0), rng=3)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        with distributed.Client(cluster) as client:
+            df = hs.process(q, client=client, progress=False)
+    assert list(df.columns) == ["t", "x", "y", "z", "length", "kind", "beta"]
+    assert len(df) == sum(len(L) for L in q.hyperseed.defects())
+    with pytest.raises(hs.ParameterError, match="steps"):
+        hs.process(q, steps=("draw",))
+    with pytest.raises(hs.ParameterError, match="out="):
+        hs.process(q, steps=("render",))
