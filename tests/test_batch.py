@@ -62,3 +62,16 @@ def test_3d_rows_and_bad_steps(tmp_path):
         hs.process(q, steps=("draw",))
     with pytest.raises(hs.ParameterError, match="out="):
         hs.process(q, steps=("render",))
+
+
+def test_open_lazily_with_chunks(square, tmp_path):
+    pytest.importorskip("netCDF4")
+    pytest.importorskip("dask.array")
+    path = tmp_path / "square.nc"
+    hs.write_field(square, path)
+    lazy = hs.open(path, chunks={"t": 1})
+    assert lazy["Q"].chunks is not None and lazy["Q"].data.chunks[0] == (1, 1, 1)
+    d = lazy.isel(t=-1).hyperseed.defects()
+    assert len(d) == len(square.isel(t=-1).hyperseed.defects())
+    with pytest.raises(hs.FieldError, match="tensor dims"):
+        hs.open(path, chunks={"t": 1, "i": 1})

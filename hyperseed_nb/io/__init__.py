@@ -47,8 +47,9 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
     format : str, optional
         One of :data:`FORMATS` (default: from the extension).
     **options
-        Passed to the reader: ``l_n`` for all; ``array`` (VTK); ``mask`` (netCDF,
-        zarr); ``spacing``, ``snapshots`` (open-Qmin).
+        Passed to the reader: ``l_n`` for all; ``array`` (VTK); ``mask`` and
+        ``chunks`` (netCDF, zarr: ``chunks={"t": 1}`` opens the file lazily, dask-backed,
+        one snapshot per chunk); ``spacing``, ``snapshots`` (open-Qmin).
 
     Returns
     -------
@@ -68,6 +69,13 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
         raise ParameterError(f"format must be one of {sorted(readers)}; got {fmt!r}.")
     if fmt != "openqmin" and not p.exists():
         raise FileNotFoundError(f"No such file: {p}")
+    if options.get("chunks") is not None and fmt in ("vtk", "openqmin"):
+        raise ParameterError(
+            f"chunks= opens netCDF and zarr lazily; {fmt} files are read whole. Convert the "
+            "run once, hs.write_field(hs.open(path), 'run.zarr'), then "
+            "hs.open('run.zarr', chunks={'t': 1})."
+        )
+    options.pop("chunks", None) if fmt in ("vtk", "openqmin") else None
     return readers[fmt](p, **options)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import warnings
 from pathlib import Path
+from typing import Any
 
 import xarray as xr
 
@@ -85,22 +86,40 @@ def _from_xarray(
     )
 
 
+def _chunks(chunks: Any) -> Any:
+    """Chunks for xarray, refusing chunked tensor dims (every kernel needs whole tensors)."""
+    if isinstance(chunks, dict):
+        split = [d for d in ("i", "j") if d in chunks and chunks[d] not in (-1, None, 3)]
+        if split:
+            raise FieldError(
+                f"chunks must not split the tensor dims {split} (each kernel needs whole 3 x 3 "
+                f"tensors); got {chunks}. Chunk t (and the grid dims), e.g. chunks={{'t': 1}}."
+            )
+        return {**chunks, "i": -1, "j": -1}
+    return chunks
+
+
 def read_netcdf(
     path: str | os.PathLike,
     *,
     l_n: float | None = None,
     mask: str | None = None,
     project: bool = True,
+    chunks: Any = None,
 ) -> xr.Dataset:
     """A field from a netCDF file (``Q`` or the five components; attrs restored).
 
     ``mask`` names the mask variable (default: ``mask``, ``inside`` or ``domain``);
     ``project=False`` refuses a Q that is not symmetric-traceless instead of
-    projecting it with a warning.
+    projecting it with a warning. ``chunks`` (e.g. ``{"t": 1}``) opens it lazily,
+    dask-backed: each snapshot is read when it is computed.
     """
     try:
-        with xr.open_dataset(path) as ds:
-            ds = ds.load()
+        if chunks is not None:
+            ds = xr.open_dataset(path, chunks=_chunks(chunks))
+        else:
+            with xr.open_dataset(path) as ds:
+                ds = ds.load()
     except READ_ERRORS as e:
         raise FieldError(f"{path}: not a readable netCDF file ({type(e).__name__}: {e}).") from e
     return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path), project=project)
@@ -112,11 +131,13 @@ def read_zarr(
     l_n: float | None = None,
     mask: str | None = None,
     project: bool = True,
+    chunks: Any = None,
 ) -> xr.Dataset:
-    """A field from a zarr store (as :func:`read_netcdf`)."""
+    """A field from a zarr store (as :func:`read_netcdf`, ``chunks`` too)."""
     require("zarr", extra="io", purpose="Reading zarr stores")
     try:
-        ds = xr.open_zarr(path).load()
+        ds = xr.open_zarr(path, chunks=_chunks(chunks)) if chunks is not None else None
+        ds = xr.open_zarr(path).load() if ds is None else ds
     except READ_ERRORS as e:
         raise FieldError(f"{path}: not a readable zarr store ({type(e).__name__}: {e}).") from e
     return _from_xarray(ds, l_n=l_n, mask=mask, source=str(path), project=project)
