@@ -75,7 +75,8 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
             "run once, hs.write_field(hs.open(path), 'run.zarr'), then "
             "hs.open('run.zarr', chunks={'t': 1})."
         )
-    options.pop("chunks", None) if fmt in ("vtk", "openqmin") else None
+    if fmt in ("vtk", "openqmin"):
+        options.pop("chunks", None)
     return readers[fmt](p, **options)
 
 
