@@ -16,6 +16,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 import hyperseed_nb as hs
+from hyperseed_nb import cli_series
 from hyperseed_nb._validation import check_window_size
 from hyperseed_nb.errors import HyperseedError, ParameterError
 from hyperseed_nb.evaluate import report
@@ -237,6 +238,10 @@ def _render(args: argparse.Namespace) -> int:
             out = out / "frame.png"
         out.parent.mkdir(parents=True, exist_ok=True)
         targets = [out]
+    if many and (args.workers is not None or args.scheduler is not None):
+        frames = cli_series.render_distributed(ds, folder, args)
+        print(f"wrote {len(frames)} images on dask.distributed into {folder}/")
+        return 0
     pipe = Pipeline(ds, what="render", allow_3d=True)  # prepared once for all snapshots
     if pipe.ctx.ndim == 3:
         return _render3d(args, pipe, ks, targets, many)
@@ -414,6 +419,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     file_options(info)
     info.add_argument("--json", action="store_true", help="print JSON")
+    cli_series.add_commands(sub, file_options)
+    cli_series.distributed_options(render)
     return parser
 
 
@@ -424,7 +431,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.version:
         print(hs.__version__)
         return 0
-    commands = {"demo": _demo, "render": _render, "info": _info}
+    commands = {
+        "demo": _demo,
+        "render": _render,
+        "info": _info,
+        "track": lambda a: cli_series.track_command(_open(a), a),
+        "movie": lambda a: cli_series.movie_command(_open(a), a),
+    }
     if args.command not in commands:
         parser.print_help()
         return 0

@@ -186,3 +186,23 @@ def test_damaged_files_and_bad_options_exit_2_naming_the_file(tmp_path, nc_file,
     assert "2-D field" in capsys.readouterr().err
     assert main(["render", str(flat), "-o", str(tmp_path / "out.jpg")]) == 2
     assert "PNG" in capsys.readouterr().err and not (tmp_path / "out.jpg").exists()
+
+
+def test_track_and_movie_commands(tmp_path, capsys):
+    pytest.importorskip("pandas")
+    pytest.importorskip("distributed")
+    pytest.importorskip("imageio")
+    path = tmp_path / "sq.nc"
+    hs.io.write_field(datasets.many_defect_square(times=(10.0, 40.0)), path)
+    assert main(["track", str(path), "-o", str(tmp_path / "tracks.csv")]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "tracks.csv")))
+    assert set(rows[0]) == {"trajectory", "t", "x", "y", "charge"} and len(rows) > 20
+    assert (tmp_path / "tracks_events.csv").exists() and "coarsening" in capsys.readouterr().out
+    gif = tmp_path / "run.gif"
+    assert main(["movie", str(path), "-o", str(gif), "--workers", "1"]) == 0
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.n_frames == 2
+    assert main(["track", str(path), "-o", str(tmp_path / "t.txt")]) == 2
+    assert main(["movie", str(path), "-o", str(tmp_path / "m.avi")]) == 2

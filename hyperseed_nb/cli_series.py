@@ -1,0 +1,89 @@
+"""The ``hyperseed-nb`` commands for series of snapshots: track, movie, and distributed
+rendering (``render --workers N`` / ``--scheduler ADDRESS``)."""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from .batch import frames_to_movie, process
+from .errors import ParameterError
+
+
+def add_commands(sub: Any, file_options: Callable[[argparse.ArgumentParser], None]) -> None:
+    """The ``track`` and ``movie`` sub-commands."""
+    track = sub.add_parser(
+        "track",
+        help="defect trajectories through time, to CSV",
+        description="Link the defects (3-D: the lines) of every snapshot into trajectories; "
+        "write them to CSV, the events (creation, annihilation, collapse) beside them.",
+    )
+    file_options(track)
+    track.add_argument("-o", "--output", required=True, help="CSV file of the trajectories")
+    track.add_argument("--max-distance", type=float, default=None, help="largest step")
+    movie = sub.add_parser(
+        "movie",
+        help="a movie of every snapshot (MP4 through imageio-ffmpeg, else GIF)",
+        description="Render every snapshot and join the frames into a movie.",
+    )
+    file_options(movie)
+    movie.add_argument("-o", "--output", required=True, help="run.mp4 or run.gif")
+    movie.add_argument("--fps", type=float, default=4.0, help="frames per second (4)")
+    distributed_options(movie)
+
+
+def distributed_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=None, help="render on a LocalCluster of N")
+    p.add_argument("--scheduler", default=None, help="render on this dask scheduler address")
+
+
+def _client(args: argparse.Namespace):
+    if args.scheduler is None:
+        return None
+    from distributed import Client
+
+    return Client(args.scheduler)
+
+
+def render_distributed(ds: Any, folder: Path, args: argparse.Namespace) -> list[Path]:
+    """Every snapshot to ``folder/frame_<k>.png`` on dask.distributed."""
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers must be >= 1; got {args.workers}.")
+    client = _client(args)
+    try:
+        process(ds, steps=("render",), client=client, workers=args.workers, out=folder,
+                progress=not getattr(args, "quiet", False))  # fmt: skip
+    finally:
+        if client is not None:
+            client.close()
+    return sorted(folder.glob("frame_*.png"))
+
+
+def track_command(ds: Any, args: argparse.Namespace) -> int:
+    out = Path(args.output)
+    if out.suffix.lower() != ".csv":
+        raise ParameterError(f"-o {out}: track writes CSV; give a .csv file.")
+    tracks = ds.hyperseed.track(max_distance=args.max_distance)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tracks.table.to_csv(out, index=False)
+    events = out.with_name(out.stem + "_events.csv")
+    tracks.events.to_csv(events, index=False)
+    nu, _ = tracks.coarsening()
+    print(f"wrote {out} ({tracks.n_trajectories} trajectories) and {events}")
+    print(f"  {tracks!r}; coarsening exponent {nu:.2f}")
+    return 0
+
+
+def movie_command(ds: Any, args: argparse.Namespace) -> int:
+    out = Path(args.output)
+    if out.suffix.lower() not in (".mp4", ".gif"):
+        raise ParameterError(f"-o {out}: a movie is .mp4 or .gif.")
+    with tempfile.TemporaryDirectory() as tmp:
+        frames = render_distributed(ds, Path(tmp), args)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        path = frames_to_movie(frames, out, fps=args.fps)
+    print(f"wrote {path} ({len(frames)} frames)")
+    return 0
