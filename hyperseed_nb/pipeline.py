@@ -121,6 +121,14 @@ class Pipeline(Stages3D):
             )
         return lambda k: value[k]
 
+    def memo(self, key: Any, make: Callable[[], T]) -> T:
+        """``make()`` once per pipeline under ``key`` (results later stages derive from
+        every snapshot, e.g. the defect trajectories)."""
+        store = self.__dict__.setdefault("_memo", {})
+        if key not in store:
+            store[key] = make()
+        return store[key]
+
     def index_of(self, k: int) -> int:
         """Snapshot index k (negative counts from the end), checked."""
         if not -self.n_times <= k < self.n_times:

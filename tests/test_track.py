@@ -63,3 +63,16 @@ def test_track_needs_time():
         datasets.two_defect_disk().isel(t=-1).hyperseed.track()
     with pytest.raises(hs.ParameterError, match="max_distance"):
         _moving_pair().hyperseed.track(max_distance=-1)
+
+
+def test_trails_drawn_in_plots_and_the_explorer():
+    pytest.importorskip("pyvista")
+    ds = _moving_pair()
+    on = hs.plot(ds, time=5, window_size=(300, 300), show_trails=True, method="glyphs")
+    off = hs.plot(ds, time=5, window_size=(300, 300), method="glyphs")
+    assert np.mean(np.abs(on.astype(int) - off.astype(int)) > 40) > 0.0005
+    pytest.importorskip("trame_pyvista")
+    ex = hs.Explorer(ds, time=5, window_size=(200, 200), show_trails=True)
+    trail = ex.meshes[0]["trails"]
+    assert trail.n_cells == 2 and trail.n_points == 12  # two trajectories of six snapshots
+    ex.close()

@@ -56,6 +56,7 @@ class ViewOptions:
     show_seeds: bool = False
     show_outline: bool = True
     glyph_overlay: bool = False
+    show_trails: bool = False
     sides: int = 12
     rng: int = 0
 
@@ -179,13 +180,55 @@ def frame_meshes(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[st
     return out
 
 
+def _trails(pipeline: Pipeline, k: int) -> tuple[Any, dict]:
+    """The defect trajectories up to snapshot k, as polylines coloured by charge (broken
+    where a periodic field wraps)."""
+    import pyvista as pv
+
+    from ..evaluate.track import track_defects
+
+    tracks = pipeline.memo(
+        "tracks", lambda: track_defects(pipeline.each(pipeline.defects), pipeline.ctx)
+    )
+    rows = tracks.rows
+    t_now = tracks.times[k]
+    half = 0.5 * max(pipeline.ctx.bounds[1] - pipeline.ctx.bounds[0], 1e-300)
+    pts, cells, charge, off = [], [], [], 0
+    for tid in np.unique(rows["trajectory"]):
+        sel = (rows["trajectory"] == tid) & (rows["t"] <= t_now)
+        p = np.column_stack([rows["x"][sel], rows["y"][sel]])
+        pieces = (
+            np.split(
+                np.arange(len(p)),
+                np.flatnonzero(np.abs(np.diff(p, axis=0)).max(axis=1, initial=0) > half) + 1,
+            )
+            if len(p)
+            else []
+        )
+        for piece in pieces:
+            if piece.size < 2:
+                continue
+            pts.append(np.column_stack([p[piece], np.full(piece.size, 0.1 * half)]))  # above tubes
+            cells.append(np.concatenate([[piece.size], off + np.arange(piece.size)]))
+            charge.append(np.full(piece.size, rows["charge"][sel][0]))
+            off += piece.size
+    if not pts:
+        return None, {}
+    mesh = pv.PolyData(np.vstack(pts), lines=np.concatenate(cells))
+    mesh.point_data["charge"] = np.concatenate(charge)
+    style = dict(scalars="charge", cmap=["#3b4cc0", "#b40426"], clim=[-0.5, 0.5], line_width=3)
+    return mesh, {**style, "show_scalar_bar": False}
+
+
 def _overlays(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[str, tuple]:
     """Defects, template, seeds and the domain outline (each None when hidden)."""
     d = frame.defects
     r_mark = 0.6 * pipeline.ctx.l_n
     out: dict[str, tuple[Any, dict]] = {
-        k: (None, {}) for k in ("defects", "template", "seeds", "outline")
+        k: (None, {}) for k in ("defects", "template", "seeds", "outline", "trails")
     }
+    if opts.show_trails and pipeline.n_times > 1:
+        out["trails"] = _trails(pipeline, frame.index)
     if opts.show_defects and len(d):
         style = dict(scalars="charge", cmap=["#3b4cc0", "#b40426"], clim=[-0.5, 0.5])
         out["defects"] = (defect_markers(d, radius=r_mark), {**style, "show_scalar_bar": False})

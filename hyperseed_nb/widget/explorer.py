@@ -35,6 +35,7 @@ _TOGGLES = {
     "show_seeds": "seed points",
     "show_outline": "domain outline",
     "glyph_overlay": "glyph overlay",
+    "show_trails": "defect trails",
 }
 
 
