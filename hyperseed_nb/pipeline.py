@@ -37,6 +37,7 @@ from .topology import (
     find_defects,
     find_lines,
 )
+from .topology.chunked import find_lines_chunked
 from .tracing import Hyperstreamlines, TraceField, TraceSettings, trace_arrays
 
 T = TypeVar("T")
@@ -165,7 +166,13 @@ class Pipeline(Stages3D):
         """The defects of snapshot k: points in 2-D, disclination lines in 3-D."""
         k = self.index_of(k)
         if k not in self._defects:
-            if self.ctx.ndim == 3:
+            if self.ctx.ndim == 3 and self.ds["Q"].chunks is not None:
+                # a dask-backed lattice: block by block with halos, never loaded whole
+                Q = self.ds["Q"].isel(t=k) if self.ctx.has_time else self.ds["Q"]
+                self._defects[k] = find_lines_chunked(
+                    Q.data, self.ctx, self.line_settings, time=self.times[k]
+                )
+            elif self.ctx.ndim == 3:
                 self._defects[k] = find_lines(
                     snapshot(self.ds, k), self.ctx, self.line_settings, time=self.times[k]
                 )

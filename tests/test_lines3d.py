@@ -217,3 +217,24 @@ def test_readers_keep_the_3d_lattice_and_its_lines(tmp_path, ext):
     assert len(b) == len(a) == 1 and b.kind[0] == "loop"
     np.testing.assert_allclose(b.points, a.points, atol=1e-6)
     np.testing.assert_allclose(b.beta, a.beta, atol=1e-3)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: datasets.quench3d().isel(t=0),  # periodic: lines wrap through the box
+        lambda: datasets.saturn_ring(),  # a mask
+        lambda: datasets.disclination_loop(tilt=40),
+    ],
+)
+def test_chunked_lattice_equals_the_in_memory_result(make):
+    pytest.importorskip("dask.array")
+    ds = make()
+    full = ds.hyperseed.defects()
+    lazy = ds.chunk({"z": 20, "y": 24, "x": 30})  # blocks the lines cross
+    assert lazy["Q"].chunks is not None
+    part = lazy.hyperseed.defects()
+    assert list(part.kind) == list(full.kind)
+    np.testing.assert_array_equal(part.offsets, full.offsets)
+    np.testing.assert_array_equal(part.points, full.points)
+    np.testing.assert_array_equal(part.beta, full.beta)

@@ -42,20 +42,22 @@ def _wrap(v, n, periodic):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _density(Q, valid, u, periodic, inv_h, out):  # pragma: no cover - compiled
-    """Gaussian-weighted sum of D over the 3x3x3 nodes nearest each point (grid units u)."""
+def _density(Q, valid, near, frac, periodic, inv_h, out):  # pragma: no cover - compiled
+    """Gaussian-weighted sum of D over the 3x3x3 nodes around each point's nearest node
+    ``near`` (integer grid indices; ``frac`` the point's offset from it)."""
     dims = valid.shape
     G = np.zeros((3, 3, 3))
     k = np.empty(3, np.int64)
     lo = np.empty(3, np.int64)
     hi = np.empty(3, np.int64)
-    for p in range(u.shape[0]):
+    for p in range(near.shape[0]):
         for off in range(27):
             r2 = 0.0
             ok = True
             for a in range(3):
-                node = int(np.floor(u[p, a] + 0.5)) + (off // 3**a) % 3 - 1
-                r2 += (node - u[p, a]) ** 2
+                d = (off // 3**a) % 3 - 1
+                node = near[p, a] + d
+                r2 += (d - frac[p, a]) ** 2
                 k[a] = _wrap(node, dims[a], periodic)
                 ok = ok and k[a] >= 0
             if not ok or not valid[k[0], k[1], k[2]]:
@@ -102,11 +104,18 @@ def density_tensor(
     Q: np.ndarray, valid: np.ndarray, points: np.ndarray, ctx: FieldContext
 ) -> np.ndarray:
     """The disclination density tensor D (P, 3, 3) around each point (x, y, z)."""
-    u = _grid_units(points, ctx)
+    near, frac = nearest_nodes(points, ctx)
     out = np.zeros((points.shape[0], 3, 3))
     inv_h = np.array([1.0 / ctx.dx, 1.0 / ctx.dy, 1.0 / ctx.dz])
-    _density(np.ascontiguousarray(Q), valid, u, bool(ctx.periodic), inv_h, out)
+    _density(np.ascontiguousarray(Q), valid, near, frac, bool(ctx.periodic), inv_h, out)
     return out
+
+
+def nearest_nodes(points: np.ndarray, ctx: FieldContext) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's nearest node (P, 3) int (k, j, i; unwrapped) and its offset from it."""
+    u = _grid_units(points, ctx)
+    near = np.floor(u + 0.5)
+    return near.astype(np.int64), u - near
 
 
 def _grid_units(points: np.ndarray, ctx: FieldContext) -> np.ndarray:
@@ -133,30 +142,28 @@ def _along(values: np.ndarray, offsets: np.ndarray, closed: np.ndarray, half: in
 
 
 def rotation_vectors(
-    Q: np.ndarray,
-    valid: np.ndarray,
-    points: np.ndarray,
+    D: np.ndarray,
     offsets: np.ndarray,
     closed: np.ndarray,
     tangent: np.ndarray,
     face_omega: np.ndarray,
     face_axis: np.ndarray,
-    ctx: FieldContext,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tangent T (P, 3), Omega (P, 3) and beta (P,) in degrees at every line point.
 
-    D is summed over the nodes around each point and over two points either side
+    ``D`` (P, 3, 3) is the density tensor summed over the nodes around each point
+    (:func:`density_tensor`); it is summed here over two points either side
     along the line; its singular vectors give the axes of Omega and T. T is oriented
     along the polyline (whose own tangent is kept where D's disagrees), and Omega by
     the rotation sense of the point's plaquettes: ``face_omega`` is counter-clockwise
     about each plaquette's +normal (array axis ``face_axis``).
     """
-    D = _along(density_tensor(Q, valid, points, ctx), offsets, closed, 2)
+    D = _along(D, offsets, closed, 2)
     U, sv, Vt = np.linalg.svd(D)
     axis = U[:, :, 0]
     t_d = Vt[:, 0, :]
     normal = 2 - face_axis  # array axis -> xyz component
-    facing = np.sign(tangent[np.arange(len(points)), normal])
+    facing = np.sign(tangent[np.arange(len(tangent)), normal])
     facing[facing == 0] = 1.0
     sense = _along(face_omega * facing[:, None], offsets, closed, 2)  # about T, right-handed
     strong = sv[:, 0] > 1e-12 * max(float(sv[:, 0].max(initial=0.0)), 1e-300)

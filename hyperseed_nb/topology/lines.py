@@ -33,7 +33,7 @@ from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.context import FieldContext
 from ..field.eigen import eigh3, westin_from_eigenvalues
-from .classify import core_order, rotation_vectors, tangents
+from .classify import core_order, density_tensor, rotation_vectors, tangents
 from .disclinations import DisclinationLines
 
 # plaquette normal a -> in-plane axes (b, c), (b, c, a) right-handed; array axes 0=z 1=y 2=x
@@ -90,9 +90,11 @@ class _Faces:
     omega: np.ndarray  # (F, 3): sum of n_k x n_k+1 around the plaquette, CCW about +axis
 
 
-def pierced_faces(n: np.ndarray, valid: np.ndarray, ctx: FieldContext) -> _Faces:
-    """Plaquettes around which the sign-aligned transport of ``n`` flips it."""
-    per = ctx.periodic
+def pierced(n: np.ndarray, valid: np.ndarray, periodic: bool):
+    """(normal axis, base node (k, j, i), rotation sense) of the plaquettes around which the
+    sign-aligned transport of ``n`` flips it. Without ``periodic`` the last nodes have
+    no upper neighbour (a block of a chunked lattice passes its halo instead)."""
+    per = periodic
     neg, ok = [], []
     for a in range(3):
         nb = _up(n, a, per, fill=0.0)
@@ -105,15 +107,42 @@ def pierced_faces(n: np.ndarray, valid: np.ndarray, ctx: FieldContext) -> _Faces
         idx = np.argwhere(flip & good)
         axes.append(np.full(len(idx), a))
         nodes.append(idx)
-        omegas.append(_rotation_sense(n, idx, b, c, ctx.shape))
-    axis = np.concatenate(axes)
-    node = np.concatenate(nodes).reshape(-1, 3)
+        omegas.append(_rotation_sense(n, idx, b, c, n.shape[:3]))
+    return (
+        np.concatenate(axes),
+        np.concatenate(nodes).reshape(-1, 3),
+        np.concatenate(omegas).reshape(-1, 3),
+    )
+
+
+def faces_of(axis: np.ndarray, node: np.ndarray, omega: np.ndarray, ctx: FieldContext) -> _Faces:
+    """Pierced plaquettes with their centres in the field's coordinates, in one canonical
+    order (by axis, then node), so the lines do not depend on how the lattice was split."""
+    order = np.lexsort((node[:, 2], node[:, 1], node[:, 0], axis)) if axis.size else axis
+    axis, node, omega = axis[order], node[order], omega[order]
     origin = np.array([ctx.z[0], ctx.y[0], ctx.x[0]])
     step = np.array([ctx.dz, ctx.dy, ctx.dx])
     half = np.full((axis.size, 3), 0.5)
     half[np.arange(axis.size), axis] = 0.0
     centre = (origin + (node + half) * step)[:, ::-1]  # (k, j, i) -> (x, y, z)
-    return _Faces(axis, node, centre, np.concatenate(omegas).reshape(-1, 3))
+    return _Faces(axis, node, centre, omega)
+
+
+def pierced_faces(n: np.ndarray, valid: np.ndarray, ctx: FieldContext) -> _Faces:
+    """Plaquettes around which the sign-aligned transport of ``n`` flips it."""
+    return faces_of(*pierced(n, valid, ctx.periodic), ctx)
+
+
+def director_and_order(Q: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The major eigenvector n (..., 3) and c_l (NaN where not valid) of Q's nodes."""
+    Qs = Q if valid.all() else np.where(valid[..., None, None], Q, 0.0)
+    # Q and D = Q + I/3 share eigenvectors; their eigenvalues differ by 1/3 (no copy of D)
+    lam, vec = eigh3(Qs)
+    lam += 1.0 / 3.0
+    n = np.ascontiguousarray(vec[..., 0, :])
+    del vec
+    c_l = westin_from_eigenvalues(lam)[..., 0]
+    return n, np.where(valid, c_l, np.nan)
 
 
 def _rotation_sense(n, idx, b, c, shape) -> np.ndarray:
@@ -286,20 +315,30 @@ def find_lines(
             f"find_lines needs a 3-D Q of the grid's shape {ctx.shape} + (3, 3); got {Q.shape}."
         )
     valid = ctx.inside & np.isfinite(Q).all(axis=(-1, -2))
+    n, c_l = director_and_order(Q, valid)
+    faces = pierced_faces(n, valid, ctx)
+    del n
     Qs = Q if valid.all() else np.where(valid[..., None, None], Q, 0.0)
-    # Q and D = Q + I/3 share eigenvectors; their eigenvalues differ by 1/3 (no copy of D)
-    lam, vec = eigh3(Qs)
-    lam += 1.0 / 3.0
-    n = np.ascontiguousarray(vec[..., 0, :])
-    del vec
-    c_l = westin_from_eigenvalues(lam)[..., 0]
-    del lam
-    c_l = np.where(valid, c_l, np.nan)
+    return assemble_lines(
+        faces, valid, c_l, ctx, settings, time, lambda pts: density_tensor(Qs, valid, pts, ctx)
+    )
+
+
+def assemble_lines(
+    faces: _Faces,
+    valid: np.ndarray,
+    c_l: np.ndarray,
+    ctx: FieldContext,
+    settings: LineSettings,
+    time: float | None,
+    density,
+) -> DisclinationLines:
+    """Pierced plaquettes -> classified, cross-checked polylines (``density``: points ->
+    the disclination density tensor there)."""
     bulk = float(np.nanmedian(c_l)) if valid.any() else float("nan")
     per = ctx.periodic
     period = np.array([ctx.nx * ctx.dx, ctx.ny * ctx.dy, ctx.nz * ctx.dz]) if per else np.zeros(3)
     origin = np.array([ctx.x[0], ctx.y[0], ctx.z[0]])
-    faces = pierced_faces(n, valid, ctx)
     link, slot = _link(faces, _cells(valid, per), per)
     lines, kinds, shifts, face_lists = [], [], [], []
     h = ctx.h
@@ -325,7 +364,7 @@ def find_lines(
     tangent = tangents(lines, shifts)
     closed = np.array([s is not None for s in shifts])
     tangent, omega, beta = rotation_vectors(
-        Qs, valid, points, offsets, closed, tangent, faces.omega[fidx], faces.axis[fidx], ctx
+        density(points), offsets, closed, tangent, faces.omega[fidx], faces.axis[fidx]
     )
     core = core_order(c_l, points, ctx)
     out = DisclinationLines(
