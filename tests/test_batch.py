@@ -75,3 +75,21 @@ def test_open_lazily_with_chunks(square, tmp_path):
     assert len(d) == len(square.isel(t=-1).hyperseed.defects())
     with pytest.raises(hs.FieldError, match="tensor dims"):
         hs.open(path, chunks={"t": 1, "i": 1})
+
+
+def test_openqmin_series_opens_lazily_one_snapshot_per_task(tmp_path):
+    pytest.importorskip("dask.array")
+    q = hs.sources.simulate3d.quench3d(n=16, times=(6.0, 9.0, 12.0), rng=3)
+    for k, it in enumerate((100, 200, 300)):
+        hs.io.write_openqmin(q.isel(t=k), tmp_path / f"run_t{it}", ranks=(2, 1, 1))
+    eager = hs.open(tmp_path / "run")
+    lazy = hs.open(tmp_path / "run", chunks={"t": 1})
+    assert lazy["Q"].chunks is not None and lazy.sizes["t"] == 3
+    np.testing.assert_allclose(lazy["Q"].values, eager["Q"].values)
+    # a damaged later snapshot is only found when that snapshot is computed
+    bad = sorted(tmp_path.glob("run_t300_*.txt"))[0]
+    bad.write_text("1 2 3\n")
+    again = hs.open(tmp_path / "run", chunks={"t": 1})
+    assert again.isel(t=0)["Q"].values.shape[:3] == (16, 16, 16)
+    with pytest.raises(hs.FieldError):
+        again.isel(t=2)["Q"].values

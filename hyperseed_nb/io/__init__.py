@@ -49,7 +49,8 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
     **options
         Passed to the reader: ``l_n`` for all; ``array`` (VTK); ``mask`` and
         ``chunks`` (netCDF, zarr: ``chunks={"t": 1}`` opens the file lazily, dask-backed,
-        one snapshot per chunk); ``spacing``, ``snapshots`` (open-Qmin).
+        one snapshot per chunk; an open-Qmin series: each snapshot read when computed);
+        ``spacing``, ``snapshots`` (open-Qmin).
 
     Returns
     -------
@@ -69,13 +70,13 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
         raise ParameterError(f"format must be one of {sorted(readers)}; got {fmt!r}.")
     if fmt != "openqmin" and not p.exists():
         raise FileNotFoundError(f"No such file: {p}")
-    if options.get("chunks") is not None and fmt in ("vtk", "openqmin"):
+    if options.get("chunks") is not None and fmt == "vtk":
         raise ParameterError(
-            f"chunks= opens netCDF and zarr lazily; {fmt} files are read whole. Convert the "
-            "run once, hs.write_field(hs.open(path), 'run.zarr'), then "
+            "chunks= opens netCDF, zarr and open-Qmin series lazily; VTK files are read whole. "
+            "Convert the run once, hs.write_field(hs.open(path), 'run.zarr'), then "
             "hs.open('run.zarr', chunks={'t': 1})."
         )
-    if fmt in ("vtk", "openqmin"):
+    if fmt == "vtk":
         options.pop("chunks", None)
     return readers[fmt](p, **options)
 

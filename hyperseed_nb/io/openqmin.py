@@ -252,6 +252,7 @@ def read_openqmin(
     snapshots: bool | None = None,
     lattice: tuple[int, int, int] | None = None,
     project: bool = True,
+    chunks: Any = None,
 ) -> xr.Dataset:
     """An open-Qmin save: lines ``x y z Qxx Qxy Qxz Qyy Qyz t d``.
 
@@ -281,6 +282,11 @@ def read_openqmin(
         Project round-off off symmetric-traceless (open-Qmin stores five components,
         so its Q is symmetric and traceless by construction).
 
+    chunks : optional
+        Any value (e.g. ``{"t": 1}``): a series is opened lazily, dask-backed, each snapshot
+        read (all its rank files) only when it is computed; the first is read now for the
+        lattice.
+
     The ``l_n`` a file written by :func:`write_openqmin` records in its header comment
     is read back when ``l_n`` is not given.
     """
@@ -289,7 +295,8 @@ def read_openqmin(
         raise ParameterError(f"spacing must be > 0; got {spacing!r}.")
     p = Path(path)
     sets = _openqmin_sets(p, snapshots)
-    parts = [_read_openqmin_set(files) for _, files in sets]
+    lazy = chunks is not None and len(sets) > 1
+    parts = [_read_openqmin_set(files) for _, files in (sets[:1] if lazy else sets)]
     xs, ys, zs, _, types = parts[0]
     if lattice is not None:
         want = tuple(int(v) for v in lattice)
@@ -313,17 +320,19 @@ def read_openqmin(
     inside = types >= 0
     if not inside.any():
         raise FieldError(f"{p}: every site has a negative type (inside an object): no material.")
-    comps = np.stack([part[3] for part in parts])  # (nt, 5, nz, ny, nx)
-    comps = np.where(inside[None, None], comps, 0.0)
-    xx, xy, xz, yy, yz = (comps[:, c] for c in range(5))
-    Q = np.stack(
-        [
-            np.stack([xx, xy, xz], -1),
-            np.stack([xy, yy, yz], -1),
-            np.stack([xz, yz, -xx - yy], -1),
-        ],
-        -2,
-    )
+    if lazy:
+        import dask
+        import dask.array as da
+
+        shape = (len(zs), len(ys), len(xs), 3, 3)
+        first = da.from_array(_tensor(parts[0][3], inside), chunks=shape)
+        rest = [
+            da.from_delayed(dask.delayed(_lazy_set)(files, xs, ys, zs, inside), shape, float)
+            for _, files in sets[1:]
+        ]
+        Q = da.stack([first, *rest])
+    else:
+        Q = np.stack([_tensor(part[3], inside) for part in parts])
     iters = [it for it, _ in sets]
     has_t = len(sets) > 1 or iters[0] is not None
     attrs: dict[str, Any] = {
@@ -350,6 +359,32 @@ def read_openqmin(
 
 
 _HEADER = "# hyperseed_nb"
+
+
+def _tensor(comps: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """(5, nz, ny, nx) components -> Q (nz, ny, nx, 3, 3), zero inside objects."""
+    comps = np.where(inside[None], comps, 0.0)
+    xx, xy, xz, yy, yz = comps
+    return np.stack(
+        [
+            np.stack([xx, xy, xz], -1),
+            np.stack([xy, yy, yz], -1),
+            np.stack([xz, yz, -xx - yy], -1),
+        ],
+        -2,
+    )
+
+
+def _lazy_set(files, xs, ys, zs, inside) -> np.ndarray:
+    """One snapshot of a lazily opened series (read when computed), checked against the
+    first snapshot's lattice."""
+    part = _read_openqmin_set(files)
+    if any(not np.array_equal(a, b) for a, b in zip(part[:3], (xs, ys, zs))):
+        raise FieldError(
+            f"{files[0].name}: the lattice differs from the first snapshot's "
+            f"({len(part[0])}x{len(part[1])}x{len(part[2])} vs {len(xs)}x{len(ys)}x{len(zs)})."
+        )
+    return _tensor(part[3], inside)
 
 
 def _header_l_n(path: Path) -> float | None:
