@@ -92,4 +92,32 @@ def test_openqmin_series_opens_lazily_one_snapshot_per_task(tmp_path):
     again = hs.open(tmp_path / "run", chunks={"t": 1})
     assert again.isel(t=0)["Q"].values.shape[:3] == (16, 16, 16)
     with pytest.raises(hs.FieldError):
-        again.isel(t=2)["Q"].values
+        again.isel(t=2)["Q"].load()
+
+
+def _die_once(block, marker=None):
+    """A block function that kills its worker process the first time it runs."""
+    import os
+    from pathlib import Path
+
+    m = Path(marker)
+    if not m.exists():
+        m.write_text("died")
+        os._exit(1)
+    return block
+
+
+def test_a_dying_worker_loses_only_its_snapshot(square, tmp_path):
+    da = pytest.importorskip("dask.array")
+    marker = tmp_path / "died"
+    Q = square["Q"].data if square["Q"].chunks else da.from_array(square["Q"].values)
+    Q = da.rechunk(Q, (1, -1, -1, -1, -1))
+    # snapshot 1's data kills the worker that reads it, once
+    blocks = [Q[k : k + 1] for k in range(3)]
+    meta = np.empty((0,) * 5, Q.dtype)  # (without it dask would call _die_once here)
+    blocks[1] = blocks[1].map_blocks(_die_once, marker=str(marker), dtype=Q.dtype, meta=meta)
+    flaky = square.copy()
+    flaky["Q"] = (square["Q"].dims, da.concatenate(blocks))
+    df = hs.process(flaky, workers=2, out=tmp_path / "out", progress=False, retries=2)
+    assert marker.exists()  # a worker did die
+    assert len(df) == _expected(square) and df.attrs["computed"] == 3
