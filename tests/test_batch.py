@@ -121,3 +121,17 @@ def test_a_dying_worker_loses_only_its_snapshot(square, tmp_path):
     df = hs.process(flaky, workers=2, out=tmp_path / "out", progress=False, retries=2)
     assert marker.exists()  # a worker did die
     assert len(df) == _expected(square) and df.attrs["computed"] == 3
+
+
+def test_vtk_series_eager_and_lazy(square, tmp_path):
+    pytest.importorskip("pyvista")
+    pytest.importorskip("dask.array")
+    hs.write_field(square, tmp_path / "run.vti")  # run_0000.vti, run_0001.vti, ...
+    eager = hs.open(tmp_path / "run_*.vti")
+    lazy = hs.open(tmp_path / "run_*.vti", chunks={"t": 1})
+    assert eager.sizes["t"] == 3 and eager["t"].values.tolist() == [0.0, 1.0, 2.0]
+    assert lazy["Q"].chunks is not None
+    np.testing.assert_allclose(lazy["Q"].values, square["Q"].values, atol=1e-6)
+    assert len(lazy.isel(t=-1).hyperseed.defects()) == len(square.isel(t=-1).hyperseed.defects())
+    with pytest.raises(hs.ParameterError, match="series"):
+        hs.open(tmp_path / "run_0000.vti", chunks={"t": 1})

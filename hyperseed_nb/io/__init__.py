@@ -19,6 +19,7 @@ open-Qmin      ``.txt`` ``.dat`` (``.gz``), rank files,   (numpy only)
 
 from __future__ import annotations
 
+import glob
 import os
 from pathlib import Path
 from typing import Any
@@ -31,8 +32,16 @@ from .attrs import decode_attrs, encode_attrs
 from .formats import FORMATS, format_of, resolve
 from .netcdf import read_netcdf, read_zarr
 from .openqmin import read_openqmin, write_openqmin
-from .vtk import read_vtk
+from .vtk import read_vtk, read_vtk_series
 from .writers import write_field, write_vtk, write_vtp
+
+
+def _vtk_series(p: Path) -> list[Path]:
+    """The VTK files a glob pattern matches (a series when there are several)."""
+    if not any(c in str(p) for c in "*?["):
+        return []
+    matches = [Path(m) for m in sorted(glob.glob(str(p)))]
+    return matches if matches and all(format_of(m) == "vtk" for m in matches) else []
 
 
 def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) -> xr.Dataset:  # noqa: A001
@@ -50,7 +59,8 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
         Passed to the reader: ``l_n`` for all; ``array`` (VTK); ``mask`` and
         ``chunks`` (netCDF, zarr: ``chunks={"t": 1}`` opens the file lazily, dask-backed,
         one snapshot per chunk; an open-Qmin series: each snapshot read when computed);
-        ``spacing``, ``snapshots`` (open-Qmin).
+        ``spacing``, ``snapshots`` (open-Qmin). A glob matching several VTK files is a
+        series (:func:`~hyperseed_nb.io.vtk.read_vtk_series`), lazy with ``chunks``.
 
     Returns
     -------
@@ -58,6 +68,9 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
         A validated field.
     """
     p = Path(path)
+    series = _vtk_series(p) if format in (None, "vtk") else []
+    if len(series) > 1:
+        return read_vtk_series(series, **options)
     fmt = format_of(p) if format is None else format
     p = resolve(p)
     readers = {
@@ -72,9 +85,8 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
         raise FileNotFoundError(f"No such file: {p}")
     if options.get("chunks") is not None and fmt == "vtk":
         raise ParameterError(
-            "chunks= opens netCDF, zarr and open-Qmin series lazily; VTK files are read whole. "
-            "Convert the run once, hs.write_field(hs.open(path), 'run.zarr'), then "
-            "hs.open('run.zarr', chunks={'t': 1})."
+            "chunks= opens series lazily; one VTK file is one snapshot, read whole. Open a "
+            "series with a glob, hs.open('run_*.vti', chunks={'t': 1})."
         )
     if fmt == "vtk":
         options.pop("chunks", None)

@@ -12,6 +12,7 @@ import xarray as xr
 
 from .._validation import require
 from ..errors import FieldError
+from ..field.validation import validate_field
 from .attrs import decode_attrs, encode_attrs
 from .lattice import field_3d
 
@@ -190,3 +191,54 @@ def write_vti(ds: xr.Dataset, p: Path) -> list[Path]:
         img.save(out)
         paths.append(out)
     return paths
+
+
+def read_vtk_series(paths: list, *, chunks: Any = None, **options: Any) -> xr.Dataset:
+    """A time series from several VTK files (one snapshot each, the same grid), in file
+    order; ``t`` is the number ending each file name (``run_0003.vti`` -> 3), else the
+    position. With ``chunks`` the series is dask-backed: the first file is read now for
+    the grid, every other one when its snapshot is computed (and checked against it)."""
+    import re
+
+    paths = [Path(p) for p in paths]
+    first = read_vtk(paths[0], **options)
+    if "t" in first["Q"].dims:
+        raise FieldError(f"{paths[0]}: a VTK series holds one snapshot per file.")
+    nums = [re.search(r"(\d+)$", p.stem) for p in paths]
+    t = np.array(
+        [float(m.group(1)) for m in nums] if all(nums) else np.arange(len(paths), dtype=float)
+    )
+    if np.any(np.diff(t) <= 0):
+        t = np.arange(len(paths), dtype=float)
+    Q0 = first["Q"]
+    if chunks is None:
+        rest = [_series_q(p, first, options) for p in paths[1:]]
+        Q = np.stack([Q0.values, *rest])
+    else:
+        import dask
+        import dask.array as da
+
+        shape, dtype = Q0.shape, Q0.dtype
+        Q = da.stack(
+            [da.from_array(Q0.values, chunks=shape)]
+            + [da.from_delayed(dask.delayed(_series_q)(p, first, options), shape, dtype)
+               for p in paths[1:]]
+        )  # fmt: skip
+    out = first.drop_vars("Q").expand_dims(t=t)
+    for name in list(out.data_vars):  # the mask and extras are the first file's
+        out[name] = first[name]
+    out["Q"] = (("t",) + Q0.dims, Q)
+    out.attrs = {**first.attrs, "t_units": "file number", "source": str(paths[0].parent)}
+    return validate_field(out)
+
+
+def _series_q(path: Path, first: xr.Dataset, options: dict) -> np.ndarray:
+    ds = read_vtk(path, **options)
+    if ds["Q"].shape != first["Q"].shape or any(
+        not np.allclose(ds[c].values, first[c].values) for c in first["Q"].dims[:-2]
+    ):
+        raise FieldError(
+            f"{path}: its grid {dict(ds['Q'].sizes)} differs from the series' first file's "
+            f"{dict(first['Q'].sizes)}; a series needs one grid."
+        )
+    return np.asarray(ds["Q"].values)
