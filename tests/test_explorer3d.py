@@ -98,3 +98,16 @@ def test_hyperstreamlines_and_region_controls(quench):
     c["hyperstreamlines"].value = False
     assert "streamtubes" not in ex.plotter.renderer.actors
     ex.close()
+
+
+def test_trails_of_the_lines_through_time():
+    q = hs.sources.simulate3d.quench3d(n=32, times=(8.0, 10.0, 12.0), rng=3)
+    tracks = q.hyperseed.track()
+    long = [k for k in range(tracks.n_trajectories) if len(tracks.trajectory(k)["t"]) == 3]
+    assert long  # lines followed through all three snapshots
+    ex = Explorer3D(q, time=2, window_size=(200, 200), show_trails=True, hyperstreamlines=False)
+    trail = ex._shown["trails"]
+    assert trail.n_cells >= len(long) and trail.n_points >= 3 * len(long)
+    ex.set(show_trails=False)
+    assert "trails" not in ex.plotter.renderer.actors
+    ex.close()

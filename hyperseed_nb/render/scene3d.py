@@ -58,6 +58,8 @@ class View3D:
     tube_scale : float
         Size of the hyperstreamline tubes: the widest is ``0.8 tube_scale l_s`` across
         (default 0.5: thin, so the lines inside stay visible).
+    show_trails : bool
+        Draw the paths of the lines' centroids up to the shown snapshot (a time series).
     """
 
     slices: dict | None = None
@@ -74,6 +76,7 @@ class View3D:
     near: float | None = None
     color_by: str = "lambda1"
     tube_scale: float = 0.5
+    show_trails: bool = False
 
     @classmethod
     def of(cls, **options: Any) -> View3D:
@@ -212,6 +215,10 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
                 },
             },
         )
+    if opts.show_trails and pipeline.n_times > 1:
+        trails = _trails3d(pipeline, k)
+        if trails is not None:
+            out["trails"] = (trails, {"color": "black", "line_width": 3})
     bounds = (ctx.x[0], ctx.x[-1], ctx.y[0], ctx.y[-1], ctx.z[0], ctx.z[-1])
     if opts.show_outline:
         out["outline"] = (pv.Box(bounds=bounds).outline(), {"color": "black"})
@@ -230,6 +237,35 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
         if iso.n_points:
             out["isosurface"] = (iso, {"color": "gold", "opacity": 0.35, "smooth_shading": True})
     return out
+
+
+def _trails3d(pipeline: Pipeline, k: int):
+    """Polylines of the lines' centroid trajectories up to snapshot k (broken where a
+    periodic box wraps), or None."""
+    pv = require("pyvista", extra="viz", purpose="3-D scenes")
+    from ..evaluate.track import track_defects
+
+    tracks = pipeline.memo(
+        "tracks", lambda: track_defects(pipeline.each(pipeline.defects), pipeline.ctx)
+    )
+    r = tracks.rows
+    ctx = pipeline.ctx
+    half = 0.5 * min(ctx.x[-1] - ctx.x[0], ctx.y[-1] - ctx.y[0], ctx.z[-1] - ctx.z[0])
+    pts, cells, off = [], [], 0
+    for tid in np.unique(r["trajectory"]):
+        sel = (r["trajectory"] == tid) & (r["t"] <= tracks.times[k])
+        p = np.column_stack([r["x"][sel], r["y"][sel], r["z"][sel]])
+        if len(p) < 2:
+            continue
+        jumps = np.flatnonzero(np.abs(np.diff(p, axis=0)).max(axis=1) > half) + 1
+        for piece in np.split(np.arange(len(p)), jumps):
+            if piece.size > 1:
+                pts.append(p[piece])
+                cells.append(np.concatenate([[piece.size], off + np.arange(piece.size)]))
+                off += piece.size
+    if not pts:
+        return None
+    return pv.PolyData(np.vstack(pts), lines=np.concatenate(cells))
 
 
 def stream_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
@@ -275,6 +311,7 @@ def scene3d_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]
 
 
 SCENE_ACTORS = (
+    "trails",
     "plane_",
     "tubes_",
     "glyphs_",

@@ -106,7 +106,10 @@ class Explorer3D(TrameView):
 
     def _lines(self) -> dict:
         o = self.options
-        key = (self.time_index, o.show_lines, o.show_outline, o.isosurface, o.tube_radius)
+        key = (
+            self.time_index, o.show_lines, o.show_outline, o.isosurface, o.tube_radius,
+            o.show_trails,
+        )  # fmt: skip
         if key not in self._line_cache:
             self._line_cache[key] = line_meshes(self.pipeline, self.time_index, o)
             while len(self._line_cache) > 8:
@@ -251,7 +254,8 @@ class Explorer3D(TrameView):
             value=o.isosurface or 0.3, min=0.05, max=0.6, step=0.05, description="S ="
         )
         rows += [c["slice_content"], c["method"], c["spacing"], c["show_lines"]]
-        rows += [c["hyperstreamlines"], c["region"], c["near"]]
+        c["show_trails"] = w.Checkbox(value=o.show_trails, description="trails", indent=False)
+        rows += [c["hyperstreamlines"], c["region"], c["near"], c["show_trails"]]
         rows += [c["slab_axis"], c["slab_at"], c["slab_width"]]
         rows.append(w.HBox([c["iso"], c["isosurface"]]))
         rows += self._time_rows(w, 2000)
@@ -278,6 +282,7 @@ class Explorer3D(TrameView):
         c["spacing"].observe(lambda ch: apply(spacing=ch["new"] * ln), "value")
         c["show_lines"].observe(lambda ch: apply(show_lines=ch["new"]), "value")
         c["hyperstreamlines"].observe(lambda ch: apply(hyperstreamlines=ch["new"]), "value")
+        c["show_trails"].observe(lambda ch: apply(show_trails=ch["new"]), "value")
 
         def region(_change=None):
             kind = c["region"].value
