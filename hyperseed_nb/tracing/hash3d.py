@@ -1,8 +1,8 @@
 """A linked-list voxel hash of line samples for the 3-D separated placement (numba).
 
 ``hg`` packs the hash grid: origin (3), inverse cell size (3), cells per axis (3),
-periodic flag. Cells are at least as wide as the largest radius asked, so a query
-looks at the 27 cells around a point.
+periodic flag. Cells are about d_test wide, so the tracer's query (radius d_test, every
+step) looks at the 27 cells around a point, each holding few samples.
 """
 
 from __future__ import annotations
@@ -56,15 +56,19 @@ def _near(
     p0, p1, p2, radius, line, arc, lag, hg, head, nxt, pos, owner, arcs, period
 ):  # pragma: no cover
     """Is a sample of another line (or of this one, more than ``lag`` of arc away)
-    within ``radius`` of p? The hash cells are at least ``radius`` wide."""
+    within ``radius`` of p? Looks at the cells within ``radius`` (the 27 around p when the
+    cells are ``radius`` wide: the tracer's d_test; the seeds' d_sep reaches two)."""
     r2 = radius * radius
     dims = (int(hg[6]), int(hg[7]), int(hg[8]))
     cx = int(math.floor((p0 - hg[0]) * hg[3]))
     cy = int(math.floor((p1 - hg[1]) * hg[4]))
     cz = int(math.floor((p2 - hg[2]) * hg[5]))
-    for dz in range(-1, 2):
-        for dy in range(-1, 2):
-            for dx in range(-1, 2):
+    rx = int(math.ceil(radius * hg[3] - 1e-9))
+    ry = int(math.ceil(radius * hg[4] - 1e-9))
+    rz = int(math.ceil(radius * hg[5] - 1e-9))
+    for dz in range(-rz, rz + 1):
+        for dy in range(-ry, ry + 1):
+            for dx in range(-rx, rx + 1):
                 c = (cx + dx, cy + dy, cz + dz)
                 lin = 0
                 ok = True

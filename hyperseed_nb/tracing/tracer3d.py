@@ -276,9 +276,9 @@ def place3d(
             f"{MAX_POINTS:.3g} are allowed. Use a larger spacing or a smaller region."
         )
     cap_lines = max(1024, est // 8)
-    hash_cell = cfg[6]
+    hash_cell = cfg[5]  # d_test: the radius of the query made at every step
     period = field.geo[6:9]
-    # cells at least d_sep wide (the largest radius asked); periodic: they tile the period
+    # cells at least d_test wide; periodic: they tile the period
     dims = np.maximum(1, np.floor(period / hash_cell)).astype(np.int64)
     hg = np.array([*field.geo[:3], *(dims / period), *dims, field.geo[12]])
     head = np.full(int(np.prod(dims)), -1, np.int64)
