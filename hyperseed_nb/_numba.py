@@ -5,18 +5,45 @@ numba's ``workqueue`` threading layer (its fallback where neither OpenMP nor TBB
 available) aborts the whole process when two Python threads enter parallel regions at
 once. Under that layer ``pjit`` kernels take one lock; under OpenMP or TBB they run
 freely.
+
+numba's on-disk cache (``cache=True``) is keyed by each function's own file: a kernel
+that inlines a helper from another module keeps its old machine code when only that
+module changes (measured: a changed voxel hash left the placement kernel on the old
+one). So the package's kernels are cached under a digest of the whole package's source,
+``<cache>/numba/<digest>`` (the datasets' cache root), unless ``NUMBA_CACHE_DIR`` is set.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
+import os
 import threading
+from pathlib import Path
+
+
+def _code_cache_dir() -> str | None:
+    """``<cache root>/numba/<digest of every .py file of the package>``, or None when the
+    user chose a numba cache directory."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    pkg = Path(__file__).parent
+    h = hashlib.sha256()
+    for f in sorted(pkg.rglob("*.py")):
+        h.update(str(f.relative_to(pkg)).encode())
+        h.update(f.read_bytes())
+    root = os.environ.get("HYPERSEED_NB_CACHE") or Path.home() / ".cache" / "hyperseed_nb"
+    return str(Path(root) / "numba" / h.hexdigest()[:12])
+
 
 try:  # pragma: no cover - exercised by the environment, not by a test
     import numba
 
     HAVE_NUMBA = True
     prange = numba.prange
+    _dir = _code_cache_dir()
+    if _dir is not None:  # read by numba when each kernel below is decorated
+        numba.config.CACHE_DIR = _dir
 
     def njit(*args, **kwargs):
         """``numba.njit`` with ``nogil=True``: the kernels hold no Python objects, so dask's
