@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from .._validation import check_positive
 from ..errors import ParameterError
@@ -271,6 +270,8 @@ def _unwrap(p: np.ndarray, period: np.ndarray) -> np.ndarray:
 
 def _smooth(p: np.ndarray, shift: np.ndarray, closed: bool, window: int, h: float) -> np.ndarray:
     """Savitzky-Golay smoothing, each point moved by at most one cell ``h``."""
+    from scipy.signal import savgol_filter  # (scipy.signal costs 0.5 s to import: lazily)
+
     n = p.shape[0]
     if window == 0 or n < 5:
         return p
