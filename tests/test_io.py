@@ -473,3 +473,11 @@ def test_damaged_zarr_chunk_names_the_store(field, tmp_path):
         c.write_bytes(b"garbage" * 10)
     with pytest.raises(hs.FieldError, match="f.zarr: not a readable zarr store"):
         hs.open(store)
+
+
+def test_a_field_error_of_a_read_file_names_the_file(tmp_path):
+    # one lattice row: the field check (a domain of one point along y) names the file
+    path = tmp_path / "row.txt"
+    path.write_text("".join(f"{i} 0 0 0.1 0 0 -0.05 0 0 0.4\n" for i in range(4)))
+    with pytest.raises(hs.FieldError, match="row.txt.*empty along 'y'"):
+        hs.open(path)

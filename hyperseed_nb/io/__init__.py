@@ -26,7 +26,7 @@ from typing import Any
 
 import xarray as xr
 
-from ..errors import ParameterError
+from ..errors import FieldError, ParameterError
 from ..field.slicing import zslice
 from .attrs import decode_attrs, encode_attrs
 from .formats import FORMATS, format_of, resolve
@@ -90,7 +90,12 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
         )
     if fmt == "vtk":
         options.pop("chunks", None)
-    return readers[fmt](p, **options)
+    try:
+        return readers[fmt](p, **options)
+    except FieldError as e:  # a reader's own checks name the file; the field's may not
+        if p.name in str(e) or str(p) in str(e):
+            raise
+        raise FieldError(f"{p}: {e}") from e
 
 
 open_field = open
