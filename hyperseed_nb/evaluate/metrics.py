@@ -56,7 +56,8 @@ METRICS = (
 )
 
 
-def _csr(points: Any, offsets: Any) -> tuple[np.ndarray, np.ndarray]:
+def _csr(points: Any, offsets: Any, dims: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Checked points (their first ``dims`` coordinates) and offsets."""
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] not in (2, 3):
         raise ParameterError(f"points must have shape (P, 2) or (P, 3); got {pts.shape}.")
@@ -69,7 +70,7 @@ def _csr(points: Any, offsets: Any) -> tuple[np.ndarray, np.ndarray]:
             f"offsets must rise from 0 to len(points) = {len(pts)}; got "
             f"{off[:3].tolist()}...{off[-2:].tolist()} ({off.size} values)."
         )
-    return pts[:, :2], off
+    return pts[:, :dims], off
 
 
 def line_lengths(points: Any, offsets: Any) -> np.ndarray:
@@ -83,18 +84,21 @@ def line_lengths(points: Any, offsets: Any) -> np.ndarray:
     return np.where(off[1:] > off[:-1], cs[np.minimum(ends, len(cs) - 1)] - cs[off[:-1]], 0.0)
 
 
-def resample(points: Any, offsets: Any, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Samples every ``step`` (at most) of arc length along each line.
+def resample(
+    points: Any, offsets: Any, step: float, *, dims: int = 2
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Samples every ``step`` (at most) of arc length along each line (the first ``dims``
+    coordinates: 2 for the 2-D measures, 3 in volume).
 
     Returns
     -------
-    samples : (M, 2)
+    samples : (M, dims)
     line : (M,) int
         The line of each sample.
     weight : (M,)
         Arc length each sample stands for (they sum to each line's length).
     """
-    pts, off = _csr(points, offsets)
+    pts, off = _csr(points, offsets, dims)
     step = check_positive(step, name="step")
     out, lid, wts = [], [], []
     for k in range(off.size - 1):
@@ -108,11 +112,11 @@ def resample(points: Any, offsets: Any, step: float) -> tuple[np.ndarray, np.nda
             continue
         n = max(int(np.ceil(total / step)), 1)
         u = (np.arange(n) + 0.5) * (total / n)  # sample centres
-        out.append(np.column_stack([np.interp(u, s, p[:, 0]), np.interp(u, s, p[:, 1])]))
+        out.append(np.column_stack([np.interp(u, s, p[:, c]) for c in range(p.shape[1])]))
         lid.append(np.full(n, k))
         wts.append(np.full(n, total / n))
     if not out:
-        return np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0)
+        return np.zeros((0, pts.shape[1])), np.zeros(0, np.int64), np.zeros(0)
     return np.vstack(out), np.concatenate(lid), np.concatenate(wts)
 
 
@@ -274,8 +278,9 @@ def segment_midpoints(points: Any, offsets: Any) -> np.ndarray:
 
 
 def reversals(points: Any, offsets: Any) -> int:
-    """Consecutive segment pairs of a line with a negative dot product (zigzags)."""
-    pts, off = _csr(points, offsets)
+    """Consecutive segment pairs of a line with a negative dot product (zigzags), in 2-D
+    or 3-D."""
+    pts, off = _csr(points, offsets, 3)
     total = 0
     for k in range(off.size - 1):
         d = np.diff(pts[off[k] : off[k + 1]], axis=0)

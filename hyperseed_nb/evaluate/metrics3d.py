@@ -30,38 +30,7 @@ from ..field.context import snapshot
 from ..field.eigen import eigh3
 from ..field.interpolate import sample_q3d
 from ..seeding.region3d import Region
-from .metrics import _clutter, _spacing, nearest_other_line
-
-
-def resample3d(pts: np.ndarray, off: np.ndarray, step: float):
-    """Samples every ``step`` (at most) of arc length: (samples (M, 3), line (M,), weight (M,))."""
-    out, lid, wts = [], [], []
-    for k in range(off.size - 1):
-        p = pts[off[k] : off[k + 1]]
-        if len(p) < 2:
-            continue
-        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-        total = s[-1]
-        if total <= 0:
-            continue
-        n = max(int(np.ceil(total / step)), 1)
-        u = (np.arange(n) + 0.5) * (total / n)
-        out.append(np.column_stack([np.interp(u, s, p[:, c]) for c in range(3)]))
-        lid.append(np.full(n, k))
-        wts.append(np.full(n, total / n))
-    if not out:
-        return np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0)
-    return np.vstack(out), np.concatenate(lid), np.concatenate(wts)
-
-
-def _reversals(pts: np.ndarray, off: np.ndarray) -> int:
-    total = 0
-    for k in range(off.size - 1):
-        d = np.diff(pts[off[k] : off[k + 1]], axis=0)
-        d = d[np.linalg.norm(d, axis=1) > 0]
-        if len(d) > 1:
-            total += int(np.sum(np.einsum("ij,ij->i", d[1:], d[:-1]) < 0))
-    return total
+from .metrics import _clutter, _spacing, nearest_other_line, resample, reversals
 
 
 def measure3d(
@@ -82,7 +51,7 @@ def measure3d(
     out["total_length"] = float(seg[within].sum())
     Z, Y, X = np.meshgrid(ctx.z, ctx.y, ctx.x, indexing="ij")
     nodes = np.column_stack([X[mask], Y[mask], Z[mask]])
-    s, lid, w = resample3d(pts, off, spacing / 10)
+    s, lid, w = resample(pts, off, spacing / 10, dims=3)
     if len(s) and len(nodes):
         d, _ = cKDTree(s).query(nodes, distance_upper_bound=spacing, workers=-1)
         out["coverage"] = float(np.mean(np.isfinite(d)))
@@ -109,7 +78,7 @@ def measure3d(
         out["alignment_error"] = float(np.sum((err * length)[ok]) / max(length[ok].sum(), 1e-300))
     else:
         out["alignment_error"] = 0.0
-    out["reversals"] = float(_reversals(pts, off))
+    out["reversals"] = float(reversals(pts, off))
     return out
 
 

@@ -1,8 +1,11 @@
 """A linked-list voxel hash of line samples for the 3-D separated placement (numba).
 
-``hg`` packs the hash grid: origin (3), inverse cell size (3), cells per axis (3),
-periodic flag. Cells are about d_test wide, so the tracer's query (radius d_test, every
-step) looks at the 27 cells around a point, each holding few samples.
+A hash is one tuple ``(hg, head, nxt, pos, owner, arcs)``: ``hg`` packs the grid
+(origin 3, inverse cell size 3, cells per axis 3, periodic flag, period 3), ``head`` the
+newest sample of every cell, ``nxt`` the next sample of the same cell, and ``pos``,
+``owner`` (line id) and ``arcs`` (signed arc length from the seed) every sample's data.
+Cells are about d_test wide, so the tracer's query (radius d_test, every step) looks at
+the 27 cells around a point, each holding few samples.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from .._numba import njit
 
 @njit(cache=True)
 def _hcell(p0, p1, p2, hg):  # pragma: no cover - compiled
-    """Linear index of the hash cell of p (hg: origin 3, inverse cell 3, dims 3, periodic)."""
+    """Linear index of the hash cell of p."""
     lin = 0
     for a, p in enumerate((p0, p1, p2)):
         n = int(hg[6 + a])
@@ -28,8 +31,9 @@ def _hcell(p0, p1, p2, hg):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _push(h, p0, p1, p2, line, arc, hg, head, nxt, pos, owner, arcs):  # pragma: no cover
+def _push(h, p0, p1, p2, line, arc, hs):  # pragma: no cover - compiled
     """Insert sample number h (the caller keeps the count); returns h + 1 or -1 when full."""
+    hg, head, nxt, pos, owner, arcs = hs
     if h >= pos.shape[0]:
         return -1
     c = _hcell(p0, p1, p2, hg)
@@ -42,8 +46,9 @@ def _push(h, p0, p1, p2, line, arc, hg, head, nxt, pos, owner, arcs):  # pragma:
 
 
 @njit(cache=True)
-def _pop_line(h, hg, head, nxt, pos, owner, line):  # pragma: no cover - compiled
+def _pop_line(h, hs, line):  # pragma: no cover - compiled
     """Remove the newest samples while they belong to ``line``; returns the new count."""
+    hg, head, nxt, pos, owner, _arcs = hs
     while h > 0 and owner[h - 1] == line:
         h -= 1
         c = _hcell(pos[h, 0], pos[h, 1], pos[h, 2], hg)
@@ -52,12 +57,12 @@ def _pop_line(h, hg, head, nxt, pos, owner, line):  # pragma: no cover - compile
 
 
 @njit(cache=True)
-def _near(
-    p0, p1, p2, radius, line, arc, lag, hg, head, nxt, pos, owner, arcs, period
-):  # pragma: no cover
+def _near(p0, p1, p2, radius, line, arc, lag, hs):  # pragma: no cover - compiled
     """Is a sample of another line (or of this one, more than ``lag`` of arc away)
     within ``radius`` of p? Looks at the cells within ``radius`` (the 27 around p when the
     cells are ``radius`` wide: the tracer's d_test; the seeds' d_sep reaches two)."""
+    hg, head, nxt, pos, owner, arcs = hs
+    period = hg[10:13]
     r2 = radius * radius
     dims = (int(hg[6]), int(hg[7]), int(hg[8]))
     cx = int(math.floor((p0 - hg[0]) * hg[3]))
@@ -95,3 +100,20 @@ def _near(
                             return True
                     s = nxt[s]
     return False
+
+
+def new_hash(origin, period, cell: float, periodic: bool, capacity: int):
+    """An empty hash over the box ``origin + [0, period)`` with cells at least ``cell`` wide
+    (periodic: they tile the period) for ``capacity`` samples."""
+    import numpy as np
+
+    dims = np.maximum(1, np.floor(np.asarray(period) / cell)).astype(np.int64)
+    hg = np.array([*origin, *(dims / period), *dims, 1.0 if periodic else 0.0, *period])
+    return (
+        hg,
+        np.full(int(np.prod(dims)), -1, np.int64),
+        np.empty(capacity, np.int64),
+        np.empty((capacity, 3)),
+        np.empty(capacity, np.int64),
+        np.empty(capacity),
+    )

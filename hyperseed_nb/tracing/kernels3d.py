@@ -219,17 +219,13 @@ def _trace_dir(
     start,
     cap,
     hashed,
-    hg,
-    head,
-    nxt,
-    pos,
-    owner,
-    arcs,
+    hs,
     h,
-    period,
 ):  # pragma: no cover - compiled
     """Trace from the seed along ``sign`` n; write rows (x y z l0 l1 l2 n m) into out from
-    ``start``. Returns (points written, stop code, hash count)."""
+    ``start``; with ``hashed`` push every point into the hash ``hs`` (``h`` samples in it)
+    and stop near its samples. Returns (points written, stop code, hash count)."""
+    period = geo[6:9]
     hlen = cfg[STEP]
     ok, n0, n1, n2, m0, m1, m2, l0, l1, l2 = _direction(q, s0, s1, s2, 1.0, 0.0, 0.0, geo, -1e300)
     if sign < 0:
@@ -249,7 +245,7 @@ def _trace_dir(
         row[9], row[10], row[11] = m0, m1, m2
         k += 1
         if hashed:
-            h = _push(h, p0, p1, p2, line, sign * arc, hg, head, nxt, pos, owner, arcs)
+            h = _push(h, p0, p1, p2, line, sign * arc, hs)
             if h < 0:
                 return k, STEPS, -1
         if k > max_steps:
@@ -294,22 +290,7 @@ def _trace_dir(
             if c0 * c0 + c1 * c1 + c2 * c2 < cfg[DCLOSE] * cfg[DCLOSE]:
                 code = CLOSED
                 break
-        if hashed and _near(
-            p0,
-            p1,
-            p2,
-            cfg[DTEST],
-            line,
-            sign * arc,
-            cfg[LAG],
-            hg,
-            head,
-            nxt,
-            pos,
-            owner,
-            arcs,
-            period,
-        ):
+        if hashed and _near(p0, p1, p2, cfg[DTEST], line, sign * arc, cfg[LAG], hs):
             code = PROXIMITY
             break
     if code == CLOSED and start + k < cap:  # close the loop on the seed itself
@@ -322,42 +303,24 @@ def _trace_dir(
 @pjit(cache=True)
 def _trace_batch(q, valid, core, geo, cfg, seeds, signs, out, counts, codes):  # pragma: no cover
     """Independent lines (no separation), in parallel: seed s writes rows of out[s]."""
-    hg = np.zeros(10)
-    head = np.zeros(1, np.int64)
-    nxt = np.zeros(1, np.int64)
-    pos = np.zeros((1, 3))
-    owner = np.zeros(1, np.int64)
-    arcs = np.zeros(1)
-    period = np.ones(3)
+    # (no separation: an empty hash of one cell, never read)
+    hs = (
+        np.zeros(13),
+        np.full(1, -1, np.int64),
+        np.zeros(1, np.int64),
+        np.zeros((1, 3)),
+        np.zeros(1, np.int64),
+        np.zeros(1),
+    )
     cap = out.shape[1]
     for s in prange(seeds.shape[0]):
         if _allowed(seeds[s, 0], seeds[s, 1], seeds[s, 2], geo, valid, core, cfg) != 0:
             counts[s] = 0
             codes[s] = BOUNDARY
             continue
+        p0, p1, p2 = seeds[s, 0], seeds[s, 1], seeds[s, 2]
         k, code, _h = _trace_dir(
-            q,
-            valid,
-            core,
-            geo,
-            cfg,
-            seeds[s, 0],
-            seeds[s, 1],
-            seeds[s, 2],
-            signs[s],
-            s,
-            out[s],
-            0,
-            cap,
-            False,
-            hg,
-            head,
-            nxt,
-            pos,
-            owner,
-            arcs,
-            0,
-            period,
+            q, valid, core, geo, cfg, p0, p1, p2, signs[s], s, out[s], 0, cap, False, hs, 0
         )
         counts[s] = k
         codes[s] = code

@@ -43,12 +43,7 @@ def _place(
     seeds,
     seed_sign,
     extra,
-    hg,
-    head,
-    nxt,
-    pos,
-    owner,
-    arcs,
+    hs,
     out,
     line_off,
     line_seed,
@@ -62,8 +57,8 @@ def _place(
     line reaches get lines too). Every line stops within d_test
     of the lines placed before it (and of itself, ``lag`` of arc away); a seed closer than
     d_test (template) or d_sep (fill) to a placed line is skipped; lines shorter than the
-    minimum length are dropped. Returns (lines, points, samples, overflow)."""
-    period = geo[6:9]
+    minimum length are dropped. ``hs`` is the (empty) voxel hash of samples. Returns
+    (lines, points, samples, overflow)."""
     half = tmp.shape[0] // 2
     nl = 0
     npt = 0
@@ -103,67 +98,27 @@ def _place(
             break
         if _allowed(s0, s1, s2, geo, valid, core, cfg) != 0:
             continue
-        if _near(s0, s1, s2, radius, -1, 0.0, 0.0, hg, head, nxt, pos, owner, arcs, period):
+        if _near(s0, s1, s2, radius, -1, 0.0, 0.0, hs):
             continue
         kf, cf, h = _trace_dir(
-            q,
-            valid,
-            core,
-            geo,
-            cfg,
-            s0,
-            s1,
-            s2,
-            1 if sgn >= 0 else -1,
-            idx,
-            tmp,
-            0,
-            half,
-            True,
-            hg,
-            head,
-            nxt,
-            pos,
-            owner,
-            arcs,
-            h,
-            period,
-        )
+            q, valid, core, geo, cfg, s0, s1, s2, 1 if sgn >= 0 else -1, idx, tmp, 0, half,
+            True, hs, h,
+        )  # fmt: skip
         if h < 0:
             overflow = True
             break
         kb, cb = 0, SEED
         if sgn == 0 and cf != CLOSED:
             kb, cb, h = _trace_dir(
-                q,
-                valid,
-                core,
-                geo,
-                cfg,
-                s0,
-                s1,
-                s2,
-                -1,
-                idx,
-                tmp,
-                half,
-                2 * half,
-                True,
-                hg,
-                head,
-                nxt,
-                pos,
-                owner,
-                arcs,
-                h,
-                period,
-            )
+                q, valid, core, geo, cfg, s0, s1, s2, -1, idx, tmp, half, 2 * half, True,
+                hs, h,
+            )  # fmt: skip
             if h < 0:
                 overflow = True
                 break
         total = kf + max(kb - 1, 0)
         if (total - 1) * hlen < cfg[MINLEN] or npt + total > cap_pts:
-            h = _pop_line(h, hg, head, nxt, pos, owner, idx)
+            h = _pop_line(h, hs, idx)
             if npt + total > cap_pts:
                 overflow = True
                 break

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from .hash3d import new_hash
 from .kernels3d import _gather, _trace_batch
 from .placement3d import _place
 from .result import Hyperstreamlines
@@ -276,16 +277,8 @@ def place3d(
             f"{MAX_POINTS:.3g} are allowed. Use a larger spacing or a smaller region."
         )
     cap_lines = max(1024, est // 8)
-    hash_cell = cfg[5]  # d_test: the radius of the query made at every step
-    period = field.geo[6:9]
-    # cells at least d_test wide; periodic: they tile the period
-    dims = np.maximum(1, np.floor(period / hash_cell)).astype(np.int64)
-    hg = np.array([*field.geo[:3], *(dims / period), *dims, field.geo[12]])
-    head = np.full(int(np.prod(dims)), -1, np.int64)
-    nxt = np.empty(est, np.int64)
-    pos = np.empty((est, 3))
-    owner = np.empty(est, np.int64)
-    arcs = np.empty(est)
+    # cells d_test wide: the radius of the query made at every step
+    hs = new_hash(field.geo[:3], field.geo[6:9], cfg[5], field.geo[12] > 0, est)
     out = np.empty((est, 12))
     line_off = np.zeros(cap_lines + 1, np.int64)
     line_seed = np.full(cap_lines, -1, np.int64)
@@ -295,8 +288,8 @@ def place3d(
     queue = np.empty((4 * est // max(1, int(cfg[11])) + 4 * len(seeds) + 64, 3))
     extra = _lattice(field, 3.0 * spacing) if fill else np.zeros((0, 3))
     nl, npt, _h, _overflow = _place(
-        field.q, field.valid, field.core, field.geo, cfg, seeds, sign, extra, hg, head, nxt,
-        pos, owner, arcs, out, line_off, line_seed, line_codes, tmp, queue,
+        field.q, field.valid, field.core, field.geo, cfg, seeds, sign, extra, hs, out,
+        line_off, line_seed, line_codes, tmp, queue,
     )  # fmt: skip
     rows, offs, seed_of, c = out[:npt].copy(), line_off[: nl + 1], line_seed[:nl], line_codes[:nl]
     if field.geo[12] > 0:
