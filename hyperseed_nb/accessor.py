@@ -108,13 +108,16 @@ class HyperseedAccessor:
         3-D options: ``threshold`` (a line's points have c_l below threshold x the bulk,
         0.8), ``min_loop`` (shortest loop kept, in cells, 6), ``smooth`` (window, 7).
         """
+        p = self._detector("defects()", options)
+        return p.each(p.defects)
+
+    def _detector(self, what: str, options: dict) -> Pipeline:
+        """A pipeline whose detector takes ``options`` (2-D or 3-D ones, checked)."""
         ds = self.validate()
         if "z" in ds["Q"].dims:
-            check_keywords(options, _LINE_OPTIONS, "defects() of a 3-D field")
-            p = Pipeline(ds, what="defects()", allow_3d=True, line_settings=LineSettings(**options))
-            return p.each(p.defects)
-        p = self._pipeline("defects()", options)
-        return p.each(p.defects)
+            check_keywords(options, _LINE_OPTIONS, f"{what} of a 3-D field")
+            return Pipeline(ds, what=what, allow_3d=True, line_settings=LineSettings(**options))
+        return self._pipeline(what, options)
 
     def track(self, *, max_distance: float | None = None, **options: Any):
         """Defects through time: :class:`~hyperseed_nb.evaluate.track.Tracks` (trajectories,
@@ -130,9 +133,8 @@ class HyperseedAccessor:
                 "track() links defects across snapshots; this field has none or one (no 't' "
                 "dim of length >= 2). Give a time series, e.g. hs.datasets.many_defect_square()."
             )
-        found = self.defects(**options)
-        p = Pipeline(ds, what="track()", allow_3d=True)
-        return track_defects(found, p.ctx, max_distance)
+        p = self._detector("track()", options)
+        return track_defects(p.each(p.defects), p.ctx, max_distance)
 
     def slice(
         self, *, x: float | None = None, y: float | None = None, z: float | None = None

@@ -20,12 +20,7 @@ from .tracing.tracer3d import TraceField3D, place3d
 
 
 class Stages3D:
-    """Cached 3-D stages (mixed into the Pipeline, which owns ``ds``, ``ctx`` and the caches)."""
-
-    def _cache3d(self) -> dict:
-        if not hasattr(self, "_c3d"):
-            self._c3d: dict = {}
-        return self._c3d
+    """Cached 3-D stages (mixed into the Pipeline, which owns ``ds``, ``ctx`` and ``memo``)."""
 
     def r_core(self) -> float:
         """Lines stop this close to a disclination line: l_n plus a cell (the lines are
@@ -36,20 +31,18 @@ class Stages3D:
         """Distance of every node to the nearest disclination line of snapshot k."""
         k = self.index_of(k)
         reach = max(10.0 * self.ctx.l_n, reach or 0.0)
-        key = ("distance", k, reach)
-        c = self._cache3d()
-        if key not in c:
-            c[key] = distance_to_lines(self.defects(k), self.ctx, reach=reach)
-        return c[key]
+        return self.memo(
+            ("distance", k, reach),
+            lambda: distance_to_lines(self.defects(k), self.ctx, reach=reach),
+        )
 
     def trace_field3d(self, k: int) -> TraceField3D:
         """The 3-D tracer's arrays of snapshot k (lines stop near its disclinations)."""
         k = self.index_of(k)
-        key = ("field", k)
-        c = self._cache3d()
-        if key not in c:
-            ctx = self.ctx
-            c[key] = TraceField3D.from_arrays(
+        ctx = self.ctx
+        return self.memo(
+            ("field", k),
+            lambda: TraceField3D.from_arrays(
                 snapshot(self.ds, k),
                 ctx.x,
                 ctx.y,
@@ -57,27 +50,25 @@ class Stages3D:
                 valid=ctx.inside,
                 periodic=ctx.periodic,
                 line_distance=self.line_distance(k),
-            )
-        return c[key]
+            ),
+        )
 
     def template3d(self, k: int, settings: SeedSettings) -> Template3D:
         """Rings and segments of snapshot k, with their seeds."""
         k = self.index_of(k)
         s = settings.resolved(self.ctx)
-        key = ("template", k, s.spacing, s.vertex_radius, s.edge_ratio)
-        c = self._cache3d()
-        if key not in c:
-            f = self.trace_field3d(k)
-            c[key] = build_template3d(
+        return self.memo(
+            ("template", k, s.spacing, s.vertex_radius, s.edge_ratio),
+            lambda: build_template3d(
                 self.defects(k),
                 snapshot(self.ds, k),
                 self.ctx,
-                f.valid,
+                self.trace_field3d(k).valid,
                 spacing=s.spacing,
                 vertex_radius=s.vertex_radius,
                 edge_ratio=s.edge_ratio,
-            )
-        return c[key]
+            ),
+        )
 
     def lines3d(
         self,

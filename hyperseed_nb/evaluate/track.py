@@ -73,6 +73,22 @@ class Tracks:
         sel = self.rows["trajectory"] == k
         return {name: v[sel] for name, v in self.rows.items()}
 
+    def paths(self, until: float, jump: float) -> list[tuple[int, np.ndarray]]:
+        """(trajectory, positions (m, 2 or 3)) of every trajectory up to time ``until``,
+        split where a step is longer than ``jump`` along an axis (a periodic wrap); pieces
+        of fewer than two points are left out."""
+        cols = ["x", "y", "z"] if "z" in self.rows else ["x", "y"]
+        r = self.rows
+        out = []
+        for tid in np.unique(r["trajectory"]):
+            sel = (r["trajectory"] == tid) & (r["t"] <= until)
+            p = np.column_stack([r[c][sel] for c in cols])
+            if len(p) < 2:
+                continue
+            cut = np.flatnonzero(np.abs(np.diff(p, axis=0)).max(axis=1) > jump) + 1
+            out += [(int(tid), p[i]) for i in np.split(np.arange(len(p)), cut) if i.size > 1]
+        return out
+
     def coarsening(self, quantity: str | None = None) -> tuple[float, float]:
         """(exponent, prefactor) of the fit ``N = A t^-exponent`` of the defect count
         (2-D) or the total line length (3-D, ``quantity="length"``, the default there)

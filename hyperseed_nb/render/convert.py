@@ -32,6 +32,17 @@ def _polylines(curves: list[tuple[np.ndarray, bool]]) -> Any:
     return pv.PolyData(np.vstack(pts), lines=np.concatenate(lines))
 
 
+def paths_to_pyvista(paths: list[np.ndarray], z: float = 0.0) -> Any:
+    """PolyData of open polylines (m, 2) at height ``z``, or (m, 3); None without any."""
+    if not paths:
+        return None
+    pts = [p if p.shape[1] == 3 else np.column_stack([p, np.full(len(p), z)]) for p in paths]
+    sizes = [len(p) for p in pts]
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    cells = np.concatenate([np.concatenate([[n], a + np.arange(n)]) for n, a in zip(sizes, starts)])
+    return _pv().PolyData(np.vstack(pts), lines=cells)
+
+
 def lines_to_pyvista(lines: Hyperstreamlines) -> Any:
     """PolyData of the lines with point data (eigenvalues, lambda1, n, m, l) and cell data
     (seed, stop_start, stop_end)."""

@@ -18,7 +18,7 @@ from ..field.eigen import biaxiality_from_eigenvalues, eigh3, westin_from_eigenv
 from ..pipeline import Frame, Pipeline
 from ..seeding import METHODS, SeedSettings, default_fill
 from ..seeding.baselines import lattice_points, random_points
-from .convert import outline_to_pyvista, template_to_pyvista
+from .convert import outline_to_pyvista, paths_to_pyvista, template_to_pyvista
 from .geometry import box_glyphs, defect_markers, elliptic_tubes, seed_markers, tube_scale
 
 GLYPHS = "glyphs"  # the tensor-glyph view (not a seeding method)
@@ -180,42 +180,27 @@ def frame_meshes(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[st
     return out
 
 
-def _trails(pipeline: Pipeline, k: int) -> tuple[Any, dict]:
-    """The defect trajectories up to snapshot k, as polylines coloured by charge (broken
-    where a periodic field wraps)."""
-    import pyvista as pv
-
+def tracks_of(pipeline: Pipeline):
+    """The defect trajectories of a pipeline's field, computed once per pipeline."""
     from ..evaluate.track import track_defects
 
-    tracks = pipeline.memo(
+    return pipeline.memo(
         "tracks", lambda: track_defects(pipeline.each(pipeline.defects), pipeline.ctx)
     )
-    rows = tracks.rows
-    t_now = tracks.times[k]
-    half = 0.5 * max(pipeline.ctx.bounds[1] - pipeline.ctx.bounds[0], 1e-300)
-    pts, cells, charge, off = [], [], [], 0
-    for tid in np.unique(rows["trajectory"]):
-        sel = (rows["trajectory"] == tid) & (rows["t"] <= t_now)
-        p = np.column_stack([rows["x"][sel], rows["y"][sel]])
-        pieces = (
-            np.split(
-                np.arange(len(p)),
-                np.flatnonzero(np.abs(np.diff(p, axis=0)).max(axis=1, initial=0) > half) + 1,
-            )
-            if len(p)
-            else []
-        )
-        for piece in pieces:
-            if piece.size < 2:
-                continue
-            pts.append(np.column_stack([p[piece], np.full(piece.size, 0.1 * half)]))  # above tubes
-            cells.append(np.concatenate([[piece.size], off + np.arange(piece.size)]))
-            charge.append(np.full(piece.size, rows["charge"][sel][0]))
-            off += piece.size
-    if not pts:
+
+
+def _trails(pipeline: Pipeline, k: int) -> tuple[Any, dict]:
+    """The defect trajectories up to snapshot k, as polylines coloured by charge (broken
+    where a periodic field wraps), drawn above the tubes."""
+    tracks = tracks_of(pipeline)
+    x0, x1, y0, y1 = pipeline.ctx.bounds
+    half = 0.5 * max(x1 - x0, y1 - y0)
+    paths = tracks.paths(tracks.times[k], half)
+    mesh = paths_to_pyvista([p for _, p in paths], z=0.1 * half)
+    if mesh is None:
         return None, {}
-    mesh = pv.PolyData(np.vstack(pts), lines=np.concatenate(cells))
-    mesh.point_data["charge"] = np.concatenate(charge)
+    charge = {int(t): q for t, q in zip(tracks.rows["trajectory"], tracks.rows["charge"])}
+    mesh.point_data["charge"] = np.concatenate([np.full(len(p), charge[t]) for t, p in paths])
     style = dict(scalars="charge", cmap=["#3b4cc0", "#b40426"], clim=[-0.5, 0.5], line_width=3)
     return mesh, {**style, "show_scalar_bar": False}
 

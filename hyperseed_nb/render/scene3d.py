@@ -15,8 +15,8 @@ from ..field.slicing import _FRAMES, plane
 from ..pipeline import Pipeline
 from ..seeding import SeedSettings
 from ..seeding.region3d import Region
-from .convert import disclinations_to_pyvista
-from .scene import ViewOptions, compute_frame, frame_meshes
+from .convert import disclinations_to_pyvista, paths_to_pyvista
+from .scene import ViewOptions, compute_frame, frame_meshes, tracks_of
 
 BETA_CMAP = "coolwarm"
 """beta 0 (a +1/2-profile wedge) blue, 90 (twist) white, 180 (a -1/2 wedge) red."""
@@ -242,30 +242,10 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
 def _trails3d(pipeline: Pipeline, k: int):
     """Polylines of the lines' centroid trajectories up to snapshot k (broken where a
     periodic box wraps), or None."""
-    pv = require("pyvista", extra="viz", purpose="3-D scenes")
-    from ..evaluate.track import track_defects
-
-    tracks = pipeline.memo(
-        "tracks", lambda: track_defects(pipeline.each(pipeline.defects), pipeline.ctx)
-    )
-    r = tracks.rows
-    ctx = pipeline.ctx
-    half = 0.5 * min(ctx.x[-1] - ctx.x[0], ctx.y[-1] - ctx.y[0], ctx.z[-1] - ctx.z[0])
-    pts, cells, off = [], [], 0
-    for tid in np.unique(r["trajectory"]):
-        sel = (r["trajectory"] == tid) & (r["t"] <= tracks.times[k])
-        p = np.column_stack([r["x"][sel], r["y"][sel], r["z"][sel]])
-        if len(p) < 2:
-            continue
-        jumps = np.flatnonzero(np.abs(np.diff(p, axis=0)).max(axis=1) > half) + 1
-        for piece in np.split(np.arange(len(p)), jumps):
-            if piece.size > 1:
-                pts.append(p[piece])
-                cells.append(np.concatenate([[piece.size], off + np.arange(piece.size)]))
-                off += piece.size
-    if not pts:
-        return None
-    return pv.PolyData(np.vstack(pts), lines=np.concatenate(cells))
+    tracks = tracks_of(pipeline)
+    c = pipeline.ctx
+    half = 0.5 * min(c.x[-1] - c.x[0], c.y[-1] - c.y[0], c.z[-1] - c.z[0])
+    return paths_to_pyvista([p for _, p in tracks.paths(tracks.times[k], half)])
 
 
 def stream_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
