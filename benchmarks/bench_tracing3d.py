@@ -20,7 +20,9 @@ import argparse
 import time
 
 import numpy as np
+from bench_tracing import vtk_lines  # (benchmarks/ is the script's folder)
 
+from hyperseed_nb.evaluate.metrics import reversals
 from hyperseed_nb.field.eigen import eigh3
 from hyperseed_nb.sources.lines3d import _field, _loop
 from hyperseed_nb.tracing import TraceSettings
@@ -29,25 +31,11 @@ from hyperseed_nb.tracing.tracer3d import TraceField3D, trace3d
 STEP, MAX_LEN = 0.5, 0.5
 
 
-def reversals(lines: list[np.ndarray]) -> int:
-    total = 0
-    for p in lines:
-        d = np.diff(p, axis=0)
-        d = d[np.linalg.norm(d, axis=1) > 0]
-        if len(d) > 1:
-            total += int(np.sum(np.einsum("ij,ij->i", d[1:], d[:-1]) < 0))
-    return total
-
-
-def vtk_lines(poly) -> list[np.ndarray]:
-    pts = np.asarray(poly.points)
-    cells = poly.lines
-    out, i = [], 0
-    while i < len(cells):
-        n = cells[i]
-        out.append(pts[cells[i + 1 : i + 1 + n]])
-        i += n + 1
-    return out
+def csr_reversals(lines: list[np.ndarray]) -> int:
+    """Reversing consecutive segment pairs of polylines (the package's 3-D measure)."""
+    if not lines:
+        return 0
+    return reversals(np.vstack(lines), np.concatenate([[0], np.cumsum([len(p) for p in lines])]))
 
 
 def main() -> None:
@@ -98,8 +86,8 @@ def main() -> None:
         t_vtk.append(t1 - t0)
         t_ours.append(t2 - t1)
     out = pv.wrap(st.GetOutput())
-    rev_vtk = reversals(vtk_lines(out))
-    rev_ours = reversals([ours.line(k) for k in range(len(ours))])
+    rev_vtk = csr_reversals(vtk_lines(out))
+    rev_ours = reversals(ours.points, ours.offsets)
     ratio = np.array(t_vtk) / np.array(t_ours)
     print(f"field {args.n}^3, {args.seeds} seeds, step {STEP} cell, max length {MAX_LEN}")
     print(
