@@ -145,18 +145,13 @@ def render3d(
     filename: Any = None,
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """Render snapshot ``k`` of a 3-D field offscreen: (image, meshes shown)."""
-    pv = require("pyvista", extra="viz", purpose="Rendering")
-    window_size = check_window_size(window_size)
-    with render_environment():
-        pl = pv.Plotter(off_screen=True, window_size=list(window_size))
-    try:
-        pl.set_background(background)
+
+    def draw(pl):
         meshes = add_scene3d(pl, pipeline, k, opts)
         set_camera3d(pl, pipeline)
-        img = pl.screenshot(filename, return_img=True)
-    finally:
-        pl.close()
-    return img, meshes
+        return meshes
+
+    return _offscreen(draw, window_size, background, filename)
 
 
 def render_frame(
@@ -179,18 +174,29 @@ def render_frame(
         The meshes drawn, by name ("tubes", "glyphs", "defects", ...), e.g. to
         write them to files.
     """
+
+    def draw(pl):
+        shown = add_frame(pl, pipeline, k, opts)
+        set_camera(pl, pipeline)
+        return shown
+
+    img, (frame, meshes) = _offscreen(draw, window_size, background, filename)
+    return img, frame, meshes
+
+
+def _offscreen(draw, window_size, background: str, filename) -> tuple[np.ndarray, Any]:
+    """(screenshot, what ``draw(plotter)`` returned) of one offscreen plotter, closed after."""
     pv = require("pyvista", extra="viz", purpose="Rendering")
     window_size = check_window_size(window_size)
     with render_environment():
         pl = pv.Plotter(off_screen=True, window_size=list(window_size))
     try:
         pl.set_background(background)
-        frame, meshes = add_frame(pl, pipeline, k, opts)
-        set_camera(pl, pipeline)
+        drawn = draw(pl)
         img = pl.screenshot(filename, return_img=True)
     finally:
         pl.close()
-    return img, frame, meshes
+    return img, drawn
 
 
 PAPER_PANELS = (
