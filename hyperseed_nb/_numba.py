@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.util
 import os
+import sys
 import threading
 from pathlib import Path
 
@@ -36,44 +38,112 @@ def _code_cache_dir() -> str | None:
     return str(Path(root) / "numba" / h.hexdigest()[:12])
 
 
-try:  # pragma: no cover - exercised by the environment, not by a test
-    import numba
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
-    HAVE_NUMBA = True
-    prange = numba.prange
-    _dir = _code_cache_dir()
-    if _dir is not None:  # read by numba when each kernel below is decorated
-        numba.config.CACHE_DIR = _dir
-
-    def njit(*args, **kwargs):
-        """``numba.njit`` with ``nogil=True``: the kernels hold no Python objects, so dask's
-        threaded workers (and any caller's threads) run them side by side."""
-        kwargs.setdefault("nogil", True)
-        if len(args) == 1 and callable(args[0]):
-            return numba.njit(**kwargs)(args[0])
-        return numba.njit(*args, **kwargs)
-except ImportError:  # pragma: no cover
-    HAVE_NUMBA = False
-
-    def njit(*args, **kwargs):  # type: ignore[no-redef]
-        """No-op stand-in for numba.njit."""
-        if len(args) == 1 and callable(args[0]) and not kwargs:
-            return args[0]
-
-        def deco(f):
-            return f
-
-        return deco
-
-    prange = range  # type: ignore[assignment]
-
+# numba takes ~0.2 s to import, most of ``import hyperseed_nb``: the kernels are made
+# lazily. Until the first kernel call, ``njit``/``pjit`` return ``_Lazy`` stand-ins and
+# ``prange`` is a placeholder; that first call imports numba, makes every dispatcher and
+# rebinds the stand-ins (and ``prange``) in the package's modules to the real objects, so
+# a kernel that calls another resolves a numba dispatcher when it compiles.
 _LOCK = threading.RLock()
+_PENDING: list[_Lazy] = []
+_READY = False
+
+
+class _Prange:
+    """Stands in for ``numba.prange`` until numba is loaded (plain ``range`` without it)."""
+
+    def __call__(self, *args):
+        return range(*args)
+
+
+prange = _Prange() if HAVE_NUMBA else range
+
+
+class _Lazy:
+    """A kernel whose numba dispatcher is made on first use."""
+
+    def __init__(self, fn, options: dict, parallel: bool) -> None:
+        self.fn, self.options, self.parallel = fn, options, parallel
+        self.real = None
+        functools.update_wrapper(self, fn)
+
+    def make(self, numba):
+        if self.real is None:
+            disp = numba.njit(**self.options)(self.fn)
+            self.real = _Serialised(disp) if self.parallel else disp
+        return self.real
+
+    def __call__(self, *args):
+        if self.real is None:
+            _load()
+        return self.real(*args)
+
+    def __getattr__(self, name):
+        if name in ("fn", "options", "parallel", "real"):
+            raise AttributeError(name)
+        _load()
+        return getattr(self.real, name)
+
+
+def _load() -> dict:
+    """Import numba, make every pending dispatcher and rebind the stand-ins."""
+    global _READY
+    with _LOCK:
+        made = {}
+        if _READY and not _PENDING:
+            return made
+        import numba
+
+        if not _READY:
+            cache = _code_cache_dir()
+            if cache is not None:  # read by numba when each dispatcher is made
+                numba.config.CACHE_DIR = cache
+        for lazy in _PENDING:
+            made[id(lazy)] = lazy.make(numba)
+        _PENDING.clear()
+        for name, mod in list(sys.modules.items()):
+            if mod is None or not (name == __package__ or name.startswith(__package__ + ".")):
+                continue
+            env = vars(mod)
+            for key, value in list(env.items()):
+                if isinstance(value, _Lazy) and value.real is not None:
+                    env[key] = value.real
+                elif isinstance(value, _Prange):
+                    env[key] = numba.prange
+        _READY = True
+        return made
+
+
+def _make(fn, options: dict, parallel: bool):
+    options.setdefault("nogil", True)
+    if not HAVE_NUMBA:  # pragma: no cover
+        return fn
+    lazy = _Lazy(fn, options, parallel)
+    with _LOCK:
+        _PENDING.append(lazy)
+        if _READY:  # a module imported after the first kernel call
+            return _load()[id(lazy)]
+    return lazy
+
+
+def njit(*args, **kwargs):
+    """``numba.njit`` with ``nogil=True`` (the kernels hold no Python objects, so dask's
+    threaded workers and any caller's threads run them side by side), made lazily; the
+    function itself when numba is missing."""
+    if len(args) == 1 and callable(args[0]) and not kwargs:
+        return _make(args[0], {}, parallel=False)
+    return lambda fn: _make(fn, dict(kwargs), parallel=False)
+
+
 _SERIAL: bool | None = None  # decided once a parallel region has run
 
 
 def _must_serialise() -> bool:
     global _SERIAL
     if _SERIAL is None:
+        import numba
+
         try:
             _SERIAL = numba.threading_layer() == "workqueue"
         except ValueError:  # no parallel region has run yet: run this one under the lock
@@ -98,9 +168,4 @@ class _Serialised:
 def pjit(**options):
     """``numba.njit(parallel=True, **options)``, safe to call from several threads."""
 
-    def deco(fn):
-        if not HAVE_NUMBA:  # pragma: no cover
-            return fn
-        return _Serialised(numba.njit(parallel=True, nogil=True, **options)(fn))
-
-    return deco
+    return lambda fn: _make(fn, dict(options, parallel=True), parallel=True)

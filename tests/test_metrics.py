@@ -194,3 +194,39 @@ def test_accessor_metrics_detect_the_defects_once(monkeypatch):
     assert len(calls) == 1  # tracing and measuring share one pipeline
     lines = ds.hyperseed.hyperstreamlines(spacing=0.04)
     assert m == metrics.placement_metrics(lines, ds, 0.04)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    lengths=st.lists(st.integers(0, 6), max_size=7),
+    step=st.floats(0.05, 2.0),
+    seed=st.integers(0, 2**16),
+    repeat=st.booleans(),
+)
+def test_resample_matches_per_line_interpolation(lengths, step, seed, repeat):
+    """The one-pass resampling equals sampling each line by itself with np.interp
+    (empty lines, one-point lines and zero-length segments included)."""
+    from hyperseed_nb.evaluate.metrics import resample
+
+    rng = np.random.default_rng(seed)
+    off = np.concatenate([[0], np.cumsum(lengths)]).astype(int)
+    pts = rng.normal(size=(off[-1], 2)).cumsum(axis=0)
+    if repeat and len(pts) > 2:
+        pts[1] = pts[0]
+    want_s, want_l, want_w = [], [], []
+    for k in range(len(lengths)):
+        p = pts[off[k] : off[k + 1]]
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        if len(p) < 2 or arc[-1] <= 0:
+            continue
+        n = max(int(np.ceil(arc[-1] / step)), 1)
+        u = (np.arange(n) + 0.5) * arc[-1] / n
+        want_s.append(np.column_stack([np.interp(u, arc, p[:, 0]), np.interp(u, arc, p[:, 1])]))
+        want_l += [k] * n
+        want_w += [arc[-1] / n] * n
+    s, line, w = resample(pts, off, step)
+    assert s.shape == (len(want_l), 2)
+    if want_l:
+        np.testing.assert_allclose(s, np.vstack(want_s), atol=1e-12)
+    np.testing.assert_array_equal(line, want_l)
+    np.testing.assert_allclose(w, want_w)

@@ -60,28 +60,66 @@ def test_bad_view_option(disk):
         hs.plot(disk, "spiral")
 
 
-def test_adaptive_rings_draw_the_same_picture(disk):
-    """Tubes with adaptive rings look like tubes with a ring at every traced point."""
+def _tube_pictures(meshes, size, camera, clim):
+    """Screenshots of tube meshes drawn alike (white, smooth-shaded, coloured by lambda1)."""
     import pyvista as pv
 
     from hyperseed_nb.render.figures import render_environment
+
+    imgs = []
+    for mesh in meshes:
+        with render_environment():
+            p = pv.Plotter(off_screen=True, window_size=(size, size))
+        p.set_background("white")
+        p.add_mesh(
+            mesh,
+            scalars="lambda1",
+            cmap="viridis",
+            clim=clim,
+            show_scalar_bar=False,
+            smooth_shading=True,
+        )
+        camera(p)
+        imgs.append(p.screenshot(return_img=True))
+        p.close()
+    return imgs
+
+
+def _differ(a, b):
+    """Fraction of pixels that change visibly."""
+    return np.mean(np.any(np.abs(a.astype(int) - b.astype(int)) > 40, axis=-1))
+
+
+def test_adaptive_rings_draw_the_same_picture(disk):
+    """Tubes with adaptive rings look like tubes with a ring at every traced point."""
     from hyperseed_nb.render.geometry import elliptic_tubes
 
     lines = disk.hyperseed.hyperstreamlines(spacing=0.06)
-    imgs, sizes = [], []
-    for tol in (0.0, None):
-        mesh = elliptic_tubes(lines, spacing=0.06, tolerance=tol)
-        with render_environment():
-            p = pv.Plotter(off_screen=True, window_size=(500, 500))
-        p.add_mesh(mesh, scalars="lambda1", cmap="viridis", clim=(0.3, 0.8), show_scalar_bar=False)
-        p.view_xy()
-        imgs.append(p.screenshot(return_img=True))
-        sizes.append(mesh.n_points)
-        p.close()
-    assert sizes[1] < 0.5 * sizes[0]
+    meshes = [elliptic_tubes(lines, spacing=0.06, tolerance=tol) for tol in (0.0, None)]
+    imgs = _tube_pictures(meshes, 500, lambda p: p.view_xy(), (0.3, 0.8))
+    assert meshes[1].n_points < 0.5 * meshes[0].n_points
     assert _ink(imgs[0]) > 0.05
-    differ = np.mean(np.any(np.abs(imgs[0].astype(int) - imgs[1].astype(int)) > 40, axis=-1))
-    assert differ < 0.005  # under half a percent of the pixels change visibly
+    assert _differ(*imgs) < 0.005  # under half a percent of the pixels change visibly
+
+
+def test_pixel_sized_tubes_draw_the_same_picture():
+    """A static figure's tubes are only as fine as its pixels show: far fewer vertices
+    on a dense figure, the same picture (and the figures use them)."""
+    from hyperseed_nb.pipeline import Pipeline
+    from hyperseed_nb.render.figures import pixel_size, set_camera
+    from hyperseed_nb.render.geometry import elliptic_tubes, tube_scale
+
+    ds = datasets.many_defect_square().isel(t=-1)
+    pipe = Pipeline(ds)
+    lines = ds.hyperseed.hyperstreamlines(spacing=pipe.ctx.default_spacing, method="uniform")
+    scale = tube_scale(lines, pipe.ctx.default_spacing)
+    meshes = [elliptic_tubes(lines, scale=scale, pixel=px) for px in (None, pixel_size(pipe, 400))]
+    imgs = _tube_pictures(meshes, 400, lambda p: set_camera(p, pipe), (0.4, 0.75))
+    assert meshes[1].n_points < 0.5 * meshes[0].n_points
+    assert _ink(imgs[0]) > 0.5
+    assert _differ(*imgs) < 0.01
+    with pytest.raises(hs.ParameterError, match="pixel"):
+        elliptic_tubes(lines, scale=scale, pixel=-1.0)
 
 
 @pytest.mark.parametrize("size", [(-5, -5), (0, 300), (300, 10**6), (300.5, 300), "big", (300,)])

@@ -33,8 +33,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
-from scipy.spatial import cKDTree
 
 from .._validation import check_positive
 from ..errors import ParameterError
@@ -100,33 +98,44 @@ def resample(
     """
     pts, off = _csr(points, offsets, dims)
     step = check_positive(step, name="step")
-    out, lid, wts = [], [], []
-    for k in range(off.size - 1):
-        p = pts[off[k] : off[k + 1]]
-        if len(p) < 2:
-            continue
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        s = np.concatenate([[0.0], np.cumsum(seg)])
-        total = s[-1]
-        if total <= 0:
-            continue
-        n = max(int(np.ceil(total / step)), 1)
-        u = (np.arange(n) + 0.5) * (total / n)  # sample centres
-        out.append(np.column_stack([np.interp(u, s, p[:, c]) for c in range(p.shape[1])]))
-        lid.append(np.full(n, k))
-        wts.append(np.full(n, total / n))
-    if not out:
-        return np.zeros((0, pts.shape[1])), np.zeros(0, np.int64), np.zeros(0)
-    return np.vstack(out), np.concatenate(lid), np.concatenate(wts)
+    empty = np.zeros((0, pts.shape[1])), np.zeros(0, np.int64), np.zeros(0)
+    if len(pts) < 2:
+        return empty
+    # one cumulative arc length over all lines (segments across line breaks count 0), so
+    # every sample is located by one searchsorted instead of a loop over lines
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    breaks = off[1:-1]
+    seg[breaks[(breaks > 0) & (breaks < len(pts))] - 1] = 0.0
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    top = len(pts) - 1  # (empty lines at the end point past the last point)
+    first, last = np.minimum(off[:-1], top), np.clip(off[1:] - 1, off[:-1], top)
+    total = arc[last] - arc[first]
+    live = (np.diff(off) >= 2) & (total > 0)
+    k = np.flatnonzero(live)
+    if k.size == 0:
+        return empty
+    n = np.maximum(np.ceil(total[k] / step).astype(np.int64), 1)
+    lid = np.repeat(k, n)
+    i = np.arange(lid.size) - np.repeat(np.cumsum(n) - n, n)
+    per = np.repeat(total[k] / n, n)
+    u = arc[first[lid]] + (i + 0.5) * per  # sample centres
+    j = np.clip(np.searchsorted(arc, u, side="right") - 1, first[lid], last[lid] - 1)
+    ds = arc[j + 1] - arc[j]
+    frac = np.divide(u - arc[j], ds, out=np.zeros_like(u), where=ds > 0)
+    samples = pts[j] + frac[:, None] * (pts[j + 1] - pts[j])
+    return samples, lid, per
 
 
-def nearest_other_line(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
-    """Distance from every sample to the nearest sample of another line (inf if none)."""
+def nearest_other_line(samples: np.ndarray, line: np.ndarray, tree: Any = None) -> np.ndarray:
+    """Distance from every sample to the nearest sample of another line (inf if none);
+    ``tree``: a ``cKDTree`` of the samples, when the caller has one."""
+    from scipy.spatial import cKDTree
+
     M = len(samples)
     d_out = np.full(M, np.inf)
     if M == 0 or np.unique(line).size < 2:
         return d_out
-    tree = cKDTree(samples)
+    tree = cKDTree(samples) if tree is None else tree
     todo = np.arange(M)
     k = 8
     while todo.size:
@@ -145,6 +154,8 @@ def nearest_other_line(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
 
 def coverage(points: Any, offsets: Any, domain_points: Any, spacing: float) -> float:
     """Fraction of ``domain_points`` (a sampling of the domain) within ``spacing`` of a line."""
+    from scipy.spatial import cKDTree
+
     spacing = check_positive(spacing, name="spacing")
     dom = np.asarray(domain_points, dtype=float).reshape(-1, 2)
     if len(dom) == 0:
@@ -152,7 +163,11 @@ def coverage(points: Any, offsets: Any, domain_points: Any, spacing: float) -> f
     s, _, _ = resample(points, offsets, spacing / 10)
     if len(s) == 0:
         return 0.0
-    d, _ = cKDTree(s).query(dom, distance_upper_bound=spacing, workers=-1)
+    return _covered(cKDTree(s), dom, spacing)
+
+
+def _covered(tree: Any, dom: np.ndarray, spacing: float) -> float:
+    d, _ = tree.query(dom, distance_upper_bound=spacing, workers=-1)
     return float(np.mean(np.isfinite(d)))
 
 
@@ -190,11 +205,14 @@ def _spacing(d: np.ndarray, w: np.ndarray) -> tuple[float, float]:
 def lines_in_cores(points: Any, offsets: Any, cores: Any) -> int:
     """Lines with a point inside a core; ``cores`` rows are (x, y, radius)."""
     pts, off = _csr(points, offsets)
+    from scipy.spatial import cKDTree
+
     c = np.asarray(cores, dtype=float).reshape(-1, 3)
     if len(c) == 0 or len(pts) == 0:
         return 0
-    d2 = (pts[:, None, 0] - c[None, :, 0]) ** 2 + (pts[:, None, 1] - c[None, :, 1]) ** 2
-    inside = np.any(d2 < c[None, :, 2] ** 2, axis=1)
+    # the ball query is inclusive; a point exactly on a core's rim is not inside it
+    hits = cKDTree(pts).query_ball_point(c[:, :2], np.nextafter(c[:, 2], 0.0))
+    inside = np.unique(np.concatenate([np.asarray(h, np.int64) for h in hits]))
     line = np.repeat(np.arange(off.size - 1), np.diff(off))
     return int(np.unique(line[inside]).size)
 
@@ -295,6 +313,8 @@ def reversals(points: Any, offsets: Any) -> int:
 
 def boundary_distance_of(x: np.ndarray, y: np.ndarray, mask: np.ndarray | None):
     """A function: points -> distance to the domain boundary (mask edge or rectangle)."""
+    from scipy import ndimage
+
     x, y = np.asarray(x, float), np.asarray(y, float)
     h = float(min(x[1] - x[0], y[1] - y[0]))
     x0, x1, y0, y1 = x[0], x[-1], y[0], y[-1]
@@ -352,6 +372,8 @@ def placement_metrics(
 def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str, float]:
     """:func:`placement_metrics` of lines traced on snapshot ``k`` of a pipeline, with its
     cached defects and interpolation (the report and ``ds.hyperseed.metrics`` use this)."""
+    from scipy.spatial import cKDTree
+
     spacing = check_positive(spacing, name="spacing")
     pipe = pipeline
     ctx = pipe.ctx
@@ -363,7 +385,8 @@ def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str,
     X, Y = np.meshgrid(x[::stride], y[::stride])
     dom = np.column_stack([X[mask[::stride, ::stride]], Y[mask[::stride, ::stride]]])
     samples, lid, w = resample(pts, off, spacing / 10)
-    near = nearest_other_line(samples, lid)
+    tree = cKDTree(samples) if len(samples) else None
+    near = nearest_other_line(samples, lid, tree)
     mean_sp, cv = _spacing(near, w)
     mid = segment_midpoints(pts, off)
     if len(mid):
@@ -375,8 +398,8 @@ def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str,
     return {
         "lines": int(off.size - 1),
         "total_length": float(np.sum(line_lengths(pts, off))),
-        "coverage": coverage(pts, off, dom, spacing),
-        "coverage_half": coverage(pts, off, dom, spacing / 2),
+        "coverage": 0.0 if tree is None else _covered(tree, dom, spacing),
+        "coverage_half": 0.0 if tree is None else _covered(tree, dom, spacing / 2),
         "clutter": _clutter(near, w, 0.25 * spacing),
         "spacing_cv": cv,
         "mean_spacing": mean_sp,

@@ -22,8 +22,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
-from scipy.spatial import cKDTree
 
 from .._validation import check_positive
 from ..field.context import snapshot
@@ -37,6 +35,8 @@ def measure3d(
     lines: Any, pipeline: Any, k: int, spacing: float, region: Region | None = None
 ) -> dict[str, float]:
     """The measures of 3-D ``lines`` of snapshot ``k`` over ``region`` at spacing l_s."""
+    from scipy.spatial import cKDTree
+
     spacing = check_positive(spacing, name="spacing")
     ctx = pipeline.ctx
     region = region or Region()
@@ -84,6 +84,8 @@ def measure3d(
 
 
 def _sample(grid: np.ndarray, ctx, pts: np.ndarray) -> np.ndarray:
+    from scipy import ndimage
+
     u = np.stack(
         [
             (pts[:, 2] - ctx.z[0]) / ctx.dz,
@@ -99,6 +101,8 @@ def _sample(grid: np.ndarray, ctx, pts: np.ndarray) -> np.ndarray:
 def _interior_ends(pts, off, mask, ctx, dl, spacing, pipeline) -> int:
     """Ends farther than l_s / 2 from the region's boundary and from the line cores
     (r_core + l_s / 2); closed loops have none."""
+    from scipy import ndimage
+
     ends = []
     for k in range(off.size - 1):
         a, b = off[k], off[k + 1]

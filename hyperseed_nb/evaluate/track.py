@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from .._validation import check_positive, require
 from ..topology.disclinations import DisclinationLines
@@ -145,6 +144,8 @@ def link(
 ) -> list[np.ndarray]:
     """Trajectory ids of every defect of every snapshot (a defect of snapshot k + 1
     continues the matched one of snapshot k, or starts a new id)."""
+    from scipy.optimize import linear_sum_assignment
+
     ids: list[np.ndarray] = []
     nxt = 0
     for k, (p, lab) in enumerate(zip(positions, labels)):

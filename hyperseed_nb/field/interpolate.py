@@ -8,7 +8,6 @@ ambiguity of n never enters the interpolation.
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
 from .eigen import eigh3
 
@@ -18,6 +17,8 @@ _PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2))
 def fill_outside(Q: np.ndarray, inside: np.ndarray) -> np.ndarray:
     """Q with every node outside ``inside`` set to its nearest inside node, so that
     interpolation near a wall never reads NaN or the values beyond it."""
+    from scipy import ndimage
+
     if inside.all():
         return Q
     _, (iy, ix) = ndimage.distance_transform_edt(~inside, return_indices=True)
@@ -34,6 +35,8 @@ class TensorInterpolator:
     def __init__(
         self, Q: np.ndarray, x: np.ndarray, y: np.ndarray, mask: np.ndarray | None = None
     ) -> None:
+        from scipy import ndimage
+
         Q = np.asarray(Q, dtype=float)
         ok = np.isfinite(Q).all(axis=(-1, -2))
         if mask is not None:
@@ -48,6 +51,8 @@ class TensorInterpolator:
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Q at points (N, 2) -> (N, 3, 3), symmetric and traceless."""
+        from scipy import ndimage
+
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         coords = np.vstack([(p[:, 1] - self.y0) / self.dy, (p[:, 0] - self.x0) / self.dx])
         v = [

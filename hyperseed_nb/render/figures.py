@@ -52,12 +52,15 @@ def render_environment():
                 os.environ[k] = v
 
 
-def add_frame(plotter: Any, pipeline: Pipeline, k: int, opts: ViewOptions):
+def add_frame(
+    plotter: Any, pipeline: Pipeline, k: int, opts: ViewOptions, pixel: float | None = None
+):
     """Compute frame k and add its meshes to ``plotter`` as named actors (replacing those
-    of the same name). Returns ``(frame, meshes)``, meshes: name -> mesh shown."""
+    of the same name). Returns ``(frame, meshes)``, meshes: name -> mesh shown.
+    ``pixel``: the world size of a screen pixel when the view will not be zoomed."""
     frame = compute_frame(pipeline, k, opts)
     shown = {}
-    for name, (mesh, kw) in frame_meshes(pipeline, frame, opts).items():
+    for name, (mesh, kw) in frame_meshes(pipeline, frame, opts, pixel).items():
         if mesh is None or mesh.n_points == 0:
             # the current renderer only (Plotter.remove_actor would clear every subplot)
             plotter.renderer.remove_actor(name, reset_camera=False, render=False)
@@ -75,8 +78,17 @@ def set_camera(plotter: Any, pipeline: Pipeline) -> None:
     plotter.reset_camera()
     plotter.camera.focal_point = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0)
     plotter.camera.position = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 10.0 * max(x1 - x0, y1 - y0))
-    plotter.camera.parallel_scale = 0.52 * max(x1 - x0, y1 - y0)
+    plotter.camera.parallel_scale = _HALF_VIEW * max(x1 - x0, y1 - y0)
     plotter.reset_camera_clipping_range()
+
+
+_HALF_VIEW = 0.52  # half the view's height, in units of the field's larger side
+
+
+def pixel_size(pipeline: Pipeline, height_px: int) -> float:
+    """The world size of one pixel in a figure ``height_px`` high framed by set_camera."""
+    x0, x1, y0, y1 = pipeline.ctx.bounds
+    return 2.0 * _HALF_VIEW * max(x1 - x0, y1 - y0) / height_px
 
 
 def _time_index(pipeline: Pipeline, time: int) -> int:
@@ -176,7 +188,7 @@ def render_frame(
     """
 
     def draw(pl):
-        shown = add_frame(pl, pipeline, k, opts)
+        shown = add_frame(pl, pipeline, k, opts, pixel_size(pipeline, pl.window_size[1]))
         set_camera(pl, pipeline)
         return shown
 
@@ -192,11 +204,19 @@ def _offscreen(draw, window_size, background: str, filename) -> tuple[np.ndarray
         pl = pv.Plotter(off_screen=True, window_size=list(window_size))
     try:
         pl.set_background(background)
+        _antialias(pl)
         drawn = draw(pl)
         img = pl.screenshot(filename, return_img=True)
     finally:
         pl.close()
     return img, drawn
+
+
+def _antialias(pl: Any) -> None:
+    """Supersampling instead of pyvista's default MSAA: on Mesa's software renderer MSAA
+    makes a dense figure (2.5 M triangles) 2-3x slower to draw, for the same picture."""
+    pl.disable_anti_aliasing(all_renderers=True)
+    pl.enable_anti_aliasing("ssaa", all_renderers=True)
 
 
 PAPER_PANELS = (
@@ -242,10 +262,11 @@ def plot_comparison(
         )
     try:
         pl.set_background(background)
+        _antialias(pl)
         for i, (label, opts) in enumerate(panels):
             pl.subplot(0, i)
             pl.add_text(label, font_size=10, color="black")
-            add_frame(pl, pipe, k, opts)
+            add_frame(pl, pipe, k, opts, pixel_size(pipe, panel_size))
             set_camera(pl, pipe)
         pl.link_views()
         img = pl.screenshot(filename, return_img=True)

@@ -149,6 +149,7 @@ def elliptic_tubes(
     sides: int = 12,
     scalars: str | np.ndarray = "lambda1",
     tolerance: float | None = None,
+    pixel: float | None = None,
 ) -> Any:
     """Elliptic tubes of all lines as one pyvista PolyData, coloured by ``scalars``.
 
@@ -173,6 +174,10 @@ def elliptic_tubes(
         Largest distance of the centre line from the traced line; default 2 %
         of the widest semi-axis (far below a pixel at any zoom that shows the
         tube); 0 puts a ring at every traced point.
+    pixel : float, optional
+        The world size of one screen pixel, for a picture whose zoom is fixed (a static
+        figure): rings and cross-section polygons are then kept only as fine as a
+        quarter pixel shows. Without it the tubes stay fine at any zoom.
     """
     pv = _pv()
     if scale is None:
@@ -187,8 +192,16 @@ def elliptic_tubes(
         values = np.asarray(scalars, dtype=float).reshape(-1)
         if values.size != lines.n_points:
             raise ValueError(f"scalars must have one value per line point ({lines.n_points})")
+    widest = scale * float(np.max(lines.eigenvalues[:, 1], initial=0.0))
     if tolerance is None:
-        tolerance = 0.02 * scale * float(np.max(lines.eigenvalues[:, 1], initial=0.0))
+        tolerance = 0.02 * widest
+    if pixel is not None:
+        pixel = check_positive(pixel, name="pixel")
+        # a thin tube (the cluttered baselines: millions of vertices at 12 sides) costs
+        # seconds of software rendering for detail no pixel shows
+        # (the eigenvalue tolerance stays: the colour follows the eigenvalues)
+        tolerance = max(float(tolerance), 0.25 * pixel)
+        sides = min(sides, _sides_for(widest / pixel))
     kept = lines._simplify_mask(float(tolerance), None, 5.0, 32)
     if kept is not None:
         lines = lines._subset(*kept, lines.step)
@@ -218,6 +231,13 @@ def elliptic_tubes(
     mesh.point_data[name] = np.repeat(values.astype(np.float32), sides)  # colours: float32
     mesh.point_data.active_scalars_name = name
     return mesh
+
+
+def _sides_for(radius_px: float, error_px: float = 0.25) -> int:
+    """Polygon sides whose outline stays within ``error_px`` of a circle of that radius."""
+    if radius_px <= error_px:
+        return 4
+    return int(np.clip(np.ceil(np.pi / np.arccos(1.0 - error_px / radius_px)), 4, 64))
 
 
 def _glyph_frames(Q: np.ndarray):

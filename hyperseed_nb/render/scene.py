@@ -149,8 +149,11 @@ def _styled(mesh: Any, label: str, values: np.ndarray, **extra: Any) -> tuple[An
     return mesh, {**style, **extra}
 
 
-def frame_meshes(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[str, tuple]:
-    """pyvista meshes of a frame: name -> (mesh or None, add_mesh keyword arguments)."""
+def frame_meshes(
+    pipeline: Pipeline, frame: Frame, opts: ViewOptions, pixel: float | None = None
+) -> dict[str, tuple]:
+    """pyvista meshes of a frame: name -> (mesh or None, add_mesh keyword arguments);
+    ``pixel`` (world size of a screen pixel) for a figure whose zoom is fixed."""
     opts = opts.resolved(pipeline)
     t0 = _time.perf_counter()
     out: dict[str, tuple[Any, dict]] = {}
@@ -161,7 +164,11 @@ def frame_meshes(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[st
         scale = opts.tube_scale * tube_scale(L, opts.spacing)
         # rings are placed adaptively (dense at bends and cores, sparse where straight)
         tubes = elliptic_tubes(
-            L, scale=scale, sides=opts.sides, scalars=scalars_of(L.eigenvalues, opts.color_by)
+            L,
+            scale=scale,
+            sides=opts.sides,
+            scalars=scalars_of(L.eigenvalues, opts.color_by),
+            pixel=pixel,
         )
         out["tubes"] = _styled(tubes, label, tubes.point_data.pop("scalars"), smooth_shading=True)
     where = frame.glyph_points

@@ -29,7 +29,6 @@ import math
 from dataclasses import replace
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .._validation import check_positive
 from ..tracing import (
@@ -216,6 +215,8 @@ def join_ends(
 ) -> tuple[list[np.ndarray], np.ndarray]:
     """Join pairs of line ends that stopped at each other (proximity), each pointing at the
     other within :data:`JOIN_ANGLE`, closest pairs first; a line whose two ends meet closes."""
+    from scipy.spatial import cKDTree
+
     prox = int(StopReason.PROXIMITY)
     ends = [(i, e) for i, st in enumerate(stops) for e in (0, 1) if st[e] == prox]
     if len(ends) < 2:

@@ -6,7 +6,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..field.eigen import eigh3
 from ..field.interpolate import sample_q3d
@@ -86,6 +85,8 @@ def build_template3d(
     traced away from the line; then segments joining the closest points of every two lines
     less than ``max_gap`` apart (default 8 r_v), trimmed at the rings and seeded by the same
     weight at ``edge_ratio * spacing``."""
+    from scipy.spatial import cKDTree
+
     Q = np.where(np.isfinite(Q), Q, 0.0)
     seeds, signs, kinds, segments = [], [], [], []
     theta = np.linspace(0.0, 2 * np.pi, RING_SAMPLES, endpoint=False)

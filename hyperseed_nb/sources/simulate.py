@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 import xarray as xr
-from scipy import ndimage
 
 from .._validation import check_choice, check_positive
 from ..errors import HyperseedWarning, ParameterError
@@ -284,6 +283,8 @@ def _initial(initial, X, Y, angle, defects, amplitude, out_of_plane, rng, S0):
 
 def _anchoring(q, X, Y, mask, domain, periodic, anchoring, angle, length, S0):
     """Apply the domain and its anchoring: (q, mask, hold, hold_values, free_index)."""
+    from scipy import ndimage
+
     ny, nx = X.shape
     x, y = X[0], Y[:, 0]
     center = (0.5 * (x[0] + x[-1]), 0.5 * (y[0] + y[-1]))

@@ -12,7 +12,6 @@ import math
 from typing import Any
 
 import numpy as np
-import scipy.fft as sfft
 import xarray as xr
 
 from .._validation import check_positive
@@ -35,6 +34,8 @@ class _Box:
         self._heat: dict[float, np.ndarray] = {}
 
     def step(self, q: np.ndarray, dt: float) -> np.ndarray:
+        import scipy.fft as sfft
+
         p = self.p
         if dt not in self._heat:
             self._heat[dt] = np.exp(-p.Gamma * p.L1 * self.lam * dt)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.fft as sfft
 
 from .ldg import _bulk_rhs, _max_norm, _react
 
@@ -48,11 +47,15 @@ class Stepper:
 
     # -- transforms of the unknowns (all points if periodic, the interior otherwise)
     def _fwd(self, a):
+        import scipy.fft as sfft
+
         if self.periodic:
             return sfft.rfft2(a, axes=(1, 2), workers=_FFT_WORKERS)
         return sfft.dstn(a[:, 1:-1, 1:-1], type=1, axes=(1, 2), workers=_FFT_WORKERS)
 
     def _inv(self, ah, out, q):
+        import scipy.fft as sfft
+
         if self.periodic:
             out[:] = sfft.irfft2(
                 ah, s=self.shape, axes=(1, 2), workers=_FFT_WORKERS, overwrite_x=True
@@ -86,6 +89,8 @@ class Stepper:
 
     def _lift(self, q):
         """Discrete-harmonic extension of the fixed edge values (Dirichlet squares)."""
+        import scipy.fft as sfft
+
         if self._w is None:
             rhs = np.zeros_like(q)
             self._add_edges(rhs, q, 1.0 / (self.h * self.h))

@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
-from scipy import ndimage
 
 from .._validation import check_positive
 from ..errors import ParameterError
@@ -229,6 +228,8 @@ def find_defects(
     time : float, optional
         Stored in the result.
     """
+    from scipy import ndimage
+
     s = settings or DefectSettings()
     periodic = ctx.periodic
     inside = ctx.inside

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from ..field.context import FieldContext
 from .disclinations import DisclinationLines
@@ -40,6 +39,8 @@ def distance_to_lines(
     Euclidean distance transform of the marks (scipy, exact, anisotropic spacing) is the
     distance to the sampled line within half a cell.
     """
+    from scipy import ndimage
+
     shape = ctx.shape
     if not len(lines):
         return np.full(shape, np.inf, np.float32)

@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
-from scipy import ndimage
 
 from ..field.context import FieldContext, inside_points
 
@@ -56,6 +55,8 @@ class Domain:
         contours of the mask, smoothed (Gaussian, one cell) and set half a cell to
         one cell inside it, so that points on them are inside the domain.
         """
+        from scipy import ndimage
+
         x0, x1, y0, y1 = self.bounds
         if self.mask is None:
             c = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
@@ -79,6 +80,8 @@ class Domain:
 
 def _smooth_resample(pts: np.ndarray, closed: bool, spacing: float) -> np.ndarray:
     """Remove the marching-squares jitter: a 5-point moving average, then even spacing."""
+    from scipy import ndimage
+
     k = 5
     if pts.shape[0] > 2 * k:
         mode = "wrap" if closed else "nearest"

@@ -12,8 +12,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .._validation import check_positive
 from ..errors import ParameterError
@@ -46,6 +44,8 @@ class Curve:
     _table: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
+        from scipy.interpolate import CubicSpline
+
         pts = np.asarray(self.points, dtype=float).reshape(-1, 2)
         if self.kind not in KINDS:
             raise ParameterError(f"Unknown curve kind {self.kind!r}; expected one of {KINDS}.")
@@ -154,6 +154,8 @@ class Template:
 
 def graph_edges(vertices: np.ndarray) -> np.ndarray:
     """Undirected edges of the defect graph: Delaunay, or a chain when degenerate."""
+    from scipy.spatial import Delaunay, QhullError
+
     v = np.asarray(vertices, dtype=float).reshape(-1, 2)
     k = v.shape[0]
     if k < 2:
@@ -198,6 +200,8 @@ def build_template(
     include_boundary: bool = False,
 ) -> Template:
     """Build the template from defects and a domain; see :func:`template`."""
+    from scipy.spatial import cKDTree
+
     r = check_positive(vertex_radius, name="vertex_radius")
     h = domain.h
     V = defects.positions

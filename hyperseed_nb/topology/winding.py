@@ -7,7 +7,6 @@ and the winding around a plaquette is a multiple of 1/2 (in units of 2 pi).
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
 
 def _wrapped_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -37,6 +36,8 @@ def plaquette_winding(theta: np.ndarray, *, periodic: bool) -> np.ndarray:
 
 
 def label_periodic(cand: np.ndarray, periodic: bool) -> tuple[np.ndarray, int]:
+    from scipy import ndimage
+
     structure = np.ones((3, 3), dtype=bool)
     labels, n = ndimage.label(cand, structure=structure)
     if not periodic or n == 0:
@@ -68,6 +69,8 @@ def label_periodic(cand: np.ndarray, periodic: bool) -> tuple[np.ndarray, int]:
 
 def assign_nearest(labels: np.ndarray, radii: tuple[float, ...], periodic: bool):
     """Grow labels by up to each of ``radii`` cells, each cell to its nearest component."""
+    from scipy import ndimage
+
     pad = int(np.ceil(max(radii))) + 1 if periodic else 0
     lab = np.pad(labels, pad, mode="wrap") if pad else labels
     dist, (iy, ix) = ndimage.distance_transform_edt(lab == 0, return_indices=True)
