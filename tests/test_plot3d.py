@@ -55,8 +55,9 @@ def test_slices_carry_the_planes_lines(pair):
 
 def test_isosurface_and_bad_options(pair):
     a = hs.plot(pair, window_size=(300, 300), slices={}, hyperstreamlines=False)
-    b = hs.plot(pair, window_size=(300, 300), slices={}, hyperstreamlines=False, isosurface=0.3)
-    assert np.mean(np.abs(a.astype(int) - b.astype(int)) > 30) > 0.005
+    # (S = 0.45: a sheath wider than the line tubes, which would hide a thinner one)
+    b = hs.plot(pair, window_size=(300, 300), slices={}, hyperstreamlines=False, isosurface=0.45)
+    assert np.mean(np.abs(a.astype(int) - b.astype(int)) > 30) > 0.01
     with pytest.raises(TypeError, match="slices"):
         hs.plot(pair, slice=3)
     with pytest.raises(hs.ParameterError, match="slice_content"):
