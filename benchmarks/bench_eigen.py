@@ -1,6 +1,7 @@
-"""Throughput of the batched 3x3 eigensolver against np.linalg.eigh, same run, one core.
+"""Throughput of the batched 3x3 eigensolver against np.linalg.eigh, same run: on one core,
+then the closed form on every core (as the pipeline runs it; eigh's batch is serial).
 
-Run: python benchmarks/bench_eigen.py
+Run: python benchmarks/bench_eigen.py   (ratios: min-max over the rounds)
 """
 
 from __future__ import annotations
@@ -31,21 +32,30 @@ def main() -> None:
 
     from hyperseed_nb.field.eigen import eigh3
 
-    numba.set_num_threads(1)
+    cores = numba.get_num_threads()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     rng = np.random.default_rng(0)
     eigh3(_random_field((4,), rng))  # compile
     eigh3(_random_field((4,), rng), backend="jacobi")
-    print(f"{'field':>10} {'solver':>10} {'tensors/s':>12} {'x eigh':>8}")
+    print(f"{'field':>12} {'solver':>16} {'tensors/s':>12} {'x eigh (rounds)':>18}")
+    solvers = [("closed", 1), ("jacobi", 1), ("closed", cores)]
     for shape in [(512, 512), (160, 160, 160)]:
         A = _random_field(shape, rng)
         N = A.size // 9
-        t_ref = _best(lambda A=A: np.linalg.eigh(A), repeat=2)
+        ratios: dict = {s: [] for s in solvers}
+        rates: dict = {s: [] for s in solvers}
+        for _ in range(3):  # rounds: eigh and every solver, side by side
+            t_ref = _best(lambda A=A: np.linalg.eigh(A), repeat=1)
+            for backend, threads in solvers:
+                numba.set_num_threads(threads)
+                t = _best(lambda A=A, b=backend: eigh3(A, backend=b))
+                ratios[backend, threads].append(t_ref / t)
+                rates[backend, threads].append(N / t)
         label = "x".join(map(str, shape))
-        print(f"{label:>10} {'eigh':>10} {N / t_ref:12.3e} {1.0:8.2f}")
-        for backend in ("closed", "jacobi"):
-            t = _best(lambda A=A, b=backend: eigh3(A, backend=b))
-            print(f"{label:>10} {backend:>10} {N / t:12.3e} {t_ref / t:8.2f}")
+        for (backend, threads), r in ratios.items():
+            name = f"{backend}, {threads} core{'s' if threads > 1 else ''}"
+            rate = np.median(rates[backend, threads])
+            print(f"{label:>12} {name:>16} {rate:12.3e} {min(r):8.2f}-{max(r):.2f}")
         del A
 
 

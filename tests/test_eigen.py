@@ -31,7 +31,12 @@ def _test_set(rng):
     for k in range(3):
         planar[k] = np.eye(3) / 3
         planar[k][k, k] = -2 / 3
-    return np.concatenate([R, U, Uo, near, planar, np.zeros((2, 3, 3))])
+    # equally spaced eigenvalues (det C = 0: where the closed form switches between the
+    # top and the bottom eigenvalue as the isolated one), rotated, and just either side
+    Rot = np.linalg.qr(rng.normal(size=(300, 3, 3)))[0]
+    mid = np.einsum("nij,j,nkj->nik", Rot, [0.4, 0.0, -0.4], Rot)
+    mid = np.concatenate([mid, mid + 1e-7 * R[:300], mid - 1e-7 * R[:300]])
+    return np.concatenate([R, U, Uo, near, planar, mid, np.zeros((2, 3, 3))])
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -108,7 +108,8 @@ def _eig3(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
-    """Trigonometric eigenvalues + one exact plane rotation, accurate near degeneracy.
+    """The most isolated eigenvalue in closed form + one exact plane rotation, accurate
+    near degeneracy.
 
     The shifted, scaled matrix C = (A - q I) / p has eigenvalues 2 cos(phi + 2 pi k / 3)
     with spread >= 3, so the most isolated one has a gap >= 1.5: its eigenvector from
@@ -144,11 +145,15 @@ def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
         r = 1.0
     elif r < -1.0:
         r = -1.0
-    phi = math.acos(r) / 3.0
-    mu1 = 2.0 * math.cos(phi)
-    mu3 = 2.0 * math.cos(phi + 2.0943951023931957)
-    mu2 = -mu1 - mu3
-    mu = mu1 if (mu1 - mu2) >= (mu2 - mu3) else mu3
+    # the isolated eigenvalue of C, +-2 cos(acos|r| / 3) (the top one for r >= 0), is the
+    # root of 4c^3 - 3c = |r| in [cos(pi/6), 1], where the slope is >= 6: a cubic fit then
+    # two Newton steps reach round-off without acos and cos (measured: 1.2x the solver)
+    ar = abs(r)
+    c = 0.86609252 + ar * (0.16521472 + ar * (-0.04063051 + ar * 0.00937448))
+    c -= (c * (4.0 * c * c - 3.0) - ar) / (12.0 * c * c - 3.0)
+    c -= (c * (4.0 * c * c - 3.0) - ar) / (12.0 * c * c - 3.0)
+    top = r >= 0.0
+    mu = 2.0 * c if top else -2.0 * c
     # rows of C - mu I
     r00, r01, r02 = c00 - mu, c01, c02
     r10, r11, r12 = c01, c11 - mu, c12
@@ -216,7 +221,7 @@ def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
         nu_a, nu_b = nu_b, nu_a
         a0, a1, a2, d0, d1, d2 = d0, d1, d2, a0, a1, a2
     # order: the isolated pair (nu_e, e) goes first (top) or last (bottom)
-    if mu == mu1:
+    if top:
         l0, l1, l2 = nu_e, nu_a, nu_b
         u0, u1, u2, v0, v1, v2 = e0, e1, e2, a0, a1, a2
     else:
