@@ -146,3 +146,43 @@ def test_binder_apt_txt_lists_the_rendering_libraries_ci_installs():
     listed = {p for p in listed if not p.startswith("#")}
     assert {"libgl1", "libegl1", "libegl-mesa0", "libgl1-mesa-dri", "libosmesa6"} <= listed
     assert "$(grep -v '^#' apt.txt)" in (root / ".ci" / "run").read_text()
+
+
+R1, R0 = 0.1, 0.25
+
+
+def _escaped_vortex(n=96):
+    """A +1 vortex escaped into the third dimension: n is along z within r1 of the centre
+    and tilts into the plane by r0, so |n_xy| = sin(theta), theta rising linearly."""
+    x = np.linspace(0.0, 1.0, n)
+    X, Y = np.meshgrid(x, x)
+    r, phi = np.hypot(X - 0.5, Y - 0.5), np.arctan2(Y - 0.5, X - 0.5)
+    theta = 0.5 * np.pi * np.clip((r - R1) / (R0 - R1), 0.0, 1.0)
+    director = np.stack(
+        [np.sin(theta) * -np.sin(phi), np.sin(theta) * np.cos(phi), np.cos(theta)], -1
+    )
+    return hs.from_director(director, S=0.6, x=x, y=x, l_n=0.02), r, theta
+
+
+def test_out_of_plane_regions_are_shaded_under_the_lines():
+    """Where n is within ~6 degrees of z no in-plane line exists; the figure shades that
+    disk instead of leaving a gap that looks like a failed placement, and the lines stop
+    at its edge."""
+    from hyperseed_nb.pipeline import Pipeline
+    from hyperseed_nb.render.scene import OUT_OF_PLANE_COLOUR
+    from hyperseed_nb.tracing.settings import IN_PLANE_MIN
+
+    ds, r, theta = _escaped_vortex()
+    part = Pipeline(ds).trace_field(0).in_plane_part()
+    np.testing.assert_allclose(part, np.sin(theta), atol=1e-9)
+    radius = R1 + (R0 - R1) * np.arcsin(IN_PLANE_MIN) / (0.5 * np.pi)  # |n_xy| = 0.1
+    lines = ds.hyperseed.hyperstreamlines(spacing=0.04)
+    assert np.min(np.hypot(lines.points[:, 0] - 0.5, lines.points[:, 1] - 0.5)) > 0.8 * radius
+    grey = tuple(int(OUT_OF_PLANE_COLOUR[i : i + 2], 16) for i in (1, 3, 5))
+    shaded = hs.plot(ds, window_size=(400, 400), show_defects=False)
+    plain = hs.plot(ds, window_size=(400, 400), show_defects=False, show_out_of_plane=False)
+    share = lambda im: np.mean(np.all(np.abs(im.astype(int) - grey) < 12, axis=-1))  # noqa: E731
+    # the disk's share of the picture (the field fills 1 / 1.04 of its height)
+    disk = np.pi * (radius / 1.04) ** 2
+    assert 0.8 * disk < share(shaded) - share(plain) < 1.2 * disk
+    assert share(plain) < 0.2 * disk  # (tube edges blended with white come near the grey)

@@ -13,11 +13,12 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_choice, check_positive
+from .._validation import check_choice, check_positive, require
 from ..field.eigen import biaxiality_from_eigenvalues, eigh3, westin_from_eigenvalues
 from ..pipeline import Frame, Pipeline
 from ..seeding import METHODS, SeedSettings, default_fill
 from ..seeding.baselines import lattice_points, random_points
+from ..tracing.settings import IN_PLANE_MIN
 from .convert import outline_to_pyvista, paths_to_pyvista, template_to_pyvista
 from .geometry import box_glyphs, defect_markers, elliptic_tubes, seed_markers, tube_scale
 
@@ -42,7 +43,9 @@ _LABELS = {
 @dataclass(frozen=True)
 class ViewOptions:
     """What to show. Lengths in units of x; ``spacing`` None means 2 l_n; ``fill`` None
-    means the method's default (the topological method fills the gaps, baselines do not)."""
+    means the method's default (the topological method fills the gaps, baselines do not).
+    ``show_out_of_plane`` shades, under the lines, the regions where n points out of the
+    plane (within about 6 degrees of z): no in-plane line exists there."""
 
     method: str = "topological"
     fill: bool | None = None
@@ -55,6 +58,7 @@ class ViewOptions:
     show_template: bool = False
     show_seeds: bool = False
     show_outline: bool = True
+    show_out_of_plane: bool = True
     glyph_overlay: bool = False
     show_trails: bool = False
     sides: int = 12
@@ -212,13 +216,49 @@ def _trails(pipeline: Pipeline, k: int) -> tuple[Any, dict]:
     return mesh, {**style, "show_scalar_bar": False}
 
 
+OUT_OF_PLANE_COLOUR = "#d5dbe3"
+
+
+def _out_of_plane(pipeline: Pipeline, k: int, spacing: float) -> tuple[Any, dict]:
+    """The cells around nodes whose director points out of the plane, shaded flat under
+    the tubes: there no in-plane line exists, and an empty patch would look like a gap
+    in the placement (a 2-D quench's escaped regions). None when there are none."""
+
+    def make():
+        field = pipeline.trace_field(k)
+        part = np.where(field.inside, field.in_plane_part(), 1.0)  # (outside: no shade)
+        if not (part < IN_PLANE_MIN).any():
+            return None
+        ctx = pipeline.ctx
+        pv = require("pyvista", extra="viz", purpose="Rendering")
+        grid = pv.ImageData(
+            dimensions=(len(ctx.x), len(ctx.y), 1),
+            spacing=(ctx.x[1] - ctx.x[0], ctx.y[1] - ctx.y[0], 1.0),
+            origin=(ctx.x[0], ctx.y[0], 0.0),
+        )
+        grid.point_data["in_plane"] = part.ravel()  # x fastest, as (ny, nx)
+        # the region's edge interpolated between nodes: where the tracer's lines stop
+        region = grid.clip_scalar(scalars="in_plane", value=IN_PLANE_MIN, invert=True)
+        return region.extract_surface(algorithm="dataset_surface") if region.n_cells else None
+
+    mesh = pipeline.memo(("out_of_plane", pipeline.index_of(k)), make)
+    if mesh is None:
+        return None, {}
+    # below the widest tube (0.4 l_s), so the lines stay on top
+    mesh = mesh.translate((0.0, 0.0, -0.5 * spacing), inplace=False)
+    style = dict(color=OUT_OF_PLANE_COLOUR, lighting=False, show_scalar_bar=False)
+    return mesh, style
+
+
 def _overlays(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[str, tuple]:
     """Defects, template, seeds and the domain outline (each None when hidden)."""
     d = frame.defects
     r_mark = 0.6 * pipeline.ctx.l_n
     out: dict[str, tuple[Any, dict]] = {
-        k: (None, {}) for k in ("defects", "template", "seeds", "outline", "trails")
+        k: (None, {}) for k in ("defects", "template", "seeds", "outline", "trails", "out_of_plane")
     }
+    if opts.show_out_of_plane and opts.method != GLYPHS:
+        out["out_of_plane"] = _out_of_plane(pipeline, frame.index, opts.spacing)
     if opts.show_trails and pipeline.n_times > 1:
         out["trails"] = _trails(pipeline, frame.index)
     if opts.show_defects and len(d):

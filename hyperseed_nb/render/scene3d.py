@@ -169,6 +169,7 @@ def plane_meshes(
         fill=opts.fill,
         show_defects=False,
         show_outline=False,
+        show_out_of_plane=False,
         tube_scale=0.5,
     )
     frame = compute_frame(sub, 0, view)

@@ -9,6 +9,7 @@ from ..field.context import FieldContext, inside_points
 from ..field.eigen import eigh3
 from ..field.interpolate import fill_outside
 from .kernels import _sample_points
+from .settings import IN_PLANE_MIN
 
 
 class TraceField:
@@ -69,7 +70,18 @@ class TraceField:
         _, vec = eigh3(self.tensor(points))
         v = vec[:, 0, :2]
         nv = np.linalg.norm(v, axis=1, keepdims=True)
-        return np.where(nv >= 0.1, v / np.maximum(nv, 1e-300), 0.0)
+        return np.where(nv >= IN_PLANE_MIN, v / np.maximum(nv, 1e-300), 0.0)
+
+    def in_plane_part(self) -> np.ndarray:
+        """(ny, nx): the length of the in-plane part of n at every node; below
+        ``IN_PLANE_MIN`` (n within about 6 degrees of z) no in-plane line can be traced."""
+        q = self.q
+        Q = np.empty(q.shape[1:] + (3, 3))
+        Q[..., 0, 0], Q[..., 0, 1], Q[..., 1, 1], Q[..., 0, 2], Q[..., 1, 2] = q
+        Q[..., 1, 0], Q[..., 2, 0], Q[..., 2, 1] = q[1], q[3], q[4]
+        Q[..., 2, 2] = -q[0] - q[2]
+        n = eigh3(Q)[1][..., 0, :]
+        return np.hypot(n[..., 0], n[..., 1])
 
     def inside_points(self, points: np.ndarray) -> np.ndarray:
         """The nearest-node rule of the kernels, on the finite, masked nodes."""

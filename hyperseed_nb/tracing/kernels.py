@@ -26,7 +26,7 @@ from .samples import (
     hash_push,
     test_distance,
 )
-from .settings import StopReason
+from .settings import IN_PLANE_MIN, StopReason
 
 # the stop codes as plain integers: numba folds module globals into constants
 LENGTH, STEPS, BOUNDARY = int(StopReason.LENGTH), int(StopReason.STEPS), int(StopReason.BOUNDARY)
@@ -122,7 +122,7 @@ def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cove
     if not (gap >= cl_stop):
         return DEGENERATE, 0.0, 0.0
     norm = math.sqrt(n0 * n0 + n1 * n1)
-    if norm < 0.1:  # n points out of the plane: no in-plane direction
+    if norm < IN_PLANE_MIN:  # n points out of the plane: no in-plane direction
         return DEGENERATE, 0.0, 0.0
     n0 /= norm
     n1 /= norm

@@ -34,6 +34,7 @@ _TOGGLES = {
     "show_template": "template graph",
     "show_seeds": "seed points",
     "show_outline": "domain outline",
+    "show_out_of_plane": "n out of the plane (shaded)",
     "glyph_overlay": "glyph overlay",
     "show_trails": "defect trails",
 }
@@ -61,7 +62,7 @@ class Explorer(TrameView):
         Fields of :class:`~hyperseed_nb.render.ViewOptions`: fill (default: on for
         topological, off for the baselines), spacing (l_s, units of x),
         vertex_radius, edge_ratio, tube_scale, color_by, show_defects,
-        show_template, show_seeds, show_outline, glyph_overlay.
+        show_template, show_seeds, show_outline, show_out_of_plane, glyph_overlay.
     """
 
     def __init__(
