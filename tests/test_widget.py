@@ -46,6 +46,27 @@ def test_spacing_change_replaces_the_lines_actor(square):
     ex.close()
 
 
+def test_meshes_swapped_in_place_draw_what_a_fresh_explorer_draws(square):
+    """A spacing change gives the tubes actor its new mesh and colour range in place (no
+    new actor, lookup table or scalar bar); the picture is the one a new explorer with
+    those options draws. A colour change restyles: a new actor."""
+    import numpy as np
+
+    ex = Explorer(square, time=-1, window_size=(300, 300))
+    actor = ex.plotter.renderers[0].actors["tubes"]
+    sp = 1.5 * ex.pipeline.ctx.default_spacing
+    ex.set(spacing=sp)
+    assert ex.plotter.renderers[0].actors["tubes"] is actor
+    assert actor.mapper.GetInput() is ex.meshes[0]["tubes"]
+    fresh = Explorer(square, time=-1, window_size=(300, 300), spacing=sp)
+    a, b = ex.screenshot().astype(int), fresh.screenshot().astype(int)
+    assert np.mean(np.any(np.abs(a - b) > 30, axis=-1)) < 0.002
+    ex.set(color_by="c_l")
+    assert ex.plotter.renderers[0].actors["tubes"] is not actor
+    fresh.close()
+    ex.close()
+
+
 def test_time_change_updates_defects(square):
     ex = Explorer(square, time=0, window_size=(300, 300))
     n0 = len(ex.frames[0].defects)

@@ -53,19 +53,40 @@ def render_environment():
 
 
 def add_frame(
-    plotter: Any, pipeline: Pipeline, k: int, opts: ViewOptions, pixel: float | None = None
+    plotter: Any,
+    pipeline: Pipeline,
+    k: int,
+    opts: ViewOptions,
+    pixel: float | None = None,
+    styles: dict | None = None,
 ):
     """Compute frame k and add its meshes to ``plotter`` as named actors (replacing those
     of the same name). Returns ``(frame, meshes)``, meshes: name -> mesh shown.
-    ``pixel``: the world size of a screen pixel when the view will not be zoomed."""
+    ``pixel``: the world size of a screen pixel when the view will not be zoomed.
+    ``styles``: the caller's record of how each actor of this renderer was added (the
+    explorer keeps one per panel); an actor whose style is unchanged gets the new mesh
+    in place, without a new actor, lookup table and scalar bar (0.06 s a change)."""
     frame = compute_frame(pipeline, k, opts)
     shown = {}
+    renderer = plotter.renderer
     for name, (mesh, kw) in frame_meshes(pipeline, frame, opts, pixel).items():
         if mesh is None or mesh.n_points == 0:
             # the current renderer only (Plotter.remove_actor would clear every subplot)
-            plotter.renderer.remove_actor(name, reset_camera=False, render=False)
+            renderer.remove_actor(name, reset_camera=False, render=False)
+            if styles is not None:
+                styles.pop(name, None)
             continue
-        plotter.add_mesh(mesh, name=name, render=False, **kw)
+        style = repr(sorted((key, v) for key, v in kw.items() if key != "clim"))
+        actor = renderer.actors.get(name)
+        if styles is not None and actor is not None and styles.get(name) == style:
+            actor.mapper.SetInputData(mesh)
+            if "clim" in kw:
+                actor.mapper.scalar_range = kw["clim"]
+                actor.mapper.lookup_table.scalar_range = kw["clim"]
+        else:
+            plotter.add_mesh(mesh, name=name, render=False, **kw)
+            if styles is not None:
+                styles[name] = style
         shown[name] = mesh
     return frame, shown
 

@@ -24,6 +24,7 @@ paragraph): ``l_s`` on the circles around defects and on the domain boundary,
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -174,24 +175,7 @@ def distribute_many(curves, spacings, interp: TensorInterpolator, h: float) -> l
     curves = list(curves)
     if not curves:
         return []
-    W = cumulative_weights(curves, interp, h)
-    # closed curves start at their point of largest weight
-    closed = [k for k, c in enumerate(curves) if c.closed]
-    start = {}
-    if closed:
-        dense = [
-            np.linspace(
-                0.0, curves[k].length, 8 * max(int(curves[k].length / h), 8), endpoint=False
-            )
-            for k in closed
-        ]
-        cid = np.concatenate([np.full(len(d), k) for k, d in zip(closed, dense)])
-        wd, _, _ = _weights(curves, interp, cid, np.concatenate(dense))
-        off = 0
-        for k, d in zip(closed, dense):
-            s_max = d[int(np.argmax(wd[off : off + len(d)]))]
-            start[k] = float(W(np.array([s_max + W.offset[k]]))[0] - W.W_offset[k])
-            off += len(d)
+    W, start = _weights_once(curves, interp, h)
     ks, targets, tols = [], [], []
     for k, (c, sp) in enumerate(zip(curves, spacings)):
         S = W.total(k)
@@ -207,6 +191,48 @@ def distribute_many(curves, spacings, interp: TensorInterpolator, h: float) -> l
     ks = np.concatenate(ks)
     s_all = W.invert(ks, np.concatenate(targets), np.concatenate(tols))
     return [np.sort(s_all[ks == k]) for k in range(len(curves))]
+
+
+# per interpolator (one snapshot), the cumulative weights of the last few curve sets: the
+# quadrature does not depend on the spacing, so a spacing change (the explorer's slider)
+# only re-places the seeds (measured: 0.10 s -> 0.01 s on the 20-defect square)
+_WEIGHTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_KEEP = 8
+
+
+def _weights_once(curves: list, interp: TensorInterpolator, h: float):
+    """(cumulative weights, start weight of each closed curve) of ``curves`` on ``interp``,
+    computed once per interpolator and set of curve objects."""
+    per = _WEIGHTS.setdefault(interp, {})
+    key = (tuple(id(c) for c in curves), float(h))
+    hit = per.get(key)
+    if hit is None:
+        W = cumulative_weights(curves, interp, h)
+        hit = (tuple(curves), W, _closed_starts(curves, interp, h, W))  # (refs keep ids)
+        if len(per) >= _KEEP:
+            per.pop(next(iter(per)))
+        per[key] = hit
+    return hit[1], hit[2]
+
+
+def _closed_starts(curves: list, interp: TensorInterpolator, h: float, W: _Cumulative) -> dict:
+    """Closed curves start at their point of largest weight: curve -> W there."""
+    closed = [k for k, c in enumerate(curves) if c.closed]
+    start: dict[int, float] = {}
+    if not closed:
+        return start
+    dense = [
+        np.linspace(0.0, curves[k].length, 8 * max(int(curves[k].length / h), 8), endpoint=False)
+        for k in closed
+    ]
+    cid = np.concatenate([np.full(len(d), k) for k, d in zip(closed, dense)])
+    wd, _, _ = _weights(curves, interp, cid, np.concatenate(dense))
+    off = 0
+    for k, d in zip(closed, dense):
+        s_max = d[int(np.argmax(wd[off : off + len(d)]))]
+        start[k] = float(W(np.array([s_max + W.offset[k]]))[0] - W.W_offset[k])
+        off += len(d)
+    return start
 
 
 def distribute(curve: Curve, interp: TensorInterpolator, spacing: float, h: float) -> np.ndarray:

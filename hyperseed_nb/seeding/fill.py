@@ -63,6 +63,24 @@ class _Placement:
     def full(self) -> bool:
         return len(self.lines) >= self.max_lines
 
+    def try_candidates(self, cands: np.ndarray, clearance: float) -> None:
+        """:meth:`try_seed` on each candidate in order, the occupied ones skipped in one
+        compiled pass (a seed occupied now stays occupied: lines are only added)."""
+        k = self.first_kept(cands, clearance)
+        while k < len(cands):
+            k = self.first_kept(cands, clearance, k + 1)
+
+    def first_kept(self, cands: np.ndarray, clearance: float, start: int = 0) -> int:
+        """Try ``cands[start:]`` in order up to the first whose line is kept; its index
+        (``len(cands)`` when none is)."""
+        hash_ = self.tracer.hash
+        k = hash_.first_free(cands, clearance, start)
+        while k < len(cands) and not self.full:
+            if self.try_seed(cands[k], clearance):
+                return k
+            k = hash_.first_free(cands, clearance, k + 1)
+        return len(cands)
+
     def try_seed(self, p: np.ndarray, clearance: float, v=None, one_way: bool = False) -> bool:
         """Trace from ``p`` if no line lies within ``clearance``; keep it if long enough."""
         if self.full or not self.tracer.free(p, clearance):
@@ -140,17 +158,20 @@ def place_separated(
         place.try_seed(p, d_test, v, one_way)
     clearance = CLEARANCE * spacing
     # where no candidate reaches: the later template seeds (the boundary), then a lattice
-    fallback = [(p, clearance, v, w) for p, v, w in later]
-    fallback += [(p, clearance, None, False) for p in _fallback_lattice(field, spacing)]
-    fallback_iter = iter(fallback)
+    later_iter = iter(later)
+    lattice = _fallback_lattice(field, spacing)
+    at = 0  # the next lattice point to try
     while not place.full:
         while place.queue and not place.full:
             _, k = heapq.heappop(place.queue)
             cands = _side_candidates(place.lines[k].points, spacing)
-            for cand in cands[field.inside_points(cands)]:
-                place.try_seed(cand, clearance)
-        if not any(place.try_seed(*f) for f in fallback_iter):
-            break  # (any() stops at the first fallback seed kept; the queue then runs again)
+            place.try_candidates(cands[field.inside_points(cands)], clearance)
+        # (any() stops at the first fallback seed kept; the queue then runs again)
+        if any(place.try_seed(p, clearance, v, w) for p, v, w in later_iter):
+            continue
+        at = place.first_kept(lattice, clearance, at) + 1
+        if at > len(lattice):
+            break
     polylines = [t.points for t in place.lines]
     stops = np.array([(t.stop_start, t.stop_end) for t in place.lines], dtype=np.int64)
     if join and polylines:

@@ -97,6 +97,17 @@ def _hash_free(head, si, sf, hc, x, y, radius):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _hash_first_free(head, si, sf, hc, pts, radius, start):  # pragma: no cover - compiled
+    """Index of the first of ``pts[start:]`` with no sample within ``radius`` (len(pts)
+    when none is): a line's candidate seeds tested in one call."""
+    for k in range(start, pts.shape[0]):
+        code, _ = hash_near(head, si, sf, hc, pts[k, 0], pts[k, 1], radius, -1, 0.0, 0.0)
+        if code == 0:
+            return k
+    return pts.shape[0]
+
+
+@njit(cache=True)
 def _hash_pop(head, si, cnt, keep):  # pragma: no cover - compiled
     """Remove the samples added after the first ``keep`` (newest first)."""
     for k in range(cnt[0] - 1, keep - 1, -1):

@@ -35,6 +35,7 @@ from .samples import (
     SIGN,
     X0,
     Y0,
+    _hash_first_free,
     _hash_free,
     _hash_pop,
 )
@@ -75,6 +76,12 @@ class SampleHash:
     def free(self, p: np.ndarray, radius: float) -> bool:
         """No sample within ``radius`` of ``p``."""
         return bool(_hash_free(self.head, self.si, self.sf, self.hc, p[0], p[1], radius))
+
+    def first_free(self, points: np.ndarray, radius: float, start: int = 0) -> int:
+        """Index of the first of ``points[start:]`` with no sample within ``radius``
+        (``len(points)`` when there is none)."""
+        pts = np.ascontiguousarray(points, dtype=float)
+        return int(_hash_first_free(self.head, self.si, self.sf, self.hc, pts, radius, start))
 
     def rollback(self, keep: int) -> None:
         """Forget every sample added after the first ``keep``."""

@@ -117,6 +117,7 @@ class Explorer(TrameView):
         self.plotter.disable_anti_aliasing()
         if cols == 2:
             self.plotter.link_views()
+        self._styles: dict[int, dict] = {}  # per panel: how its actors were added
 
     def _reset_camera(self) -> None:
         for i in range(len(self.plotter.renderers)):
@@ -133,18 +134,18 @@ class Explorer(TrameView):
         for i, m in enumerate(methods):
             self.plotter.subplot(0, i)
             frame, shown = add_frame(
-                self.plotter, self.pipeline, self.time_index, replace(self.options, method=m)
+                self.plotter,
+                self.pipeline,
+                self.time_index,
+                replace(self.options, method=m),
+                styles=self._styles.setdefault(i, {}),
             )
             self.frames.append(frame)
             self.meshes.append(shown)
             for k, v in frame.timings.items():
                 timings[k] = timings.get(k, 0.0) + v
-        t1 = _time.perf_counter()
-        self.plotter.render()
-        timings["render"] = _time.perf_counter() - t1
+        self._render(timings)
         timings["total"] = _time.perf_counter() - t0
-        self.timings = timings
-        self._refresh_view()
         if "fill" in self._controls:  # show the fill in force (the method's default or set)
             self._syncing = True
             try:

@@ -138,11 +138,10 @@ class Explorer3D(TrameView):
             meshes.update(self._plane(axis, value))
         t2 = _time.perf_counter()
         self._shown = show_meshes(self.plotter, meshes, self._shown)
-        self.plotter.render()
-        t3 = _time.perf_counter()
-        self.timings = {"lines": t1 - t0, "planes": t2 - t1, "render": t3 - t2, "total": t3 - t0}
-        self._refresh_view()
-        return self.timings
+        timings = {"lines": t1 - t0, "planes": t2 - t1}
+        self._render(timings)
+        timings["total"] = _time.perf_counter() - t0
+        return timings
 
     def set(self, **changes: Any) -> dict[str, float]:
         """Change options, slice positions (``x=``, ``y=``, ``z=``; None hides that plane)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import os
 import secrets
+import time as _time
 import warnings
 from pathlib import Path
 from typing import Any
@@ -78,13 +79,19 @@ class TrameView:
     _widget: Any = None
     _closed = False
 
-    def _refresh_view(self) -> None:
-        """Push the re-rendered scene to the browser and the status line."""
+    def _render(self, timings: dict[str, float]) -> None:
+        """Render the scene once: the attached browser view renders (and sends) it when
+        it updates, else the offscreen window; then the status line. Adds "render"."""
+        t0 = _time.perf_counter()
         if self._viewer is not None:
             try:
                 self._viewer.viewer.update()
             except Exception:  # pragma: no cover - the browser view is gone
-                pass
+                self.plotter.render()
+        else:
+            self.plotter.render()
+        timings["render"] = _time.perf_counter() - t0
+        self.timings = timings
         if "status" in self._controls:
             self._controls["status"].value = self.status
 
