@@ -1,6 +1,7 @@
 """The 3-D explorer on a 128^3 periodic quench: a change of spacing, of region and of a
-slice position, redrawn server-side. Target (issue 15): under 1 s each. Prints the range
-over a few changes per kind (not the best). Run by hand:
+slice position, redrawn server-side (each change renders its picture). Target (issue
+15): under 1 s each. Prints the range over a few changes per kind (not the best), for
+new values and for values seen before (cached stages). Run by hand:
 
     python benchmarks/bench_explorer3d.py [--n 128]
 """
@@ -21,6 +22,7 @@ def main() -> None:
     ds = datasets.quench3d(n=args.n, times=(20.0,))
     t0 = time.perf_counter()
     ex = Explorer3D(ds, window_size=(640, 640))
+    ex.screenshot()  # the window exists: every change below renders its new picture
     print(f"open: {time.perf_counter() - t0:.2f} s ({ex.status})")
     ln = ds.attrs["l_n"]
     changes = {
@@ -33,12 +35,15 @@ def main() -> None:
         "slice": [dict(z=v) for v in (0.3, 0.5, 0.7)],
     }
     for kind, todo in changes.items():
-        times = []
-        for ch in todo:
-            t = time.perf_counter()
-            ex.set(**ch)
-            times.append(time.perf_counter() - t)
-        print(f"{kind:8s}: {min(times):.2f}-{max(times):.2f} s (target < 1 s) | {ex.status}")
+        rounds = []
+        for _ in range(2):  # new values, then the same again (cached stages)
+            times = []
+            for ch in todo:
+                t = time.perf_counter()
+                ex.set(**ch)
+                times.append(time.perf_counter() - t)
+            rounds.append(f"{min(times):.2f}-{max(times):.2f} s")
+        print(f"{kind:8s}: new {rounds[0]}, again {rounds[1]} (target < 1 s) | {ex.status}")
     ex.close()
 
 

@@ -53,6 +53,15 @@ class Stages3D:
             ),
         )
 
+    def _finite_q(self, k: int) -> np.ndarray:
+        """Snapshot k's Q with non-finite nodes (masked, outside) set to 0, made once."""
+
+        def make():
+            Q = snapshot(self.ds, k)
+            return Q if np.isfinite(Q).all() else np.where(np.isfinite(Q), Q, 0.0)
+
+        return self.memo(("finite_q", self.index_of(k)), make)
+
     def template3d(self, k: int, settings: SeedSettings) -> Template3D:
         """Rings and segments of snapshot k, with their seeds."""
         k = self.index_of(k)
@@ -61,7 +70,7 @@ class Stages3D:
             ("template", k, s.spacing, s.vertex_radius, s.edge_ratio),
             lambda: build_template3d(
                 self.defects(k),
-                snapshot(self.ds, k),
+                self._finite_q(k),
                 self.ctx,
                 self.trace_field3d(k).valid,
                 spacing=s.spacing,

@@ -242,3 +242,39 @@ def test_empty_time_dim_gets_a_clear_error():
     empty = ds.expand_dims(t=[0.0]).isel(t=slice(0, 0)).transpose("t", ...)
     with pytest.raises(FieldError, match="dim 't' has length 0"):
         empty.hyperseed.defects()
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_sample_q3d_matches_map_coordinates(periodic):
+    """The compiled trilinear sampling equals scipy's linear map_coordinates (wrapped, or
+    the nearest wall's values inside the box) and is NaN outside a non-periodic box."""
+    from types import SimpleNamespace
+
+    from scipy import ndimage
+
+    from hyperseed_nb.field.interpolate import sample_q3d
+
+    rng = np.random.default_rng(0)
+    x, y, z = np.linspace(0, 1, 9), np.linspace(0, 2, 7), np.linspace(-1, 1, 5)
+    ctx = SimpleNamespace(
+        x=x, y=y, z=z, dx=x[1] - x[0], dy=y[1] - y[0], dz=z[1] - z[0],
+        periodic=periodic, shape=(5, 7, 9),
+    )  # fmt: skip
+    A = rng.normal(size=(5, 7, 9, 3, 3))
+    Q = 0.5 * (A + np.swapaxes(A, -1, -2))
+    pts = np.column_stack(
+        [rng.uniform(-0.2, 1.2, 400), rng.uniform(-0.2, 2.2, 400), rng.uniform(-1.2, 1.2, 400)]
+    )
+    u = np.stack([(pts[:, 2] + 1) / ctx.dz, pts[:, 1] / ctx.dy, pts[:, 0] / ctx.dx])
+    ref = np.empty((400, 3, 3))
+    for a in range(3):
+        for b in range(3):
+            mode = "grid-wrap" if periodic else "nearest"
+            ref[:, a, b] = ndimage.map_coordinates(Q[..., a, b], u, order=1, mode=mode)
+    if not periodic:
+        outside = np.any((u < -1e-9) | (u > np.array([4, 6, 8])[:, None] + 1e-9), axis=0)
+        assert outside.any() and not outside.all()
+        ref[outside] = np.nan
+    got = sample_q3d(Q, ctx, pts)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(ref))
+    np.testing.assert_allclose(got, ref, atol=1e-12, equal_nan=True)

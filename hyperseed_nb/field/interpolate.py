@@ -7,8 +7,11 @@ ambiguity of n never enters the interpolation.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from .._numba import njit, pjit, prange
 from .eigen import eigh3
 
 _PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2))
@@ -74,24 +77,65 @@ class TensorInterpolator:
 
 def sample_q3d(Q: np.ndarray, ctx, points: np.ndarray) -> np.ndarray:
     """Trilinear Q (k, 3, 3) at points (k, 3) of a 3-D field (wrapping periodic fields;
-    NaN outside a non-periodic box). ``Q`` is (nz, ny, nx, 3, 3) with no NaN."""
-    from scipy import ndimage
-
-    p = np.asarray(points, float).reshape(-1, 3)
-    u = np.stack(
-        [
-            (p[:, 2] - ctx.z[0]) / ctx.dz,
-            (p[:, 1] - ctx.y[0]) / ctx.dy,
-            (p[:, 0] - ctx.x[0]) / ctx.dx,
-        ]
+    NaN outside a non-periodic box, where the nearest wall's values are used up to it).
+    ``Q`` is (nz, ny, nx, 3, 3) with no NaN."""
+    p = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3))
+    geo = np.array(
+        [ctx.x[0], ctx.y[0], ctx.z[0], 1.0 / ctx.dx, 1.0 / ctx.dy, 1.0 / ctx.dz],
+        dtype=float,
     )
-    mode = "grid-wrap" if ctx.periodic else "nearest"
     out = np.empty((p.shape[0], 3, 3))
-    for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
-        v = ndimage.map_coordinates(Q[..., a, b], u, order=1, mode=mode)
-        out[:, a, b] = out[:, b, a] = v
-    if not ctx.periodic:
-        n = np.array(ctx.shape)[:, None]
-        outside = np.any((u < -1e-9) | (u > n - 1 + 1e-9), axis=0)
-        out[outside] = np.nan
+    Qc = np.ascontiguousarray(Q, dtype=float)
+    _trilinear_q(Qc, geo, bool(ctx.periodic), p, out)
     return out
+
+
+@pjit(cache=True)
+def _trilinear_q(Q, geo, periodic, pts, out):  # pragma: no cover - compiled
+    """One node's nine components side by side: the eight corners read eight short runs
+    (map_coordinates on each strided component took 0.1 s per 100k points)."""
+    nz, ny, nx = Q.shape[0], Q.shape[1], Q.shape[2]
+    for k in prange(pts.shape[0]):
+        u = (pts[k, 0] - geo[0]) * geo[3]
+        v = (pts[k, 1] - geo[1]) * geo[4]
+        w = (pts[k, 2] - geo[2]) * geo[5]
+        if periodic:
+            u, v, w = u % nx, v % ny, w % nz
+        elif (
+            u < -1e-9 or u > nx - 1 + 1e-9 or v < -1e-9 or v > ny - 1 + 1e-9
+            or w < -1e-9 or w > nz - 1 + 1e-9
+        ):  # fmt: skip
+            for a in range(3):
+                for b in range(3):
+                    out[k, a, b] = np.nan
+            continue
+        i0, i1, tx = _corner(u, nx, periodic)
+        j0, j1, ty = _corner(v, ny, periodic)
+        l0, l1, tz = _corner(w, nz, periodic)
+        for a in range(3):
+            for b in range(a, 3):
+                c00 = (1 - tx) * Q[l0, j0, i0, a, b] + tx * Q[l0, j0, i1, a, b]
+                c01 = (1 - tx) * Q[l0, j1, i0, a, b] + tx * Q[l0, j1, i1, a, b]
+                c10 = (1 - tx) * Q[l1, j0, i0, a, b] + tx * Q[l1, j0, i1, a, b]
+                c11 = (1 - tx) * Q[l1, j1, i0, a, b] + tx * Q[l1, j1, i1, a, b]
+                c0 = (1 - ty) * c00 + ty * c01
+                c1 = (1 - ty) * c10 + ty * c11
+                val = (1 - tz) * c0 + tz * c1
+                out[k, a, b] = val
+                out[k, b, a] = val
+
+
+@njit(cache=True)
+def _corner(u, n, periodic):  # pragma: no cover - compiled
+    """(lower node, upper node, fraction) of coordinate u in cells along an axis of n
+    nodes: wrapped, or clamped to the last cell (the nearest wall's values)."""
+    if periodic:
+        i = int(math.floor(u))
+        if i >= n:
+            i = n - 1
+        return i, (i + 1) % n, u - i
+    if n == 1:
+        return 0, 0, 0.0
+    u = min(max(u, 0.0), n - 1.0)
+    i = min(int(math.floor(u)), n - 2)
+    return i, i + 1, u - i

@@ -3,6 +3,7 @@ nearby lines, and their seeds by the paper's weight w = 1 - |t . n|."""
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,10 +85,8 @@ def build_template3d(
     the plane normal to the tangent, seeded by w = 1 - |t . n| (t the ring's tangent) and
     traced away from the line; then segments joining the closest points of every two lines
     less than ``max_gap`` apart (default 8 r_v), trimmed at the rings and seeded by the same
-    weight at ``edge_ratio * spacing``."""
-    from scipy.spatial import cKDTree
-
-    Q = np.where(np.isfinite(Q), Q, 0.0)
+    weight at ``edge_ratio * spacing``. ``Q`` (nz, ny, nx, 3, 3) holds no NaN (0 where
+    the field is masked)."""
     seeds, signs, kinds, segments = [], [], [], []
     theta = np.linspace(0.0, 2 * np.pi, RING_SAMPLES, endpoint=False)
     r = float(vertex_radius)
@@ -121,28 +120,23 @@ def build_template3d(
             kinds.append(np.zeros(len(pick), np.int64))
     # segments between lines, at their closest approach
     gap = 8.0 * r if max_gap is None else float(max_gap)
-    trees = [cKDTree(lines.line(k)) for k in range(len(lines))]
-    for i in range(len(lines)):
-        for j in range(i + 1, len(lines)):
-            d, idx = trees[j].query(lines.line(i))
-            m = int(np.argmin(d))
-            if not 2 * r < d[m] < gap:
-                continue
-            pa, pb = lines.line(i)[m], lines.line(j)[idx[m]]
-            u = (pb - pa) / d[m]
-            a, b = pa + r * u, pb - r * u
-            segments.append((a, b))
-            L = float(np.linalg.norm(b - a))
-            ss = np.linspace(0.0, L, max(8, int(L / (0.1 * spacing)) + 1))
-            pts = a + ss[:, None] * u
-            n = _director(Q, ctx, pts)
-            ok = np.isfinite(n).all(axis=1) & _inside(pts, ctx, valid)
-            w = np.where(ok, 1.0 - np.abs(np.nan_to_num(n) @ u), 0.0)
-            pick = _weighted(pts, w, ss[1] - ss[0], edge_ratio * spacing, False)
-            pick = pick[ok[pick]]
-            seeds.append(pts[pick])
-            signs.append(np.zeros(len(pick), np.int64))
-            kinds.append(np.ones(len(pick), np.int64))
+    for d, pa, pb in _closest_approaches(lines):
+        if not 2 * r < d < gap:
+            continue
+        u = (pb - pa) / d
+        a, b = pa + r * u, pb - r * u
+        segments.append((a, b))
+        L = float(np.linalg.norm(b - a))
+        ss = np.linspace(0.0, L, max(8, int(L / (0.1 * spacing)) + 1))
+        pts = a + ss[:, None] * u
+        n = _director(Q, ctx, pts)
+        ok = np.isfinite(n).all(axis=1) & _inside(pts, ctx, valid)
+        w = np.where(ok, 1.0 - np.abs(np.nan_to_num(n) @ u), 0.0)
+        pick = _weighted(pts, w, ss[1] - ss[0], edge_ratio * spacing, False)
+        pick = pick[ok[pick]]
+        seeds.append(pts[pick])
+        signs.append(np.zeros(len(pick), np.int64))
+        kinds.append(np.ones(len(pick), np.int64))
     cat = lambda v, shape: np.concatenate(v) if v else np.zeros(shape)  # noqa: E731
     return Template3D(
         cat(seeds, (0, 3)),
@@ -152,6 +146,29 @@ def build_template3d(
         np.array([np.stack(x) for x in segments]).reshape(-1, 2, 3),
         r,
     )
+
+
+# per set of lines, the closest approach of every two: it depends on neither the spacing
+# nor the ring radius (measured: 0.3 s of each 3-D spacing change on 16 lines)
+_APPROACHES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _closest_approaches(lines) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """(distance, point on line i, point on line j) for every two lines i < j at their
+    closest approach (between their polyline points), computed once per lines object."""
+    from scipy.spatial import cKDTree
+
+    hit = _APPROACHES.get(lines)
+    if hit is None:
+        trees = [cKDTree(lines.line(k)) for k in range(len(lines))]
+        hit = []
+        for i in range(len(lines)):
+            for j in range(i + 1, len(lines)):
+                d, idx = trees[j].query(lines.line(i))
+                m = int(np.argmin(d))
+                hit.append((float(d[m]), lines.line(i)[m], lines.line(j)[idx[m]]))
+        _APPROACHES[lines] = hit
+    return hit
 
 
 def _ring_centres(lines, spacing: float) -> tuple[np.ndarray, np.ndarray]:
