@@ -116,6 +116,52 @@ def test_netcdf_truncated(tmp_path, cut):
     _open_checked(path, len(data))
 
 
+@pytest.fixture(scope="module")
+def vtk_files(tmp_path_factory):
+    """The field as XML image data and as legacy ASCII and binary files."""
+    pv = pytest.importorskip("pyvista")
+    folder = tmp_path_factory.mktemp("vtkfuzz")
+    (vti,) = hs.write_field(FIELD, folder / "good.vti")
+    mesh = pv.read(vti)
+    mesh.save(folder / "ascii.vtk", binary=False)
+    mesh.save(folder / "binary.vtk", binary=True)
+    return {k: (folder / k).read_bytes() for k in ("good.vti", "ascii.vtk", "binary.vtk")}
+
+
+@settings(**{**SETTINGS, "max_examples": 60})
+@given(
+    name=st.sampled_from(["good.vti", "ascii.vtk", "binary.vtk"]),
+    cut=st.floats(0.0, 1.0),
+    flips=FLIPS(6),
+)
+def test_vtk_damage_never_crashes_the_process(vtk_files, tmp_path, name, cut, flips):
+    """VTK's own readers segfault on some damaged files (found by this test: truncated
+    or byte-flipped legacy and XML files); hs.open must give an error instead."""
+    good = vtk_files[name]
+    data = bytearray(good if cut > 0.5 else good[: max(1, int(2 * cut * len(good)))])
+    for pos, byte in flips:
+        data[min(int(pos * len(data)), len(data) - 1)] = byte
+    path = tmp_path / f"fuzz{name[name.index('.') :]}"
+    path.write_bytes(bytes(data))
+    _open_checked(path, len(data))
+
+
+def test_vtk_file_that_crashes_vtk_gives_an_error(vtk_files, tmp_path):
+    """A legacy file whose data VTK's reader dies on (a truncated ASCII array after a
+    damaged field-data header) is a FieldError naming it; the next file reads."""
+    text = vtk_files["ascii.vtk"].decode()
+    k = text.index("double\n", text.index("FIELD"))
+    bad = text[:k] + "double%" + text[k + 7 :]
+    bad = bad[: bad.index("LOOKUP_TABLE") + 200]
+    path = tmp_path / "crash.vtk"
+    path.write_text(bad)
+    with pytest.raises(hs.FieldError, match=r"crash\.vtk.*VTK's reader crashed"):
+        hs.open(path)
+    good = tmp_path / "good.vtk"
+    good.write_bytes(vtk_files["ascii.vtk"])
+    assert hs.open(good)["Q"].shape == FIELD["Q"].shape
+
+
 def test_fuzz_helper_catches_foreign_errors(tmp_path):
     """The check is not vacuous: a reader that raised a bare numpy error would fail it."""
     path = tmp_path / "x.txt"

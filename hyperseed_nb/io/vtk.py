@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import atexit
+import json
 import os
+import subprocess
+import sys
+import threading
 import warnings
 from pathlib import Path
 from typing import Any
@@ -11,7 +16,7 @@ import numpy as np
 import xarray as xr
 
 from .._validation import require
-from ..errors import FieldError
+from ..errors import FieldError, HyperseedError
 from ..field.validation import validate_field
 from .attrs import decode_attrs, encode_attrs
 from .lattice import field_3d
@@ -67,18 +72,24 @@ def read_vtk(
     refuses a Q off symmetric-traceless by round-off instead of projecting it with a
     warning; an asymmetry beyond round-off is refused either way.
     """
-    pv = require("pyvista", extra="viz", purpose="Reading VTK files")
+    require("pyvista", extra="viz", purpose="Reading VTK files")
     source = str(path)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            mesh = pv.read(source)
-        except Exception as e:  # VTK raises many kinds
-            raise FieldError(f"{source}: not a readable VTK file ({e}).") from e
-    problems = [str(w.message) for w in caught if "error" in str(w.message).lower()]
+    mesh, problems, failure = _read_mesh(source)
+    if failure is not None:
+        raise FieldError(f"{source}: not a readable VTK file ({failure}).")
     if problems or mesh is None or mesh.n_points == 0:
         detail = problems[0].splitlines()[-1].strip() if problems else "no points"
         raise FieldError(f"{source}: not a readable VTK file ({detail}).")
+    try:
+        return _field_of(mesh, source, array, l_n, project)
+    except HyperseedError:
+        raise
+    except Exception as e:  # a damaged file's arrays (names, sizes, bytes)
+        raise FieldError(f"{source}: not a readable VTK file ({type(e).__name__}: {e}).") from e
+
+
+def _field_of(mesh: Any, source: str, array: str | None, l_n: float | None, project: bool):
+    """The field of a mesh :func:`read_vtk` read."""
     if not hasattr(mesh, "dimensions"):
         raise FieldError(
             f"{source}: expected a structured grid (ImageData or RectilinearGrid); got "
@@ -130,6 +141,73 @@ def read_vtk(
         if name in names:
             inside = np.asarray(data[name]).reshape(nz, ny, nx) != 0
     return field_3d(Q, x, y, z, inside, attrs, project=project)
+
+
+def _read_mesh(source: str) -> tuple[Any, list[str], str | None]:
+    """(mesh, VTK's error messages, failure) of a VTK file. VTK's readers crash the
+    process on some damaged files (fuzzing found truncated and byte-flipped legacy
+    ``.vtk`` and XML ``.vti`` files that segfault them), which would kill a notebook's
+    kernel: a helper process reads the file first, and only a file it read without
+    crashing is read here (the same reader on the same bytes)."""
+    failure = _probe(source)
+    if failure is not None:
+        return None, [], failure
+    return _read_here(source)
+
+
+def _probe(source: str) -> str | None:
+    """None when the helper process read ``source`` without crashing, else why not."""
+    global _HELPER
+    with _HELPER_LOCK:
+        if _HELPER is None or _HELPER.poll() is not None:
+            _HELPER = subprocess.Popen(
+                [sys.executable, "-c", _HELPER_CODE],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,  # (VTK's own log)
+                text=True,
+            )
+            atexit.register(_HELPER.kill)
+        try:
+            _HELPER.stdin.write(json.dumps(source) + "\n")
+            _HELPER.stdin.flush()
+            reply = _HELPER.stdout.readline()
+        except OSError:
+            reply = ""
+        if not reply:  # the helper died on this file
+            _HELPER.kill()
+            _HELPER = None
+            return "VTK's reader crashed on it: a damaged or truncated file?"
+        return None
+
+
+_HELPER: subprocess.Popen | None = None
+_HELPER_LOCK = threading.Lock()
+_HELPER_CODE = """
+import json, sys, warnings
+import pyvista as pv
+warnings.simplefilter("ignore")
+for line in sys.stdin:
+    try:
+        pv.read(json.loads(line))
+    except Exception:
+        pass  # (an error, not a crash: the caller's own read reports it)
+    print("read", flush=True)
+"""
+
+
+def _read_here(source: str) -> tuple[Any, list[str], str | None]:
+    """:func:`_read_mesh` in this process."""
+    import pyvista as pv
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            mesh = pv.read(source)
+        except Exception as e:  # VTK raises many kinds
+            return None, [], str(e)
+    problems = [str(w.message) for w in caught if "error" in str(w.message).lower()]
+    return mesh, problems, None
 
 
 def _vtk_axes(mesh: Any, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
