@@ -143,6 +143,29 @@ def test_accessor_metrics():
     assert m["lines"] == len(lines)
 
 
+def test_measure_shares_work_but_not_definitions():
+    """The one-pass measure (one sample tree, shared samples) gives exactly what each
+    public measure gives on its own."""
+    from hyperseed_nb.evaluate.metrics import measure
+    from hyperseed_nb.pipeline import Pipeline
+
+    snap = datasets.two_defect_disk().isel(t=-1)
+    pipe = Pipeline(snap)
+    sp = 0.05
+    L = snap.hyperseed.hyperstreamlines(spacing=sp)
+    m = measure(L, pipe, 0, sp)
+    ctx = pipe.ctx
+    stride = max(1, int(sp / (4 * ctx.h)))
+    X, Y = np.meshgrid(ctx.x[::stride], ctx.y[::stride])
+    inside = ctx.inside[::stride, ::stride]
+    dom = np.column_stack([X[inside], Y[inside]])
+    assert m["coverage"] == metrics.coverage(L.points, L.offsets, dom, sp)
+    assert m["coverage_half"] == metrics.coverage(L.points, L.offsets, dom, sp / 2)
+    assert m["clutter"] == metrics.clutter(L.points, L.offsets, sp)
+    assert (m["mean_spacing"], m["spacing_cv"]) == metrics.spacing_stats(L.points, L.offsets, sp)
+    assert m["lines_in_cores"] == metrics.lines_in_cores(L.points, L.offsets, pipe.cores(0))
+
+
 @settings(max_examples=15, deadline=None)
 @given(
     angle=st.floats(0, 2 * np.pi),

@@ -399,7 +399,7 @@ def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str,
         "lines": int(off.size - 1),
         "total_length": float(np.sum(line_lengths(pts, off))),
         "coverage": 0.0 if tree is None else _covered(tree, dom, spacing),
-        "coverage_half": 0.0 if tree is None else _covered(tree, dom, spacing / 2),
+        "coverage_half": coverage(pts, off, dom, spacing / 2),  # (its own, finer samples)
         "clutter": _clutter(near, w, 0.25 * spacing),
         "spacing_cv": cv,
         "mean_spacing": mean_sp,
