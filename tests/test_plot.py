@@ -168,9 +168,9 @@ def test_out_of_plane_regions_are_shaded_under_the_lines():
     """Where n is within ~6 degrees of z no in-plane line exists; the figure shades that
     disk instead of leaving a gap that looks like a failed placement, and the lines stop
     at its edge."""
+    from hyperseed_nb.field.eigen import IN_PLANE_MIN
     from hyperseed_nb.pipeline import Pipeline
     from hyperseed_nb.render.scene import OUT_OF_PLANE_COLOUR
-    from hyperseed_nb.tracing.settings import IN_PLANE_MIN
 
     ds, r, theta = _escaped_vortex()
     part = Pipeline(ds).trace_field(0).in_plane_part()

@@ -17,6 +17,11 @@ import xarray as xr
 
 from .._numba import HAVE_NUMBA, njit, pjit, prange
 
+IN_PLANE_MIN = 0.1
+"""Below this length of its in-plane part (n within about 6 degrees of z) the director has
+no in-plane direction: no in-plane line is traced there, and its lattice winding is not
+resolved (the projected angle turns faster than the lattice samples it)."""
+
 
 @njit(cache=True)
 def _largest_positive(v0, v1, v2):  # pragma: no cover - compiled

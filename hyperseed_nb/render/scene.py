@@ -14,11 +14,15 @@ from typing import Any
 import numpy as np
 
 from .._validation import check_choice, check_positive, require
-from ..field.eigen import biaxiality_from_eigenvalues, eigh3, westin_from_eigenvalues
+from ..field.eigen import (
+    IN_PLANE_MIN,
+    biaxiality_from_eigenvalues,
+    eigh3,
+    westin_from_eigenvalues,
+)
 from ..pipeline import Frame, Pipeline
 from ..seeding import METHODS, SeedSettings, default_fill
 from ..seeding.baselines import lattice_points, random_points
-from ..tracing.settings import IN_PLANE_MIN
 from .convert import outline_to_pyvista, paths_to_pyvista, template_to_pyvista
 from .geometry import box_glyphs, defect_markers, elliptic_tubes, seed_markers, tube_scale
 

@@ -6,10 +6,9 @@ import numpy as np
 
 from ..errors import FieldError
 from ..field.context import FieldContext, inside_points
-from ..field.eigen import eigh3
+from ..field.eigen import IN_PLANE_MIN, eigh3
 from ..field.interpolate import fill_outside
 from .kernels import _sample_points
-from .settings import IN_PLANE_MIN
 
 
 class TraceField:

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .._numba import njit, pjit, prange
-from ..field.eigen import _eig3_fast
+from ..field.eigen import IN_PLANE_MIN, _eig3_fast
 from .samples import (
     D_TEST,
     ENABLED,
@@ -26,7 +26,7 @@ from .samples import (
     hash_push,
     test_distance,
 )
-from .settings import IN_PLANE_MIN, StopReason
+from .settings import StopReason
 
 # the stop codes as plain integers: numba folds module globals into constants
 LENGTH, STEPS, BOUNDARY = int(StopReason.LENGTH), int(StopReason.STEPS), int(StopReason.BOUNDARY)

@@ -31,7 +31,6 @@ INTEGRATORS = ("rk2", "rk4")
 MIN_STEP, MAX_STEP = 0.01, 2.0  # grid cells
 MAX_DIAGONALS = 100.0  # a line longer than this many domain diagonals is a mistake
 MAX_LINE_STEPS = 2**22  # per direction: 128 MiB of buffer for one line
-IN_PLANE_MIN = 0.1  # |in-plane part of n| below this: no in-plane direction (n ~ z)
 
 
 @dataclass(frozen=True)
