@@ -162,6 +162,27 @@ def test_vtk_file_that_crashes_vtk_gives_an_error(vtk_files, tmp_path):
     assert hs.open(good)["Q"].shape == FIELD["Q"].shape
 
 
+def test_vtk_reader_that_hangs_gives_an_error(vtk_files, tmp_path, monkeypatch):
+    """A file VTK would read forever is an error after the time limit, not a hung
+    kernel; the next file gets a fresh helper."""
+    from hyperseed_nb.io import vtk as vtk_io
+
+    path = tmp_path / "slow.vti"
+    path.write_bytes(vtk_files["good.vti"])
+    monkeypatch.setattr(vtk_io, "_HELPER", None)
+    monkeypatch.setattr(vtk_io, "_PROBE_SECONDS", 0.5)
+    monkeypatch.setattr(
+        vtk_io, "_HELPER_CODE", "import sys, time\nfor line in sys.stdin:\n    time.sleep(60)\n"
+    )
+    t0 = time.perf_counter()
+    with pytest.raises(hs.FieldError, match=r"slow\.vti.*did not finish"):
+        hs.open(path)
+    assert time.perf_counter() - t0 < 10
+    monkeypatch.undo()
+    vtk_io._HELPER = None  # (the real helper, started afresh; an older one ends at exit)
+    assert hs.open(path)["Q"].shape == FIELD["Q"].shape
+
+
 def test_fuzz_helper_catches_foreign_errors(tmp_path):
     """The check is not vacuous: a reader that raised a bare numpy error would fail it."""
     path = tmp_path / "x.txt"

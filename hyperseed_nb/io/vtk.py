@@ -5,6 +5,7 @@ from __future__ import annotations
 import atexit
 import json
 import os
+import select
 import subprocess
 import sys
 import threading
@@ -168,20 +169,26 @@ def _probe(source: str) -> str | None:
                 text=True,
             )
             atexit.register(_HELPER.kill)
+        # a damaged file could also make VTK loop: a generous limit by the file's size
+        limit = _PROBE_SECONDS + 30.0 * os.path.getsize(source) / 2**30
         try:
             _HELPER.stdin.write(json.dumps(source) + "\n")
             _HELPER.stdin.flush()
-            reply = _HELPER.stdout.readline()
+            ready, _, _ = select.select([_HELPER.stdout], [], [], limit)
+            reply = _HELPER.stdout.readline() if ready else None
         except OSError:
             reply = ""
-        if not reply:  # the helper died on this file
+        if not reply:  # the helper died on this file, or is still reading it
             _HELPER.kill()
             _HELPER = None
+            if reply is None:
+                return f"VTK's reader did not finish it in {limit:.0f} s: a damaged file?"
             return "VTK's reader crashed on it: a damaged or truncated file?"
         return None
 
 
 _HELPER: subprocess.Popen | None = None
+_PROBE_SECONDS = 60.0  # for any file, plus 30 s per GiB
 _HELPER_LOCK = threading.Lock()
 _HELPER_CODE = """
 import json, sys, warnings
