@@ -229,3 +229,26 @@ def test_many_defects_with_cores_below_a_cell(seed):
     assert np.all(np.isfinite(found.positions)) and np.all(np.abs(found.charges) == 0.5)
     lines = ds.hyperseed.hyperstreamlines(spacing=0.02)  # the later stages work too
     assert len(lines) > 50
+
+
+@pytest.mark.parametrize("n", [64, 65])
+@pytest.mark.parametrize("q", [0.5, -0.5, 1.0])
+def test_a_defect_on_the_domain_edge_is_treated_alike_on_every_edge(n, q):
+    """Exactly on the rectangle's edge a defect is only half inside, and every edge
+    treats it alike: a +-1/2 is enclosed by no loop in the domain and reported on none
+    (it used to be found on some edges and missed on others, by the wrap's rounding or
+    Q = 0 on an edge node; n = 65 puts it on a node, n = 64 between two). Any distance
+    inside, it is found on every edge with its charge."""
+    h = 1.0 / (n - 1)
+    # (an integer defect closer than about half a cell turns the edge's director by more
+    # than pi/2 in one cell: half its winding is then outside, alike on every edge)
+    for inset in (0.0, 0.3 * h, 0.6 * h) if abs(q) == 0.5 else (0.0, 0.6 * h):
+        found = []
+        for pos in [(inset, 0.5), (1 - inset, 0.5), (0.5, inset), (0.5, 1 - inset)]:
+            d = datasets.analytic_defects([pos], [q], n=n, l_n=0.03).hyperseed.defects()
+            found.append(tuple(d.charges))
+        if inset > 0.0:
+            assert found == [(q,)] * 4, (inset, found)
+        else:  # the same on every edge; a half charge on the edge is not enclosed at all
+            assert len(set(found)) == 1, found
+            assert abs(q) != 0.5 or found == [()] * 4, found

@@ -197,12 +197,49 @@ def _westin_cl_cp(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _cell_windings(Q: np.ndarray, inside: np.ndarray, periodic: bool) -> np.ndarray:
     """Plaquette windings on the cell lattice (plaquette (i, j) -> its lower-left cell)."""
-    theta = director_angle(np.where(inside[..., None, None], Q, 0.0))
+    Qi = np.where(inside[..., None, None], Q, 0.0)
+    theta = director_angle(Qi)
     wind = plaquette_winding(theta, periodic=periodic)
     if not periodic:  # only fully-inside plaquettes count
         full = inside[:-1, :-1] & inside[:-1, 1:] & inside[1:, 1:] & inside[1:, :-1]
-        wind = np.pad(np.where(full, wind, 0.0), ((0, 1), (0, 1)))
+        wind = np.where(full & ~_on_the_edge(Qi, theta), wind, 0.0)
+        wind = np.pad(wind, ((0, 1), (0, 1)))
     return wind
+
+
+def _on_the_edge(Q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Plaquettes of a rectangle's rim whose winding is undefined: a defect exactly on the
+    domain's edge (its charge half inside) makes the edge's angle difference exactly
+    pi/2, or leaves Q isotropic on an edge node, where no loop inside the domain
+    encloses it. Whether such a winding came out 0 or +-1/2 depended on which edge it
+    was (the wrap's rounding, the arbitrary angle of Q = 0), so it is 0 on every edge;
+    a defect any distance inside is unaffected."""
+    ny, nx = theta.shape
+    bad = np.zeros((ny - 1, nx - 1), bool)
+    knife = np.pi / 2 - 1e-9  # (the wrap maps an exact +-pi/2 to -pi/2)
+
+    def ambiguous(a, b):
+        d = (b - a + np.pi / 2) % np.pi - np.pi / 2
+        return np.abs(d) >= knife
+
+    bad[0, :] |= ambiguous(theta[0, :-1], theta[0, 1:])
+    bad[-1, :] |= ambiguous(theta[-1, :-1], theta[-1, 1:])
+    bad[:, 0] |= ambiguous(theta[:-1, 0], theta[1:, 0])
+    bad[:, -1] |= ambiguous(theta[:-1, -1], theta[1:, -1])
+    aniso = np.hypot(Q[..., 0, 0] - Q[..., 1, 1], 2.0 * Q[..., 0, 1])
+    flat = aniso <= 1e-12 * max(float(aniso.max()), 1e-300)  # no in-plane axis at all
+    for rim, cells in (
+        (flat[0, :], (0, slice(None))),
+        (flat[-1, :], (-1, slice(None))),
+        (flat[:, 0], (slice(None), 0)),
+        (flat[:, -1], (slice(None), -1)),
+    ):
+        k = np.flatnonzero(rim)
+        touch = np.zeros(len(rim) - 1, bool)
+        touch[k[k < len(rim) - 1]] = True
+        touch[k[k > 0] - 1] = True
+        bad[cells] |= touch
+    return bad
 
 
 def find_defects(
