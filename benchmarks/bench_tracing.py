@@ -62,6 +62,24 @@ def vtk_lines(poly) -> list[np.ndarray]:
     return out
 
 
+def stream_tracer(grid, seeds, step: float, max_len: float, h: float):
+    """vtkStreamTracer (RK2, both directions) on the grid's active vectors from the seed
+    points: ``step`` in cells, ``max_len`` per direction in units of x."""
+    import vtk
+
+    st = vtk.vtkStreamTracer()
+    st.SetInputData(grid)
+    st.SetSourceData(seeds)
+    st.SetIntegratorTypeToRungeKutta2()
+    st.SetIntegrationStepUnit(2)  # cell length
+    st.SetInitialIntegrationStep(step)
+    st.SetMaximumPropagation(max_len)
+    st.SetMaximumNumberOfSteps(int(2 * max_len / (step * h)) + 10)
+    st.SetIntegrationDirectionToBoth()
+    st.SetComputeVorticity(False)
+    return st
+
+
 def main() -> None:
     import pyvista as pv
     import vtk
@@ -88,16 +106,7 @@ def main() -> None:
     grid.point_data["n"] = vec[..., 0, :].reshape(-1, 3)
     grid.point_data.active_vectors_name = "n"
     src = pv.PolyData(np.column_stack([seeds, np.zeros(SEEDS)]))
-    st = vtk.vtkStreamTracer()
-    st.SetInputData(grid)
-    st.SetSourceData(src)
-    st.SetIntegratorTypeToRungeKutta2()
-    st.SetIntegrationStepUnit(2)  # cell length
-    st.SetInitialIntegrationStep(STEP)
-    st.SetMaximumPropagation(MAX_LEN)
-    st.SetMaximumNumberOfSteps(int(2 * MAX_LEN / (STEP * h)) + 10)
-    st.SetIntegrationDirectionToBoth()
-    st.SetComputeVorticity(False)
+    st = stream_tracer(grid, src, STEP, MAX_LEN, h)
     t0 = time.perf_counter()
     st.Update()
     t_a = time.perf_counter() - t0

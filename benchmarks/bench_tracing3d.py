@@ -20,7 +20,7 @@ import argparse
 import time
 
 import numpy as np
-from bench_tracing import vtk_lines  # (benchmarks/ is the script's folder)
+from bench_tracing import stream_tracer, vtk_lines  # (benchmarks/ is the script's folder)
 
 from hyperseed_nb.evaluate.metrics import reversals
 from hyperseed_nb.field.eigen import eigh3
@@ -40,7 +40,6 @@ def csr_reversals(lines: list[np.ndarray]) -> int:
 
 def main() -> None:
     import pyvista as pv
-    import vtk
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=128)
@@ -60,16 +59,7 @@ def main() -> None:
     grid.point_data["n"] = vec[..., 0, :].reshape(-1, 3)
     grid.point_data.active_vectors_name = "n"
     src = pv.PolyData(seeds)
-    st = vtk.vtkStreamTracer()
-    st.SetInputData(grid)
-    st.SetSourceData(src)
-    st.SetIntegratorTypeToRungeKutta2()
-    st.SetIntegrationStepUnit(2)  # cell length
-    st.SetInitialIntegrationStep(STEP)
-    st.SetMaximumPropagation(MAX_LEN)
-    st.SetMaximumNumberOfSteps(int(2 * MAX_LEN / (STEP * h)) + 10)
-    st.SetIntegrationDirectionToBoth()
-    st.SetComputeVorticity(False)
+    st = stream_tracer(grid, src, STEP, MAX_LEN, h)
 
     valid = np.ones(Q.shape[:3], bool)
     field = TraceField3D.from_arrays(Q, x, x, x, valid=valid, periodic=False)

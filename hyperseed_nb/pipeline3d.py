@@ -53,8 +53,9 @@ class Stages3D:
             ),
         )
 
-    def _finite_q(self, k: int) -> np.ndarray:
-        """Snapshot k's Q with non-finite nodes (masked, outside) set to 0, made once."""
+    def finite_q(self, k: int) -> np.ndarray:
+        """Snapshot k's Q with non-finite nodes (masked, outside) set to 0, made once (the
+        3-D template, the 3-D measures and the isosurface sample it)."""
 
         def make():
             Q = snapshot(self.ds, k)
@@ -70,7 +71,7 @@ class Stages3D:
             ("template", k, s.spacing, s.vertex_radius, s.edge_ratio),
             lambda: build_template3d(
                 self.defects(k),
-                self._finite_q(k),
+                self.finite_q(k),
                 self.ctx,
                 self.trace_field3d(k).valid,
                 spacing=s.spacing,

@@ -41,7 +41,7 @@ def measure3d(
     ctx = pipeline.ctx
     region = region or Region()
     dist = pipeline.line_distance(k, region.reach(ctx) if region.kind == "near-lines" else None)
-    Q = snapshot(pipeline.ds, k)  # (read once: the mask and the alignment)
+    Q = snapshot(pipeline.ds, k)  # (the nodes with a value)
     inside = ctx.inside & np.isfinite(Q).all(axis=(-1, -2))
     mask = inside & region.mask(ctx, dist)
     pts, off = lines.points, lines.offsets
@@ -70,7 +70,7 @@ def measure3d(
         mid = 0.5 * (pts[1:] + pts[:-1])[within]
         t = np.diff(pts, axis=0)[within]
         length = np.linalg.norm(t, axis=1)
-        q = sample_q3d(np.nan_to_num(Q), ctx, mid)
+        q = sample_q3d(pipeline.finite_q(k), ctx, mid)
         ok = np.isfinite(q).all(axis=(1, 2))
         _, vec = eigh3(np.where(ok[:, None, None], q, 0.0))
         err = 1.0 - np.abs(

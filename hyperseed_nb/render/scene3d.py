@@ -224,10 +224,7 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
     if opts.show_outline:
         out["outline"] = (pv.Box(bounds=bounds).outline(), {"color": "black"})
     if opts.isosurface is not None:
-        snap = np.asarray((pipeline.ds.isel(t=k) if ctx.has_time else pipeline.ds)["Q"].values)
-        lam, _ = eigh3(np.nan_to_num(snap) + np.eye(3) / 3.0)
-        S = 1.5 * (lam[..., 0] - 1.0 / 3.0)  # the uniaxial order of the leading eigenvalue
-        S = np.where(ctx.inside, S, np.nanmax(S))
+        S = pipeline.memo(("S", pipeline.index_of(k)), lambda: _order(pipeline, k))
         grid = pv.ImageData(
             dimensions=(ctx.nx, ctx.ny, ctx.nz),
             spacing=(ctx.dx, ctx.dy, ctx.dz),
@@ -238,6 +235,13 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
         if iso.n_points:
             out["isosurface"] = (iso, {"color": "gold", "opacity": 0.35, "smooth_shading": True})
     return out
+
+
+def _order(pipeline: Pipeline, k: int) -> np.ndarray:
+    """S of the leading eigenvalue at every node (the bulk value outside the domain, so
+    the isosurface closes around the field rather than along its walls)."""
+    S = 1.5 * eigh3(pipeline.finite_q(k))[0][..., 0]  # (D = Q + I/3 has Q's eigenvectors)
+    return np.where(pipeline.ctx.inside, S, np.max(S))
 
 
 def _trails3d(pipeline: Pipeline, k: int):

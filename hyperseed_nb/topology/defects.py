@@ -29,7 +29,13 @@ from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.context import FieldContext
 from ..field.eigen import eigh3, westin_from_eigenvalues
-from .winding import assign_nearest, director_angle, label_periodic, plaquette_winding
+from .winding import (
+    _wrapped_diff,
+    assign_nearest,
+    director_angle,
+    label_periodic,
+    plaquette_winding,
+)
 
 
 @dataclass(frozen=True)
@@ -219,8 +225,7 @@ def _on_the_edge(Q: np.ndarray, theta: np.ndarray) -> np.ndarray:
     knife = np.pi / 2 - 1e-9  # (the wrap maps an exact +-pi/2 to -pi/2)
 
     def ambiguous(a, b):
-        d = (b - a + np.pi / 2) % np.pi - np.pi / 2
-        return np.abs(d) >= knife
+        return np.abs(_wrapped_diff(a, b)) >= knife
 
     bad[0, :] |= ambiguous(theta[0, :-1], theta[0, 1:])
     bad[-1, :] |= ambiguous(theta[-1, :-1], theta[-1, 1:])
