@@ -3,10 +3,12 @@
 (a) vtkStreamTracer (RK2) on the major-eigenvector field as a vector array,
 (b) a loop of vtkHyperStreamline filters, one per seed (tracing + tubes),
 (c) hyperseed_nb: orientation-aware tracer (both cores), and tracer + elliptic tubes
-    (adaptive rings, the default; also timed with a ring at every traced point).
-Prints wall time, points/s, ratios, and segment reversals. Run by hand:
+    (adaptive rings, the default; also timed with a ring at every traced point),
+    and the public call ds.hyperseed.hyperstreamlines(seeds=...) on the same Dataset.
+(a) and (c) are timed in alternating rounds; the ratios are given as the range of
+the per-round ratios. Prints wall time, points/s, ratios, and segment reversals. Run by hand:
 
-    python benchmarks/bench_tracing.py [--hyper-seeds 1000]
+    python benchmarks/bench_tracing.py [--hyper-seeds 1000] [--rounds 5]
 """
 
 from __future__ import annotations
@@ -91,6 +93,7 @@ def main() -> None:
         default=SEEDS,
         help="seeds for the vtkHyperStreamline loop (timed per seed, scaled)",
     )
+    ap.add_argument("--rounds", type=int, default=5, help="paired rounds of (a) and (c)")
     args = ap.parse_args()
     pos = [(0.3, 0.3), (0.7, 0.7), (0.3, 0.7), (0.7, 0.3)]
     ds = datasets.analytic_defects(pos, [0.5, 0.5, -0.5, -0.5], n=N, l_n=0.01, core="biaxial")
@@ -107,9 +110,7 @@ def main() -> None:
     grid.point_data.active_vectors_name = "n"
     src = pv.PolyData(np.column_stack([seeds, np.zeros(SEEDS)]))
     st = stream_tracer(grid, src, STEP, MAX_LEN, h)
-    t0 = time.perf_counter()
     st.Update()
-    t_a = time.perf_counter() - t0
     out_a = pv.wrap(st.GetOutput())
     rev_a = reversals(vtk_lines(out_a))
 
@@ -139,18 +140,29 @@ def main() -> None:
     t_b = (time.perf_counter() - t0) * SEEDS / nh
     del lines_b
 
-    # (c) this tracer
+    # (c) this tracer, paired round by round with (a); and the public call
     field = TraceField(Q, x, y)
-    trace_arrays(field, seeds[:10], step=STEP, max_length=MAX_LEN)  # compile
-    best_c, best_ct = np.inf, np.inf
-    for _ in range(3):
+    opts = dict(step=STEP, max_length=MAX_LEN, cl_stop=0.0)
+    trace_arrays(field, seeds[:10], **opts)  # compile
+    ds.hyperseed.hyperstreamlines(seeds=seeds[:10], stop_at_defects=False, **opts)
+    t_as, t_cs, t_cts, t_ps = [], [], [], []
+    for _ in range(args.rounds):
+        st.Modified()
         t0 = time.perf_counter()
-        L = trace_arrays(field, seeds, step=STEP, max_length=MAX_LEN, cl_stop=0.0)
+        st.Update()
+        t_as.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        L = trace_arrays(field, seeds, **opts)
         t1 = time.perf_counter()
         mesh = elliptic_tubes(L, spacing=0.02, sides=12)
         t2 = time.perf_counter()
-        best_c = min(best_c, t1 - t0)
-        best_ct = min(best_ct, t2 - t0)
+        ds.hyperseed.hyperstreamlines(seeds=seeds, stop_at_defects=False, **opts)
+        t3 = time.perf_counter()
+        t_cs.append(t1 - t0)
+        t_cts.append(t2 - t0)
+        t_ps.append(t3 - t2)
+    t_as, t_cs, t_cts, t_ps = (np.array(v) for v in (t_as, t_cs, t_cts, t_ps))
+    best_c, best_ct = float(np.median(t_cs)), float(np.median(t_cts))
     rev_c = reversals([L.line(k) for k in range(len(L))])
     # the same tubes with a ring at every traced point (what vtkHyperStreamline does)
     best_full = np.inf
@@ -171,8 +183,8 @@ def main() -> None:
     )
     print(f"{'':>28} {'wall s':>8} {'points':>9} {'points/s':>10} {'reversals (lines)':>18}")
     print(
-        f"{'(a) vtkStreamTracer RK2':>28} {t_a:8.3f} {out_a.n_points:9d} "
-        f"{out_a.n_points / t_a:10.3g} {rev_a[0]:>10d} ({rev_a[1]})"
+        f"{'(a) vtkStreamTracer RK2':>28} {np.median(t_as):8.3f} {out_a.n_points:9d} "
+        f"{out_a.n_points / np.median(t_as):10.3g} {rev_a[0]:>10d} ({rev_a[1]})"
     )
     note = "" if nh == SEEDS else f"  [timed on {nh} seeds, scaled]"
     print(f"{'(b) vtkHyperStreamline loop':>28} {t_b:8.3f} {'':>9} {'':>10} {'(tubes)':>18}{note}")
@@ -189,11 +201,23 @@ def main() -> None:
         f"{'(c) tubes, ring every point':>28} {best_c + best_full:8.3f} {full.n_points:9d} vertices"
         f"  (vtkHyperStreamline: {pts_b * SEEDS // nh} vertices)"
     )
+
+    def span(r: np.ndarray) -> str:
+        return f"{r.min():.1f}-{r.max():.1f}x"
+
     print(
-        f"ratios: (a)/(c) tracing = {t_a / best_c:.1f}x (target >= 3x), "
-        f"(b)/(c) tracing + tubes = {t_b / best_ct:.1f}x (target >= 5x); "
-        f"with a ring at every point {t_b / (best_c + best_full):.1f}x"
+        "per round, ms: (a)",
+        " ".join(f"{t * 1e3:.0f}" for t in t_as),
+        "| (c)",
+        " ".join(f"{t * 1e3:.0f}" for t in t_cs),
+        "| public",
+        " ".join(f"{t * 1e3:.0f}" for t in t_ps),
     )
+    print(f"medians over {args.rounds} rounds; ratios paired round by round (range):")
+    print(f"  (a)/(c) tracing                {span(t_as / t_cs)} (target >= 8x)")
+    print(f"  (a)/public hyperstreamlines()  {span(t_as / t_ps)} (target >= 8x)")
+    print(f"  (b)/(c) tracing + tubes        {span(t_b / t_cts)} (target >= 10x)")
+    print(f"  (b)/(c) with a ring at every point {t_b / (best_c + best_full):.1f}x")
 
 
 if __name__ == "__main__":

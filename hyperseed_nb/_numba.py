@@ -117,6 +117,10 @@ def _load() -> dict:
 
 def _make(fn, options: dict, parallel: bool):
     options.setdefault("nogil", True)
+    # numpy's error model: a float division is one instruction, not a zero test and a
+    # branch to raise ZeroDivisionError, so loops over lanes become vector code (the
+    # kernels guard their divisions themselves)
+    options.setdefault("error_model", "numpy")
     if not HAVE_NUMBA:  # pragma: no cover
         return fn
     lazy = _Lazy(fn, options, parallel)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 from typing import Any
@@ -16,6 +17,7 @@ from .evaluate.track import track_defects
 from .field.context import FieldContext
 from .field.eigen import eigen as _eigen_of
 from .field.eigen import westin as _westin_of
+from .field.fingerprint import fingerprint
 from .field.slicing import plane
 from .field.validation import DEFAULT_TOL, validate_field
 from .pipeline import Pipeline
@@ -61,18 +63,33 @@ def _seed_input(seeds: Any) -> Any:
 class HyperseedAccessor:
     """Entry point to the pipeline for a Q-tensor field Dataset.
 
-    The accessor stores nothing but the Dataset; every method validates it and
-    calls the orchestrator (:class:`~hyperseed_nb.pipeline.Pipeline`) or a stage.
+    The accessor holds the Dataset and, for a 2-D snapshot in memory, the last
+    prepared pipeline (validated field, defects, tracer arrays) with the field's
+    :func:`~hyperseed_nb.field.fingerprint.fingerprint`: later calls on the same,
+    unchanged field skip that work. Every method calls the orchestrator
+    (:class:`~hyperseed_nb.pipeline.Pipeline`) or a stage.
     """
 
     def __init__(self, ds: xr.Dataset) -> None:
         self._ds = ds
+        self._prepared: tuple | None = None  # (settings, fingerprint, pipeline)
 
-    def _pipeline(self, what: str, defect_options: dict | None = None) -> Pipeline:
+    def _pipeline(
+        self, what: str, defect_options: dict | None = None, *, fresh: bool = False
+    ) -> Pipeline:
+        """The field's pipeline for these detector options: the prepared one while the
+        field is unchanged, else a new one (always new when ``fresh``: the caller hands
+        it defects of its own)."""
         check_keywords(defect_options or {}, _DEFECT_OPTIONS, what)
-        return Pipeline(
-            self._ds, defect_settings=DefectSettings(**(defect_options or {})), what=what
-        )
+        settings = DefectSettings(**(defect_options or {}))
+        key = None if fresh else fingerprint(self._ds)
+        hit = self._prepared
+        if key is not None and hit is not None and hit[0] == settings and hit[1] == key:
+            return hit[2]
+        p = Pipeline(self._ds, defect_settings=settings, what=what)
+        if key is not None:
+            self._prepared = (settings, key, p)
+        return p
 
     # -- field ---------------------------------------------------------------
     def validate(self, *, project: bool = False, tol: float = DEFAULT_TOL) -> xr.Dataset:
@@ -109,15 +126,21 @@ class HyperseedAccessor:
         0.8), ``min_loop`` (shortest loop kept, in cells, 6), ``smooth`` (window, 7).
         """
         p = self._detector("defects()", options)
-        return p.each(p.defects)
+        return p.each(lambda k: copy.deepcopy(p.defects(k)))  # the caller's own
 
     def _detector(self, what: str, options: dict) -> Pipeline:
         """A pipeline whose detector takes ``options`` (2-D or 3-D ones, checked)."""
-        ds = self.validate()
-        if "z" in ds["Q"].dims:
+        if self._is_3d():
             check_keywords(options, _LINE_OPTIONS, f"{what} of a 3-D field")
-            return Pipeline(ds, what=what, allow_3d=True, line_settings=LineSettings(**options))
+            return Pipeline(
+                self.validate(), what=what, allow_3d=True, line_settings=LineSettings(**options)
+            )
         return self._pipeline(what, options)
+
+    def _is_3d(self) -> bool:
+        """Whether Q has a z dim (without validating: the stages validate)."""
+        q = self._ds.variables.get("Q") if isinstance(self._ds, xr.Dataset) else None
+        return q is not None and "z" in q.dims
 
     def track(self, *, max_distance: float | None = None, **options: Any):
         """Defects through time: :class:`~hyperseed_nb.evaluate.track.Tracks` (trajectories,
@@ -153,10 +176,10 @@ class HyperseedAccessor:
     ):
         """The topological template (circles of radius ``vertex_radius``, default
         2.5 l_n, Delaunay edges, and the boundary without defects)."""
-        p = self._pipeline("template()", defect_options)
+        p = self._pipeline("template()", defect_options, fresh=defects is not None)
         if defects is not None:
             p.use_defects(defects)
-        return p.each(lambda k: p.template(k, vertex_radius, include_boundary))
+        return p.each(lambda k: copy.deepcopy(p.template(k, vertex_radius, include_boundary)))
 
     def seeds(
         self,
@@ -170,7 +193,7 @@ class HyperseedAccessor:
         (:data:`~hyperseed_nb.seeding.METHODS`); options: vertex_radius, edge_ratio,
         rng, include_boundary, and the detector's options."""
         seed_kw = {k: options.pop(k) for k in _SEED_OPTIONS if k in options}
-        p = self._pipeline("seeds()", options)
+        p = self._pipeline("seeds()", options, fresh=defects is not None)
         settings = SeedSettings(spacing, **seed_kw)
         if METHODS.get(method) is not None and METHODS[method].traces:
             raise ParameterError(
@@ -221,7 +244,7 @@ class HyperseedAccessor:
             see :class:`~hyperseed_nb.tracing.TraceSettings`), seed settings
             (vertex_radius, edge_ratio, rng, include_boundary) and the detector's options.
         """
-        if "z" in self.validate()["Q"].dims:
+        if self._is_3d():
             return self._lines3d(seeds, spacing, method, fill, options)[1]
         return self._lines(
             seeds, spacing, method, fill, stop_at_defects, on_outside, defects, options
@@ -258,7 +281,7 @@ class HyperseedAccessor:
             "hyperstreamlines()",
         )
         trace = TraceSettings(**trace_kw)
-        p = self._pipeline("hyperstreamlines()", options)
+        p = self._pipeline("hyperstreamlines()", options, fresh=defects is not None)
         if defects is not None:
             p.use_defects(defects)
         if seeds is None and spacing is None:

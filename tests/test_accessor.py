@@ -53,3 +53,56 @@ def test_accessor_delegates_and_validates():
     bad["Q"] = bad["Q"] + 1.0  # adds a trace
     with pytest.raises(hs.FieldError, match="traceless"):
         bad.hyperseed.eigen()
+
+
+def test_prepared_pipeline_follows_every_change_to_the_field():
+    """The accessor keeps the prepared stages of an unchanged field; any change (the
+    numbers in place, a replaced variable, an attribute) is a new field, and nothing
+    handed out can alter what is kept."""
+    ds = datasets.analytic_defects([(0.3, 0.5)], [0.5], n=64, l_n=0.03)
+    acc = ds.hyperseed
+    first = acc.defects()
+    assert acc._pipeline("test") is acc._pipeline("test")  # kept while unchanged
+    np.testing.assert_allclose(first.positions, [[0.3, 0.5]], atol=0.02)
+
+    first.positions[:] = 0.0  # the caller's copy, not the kept one
+    first.charges[:] = 7.0
+    again = acc.defects()
+    np.testing.assert_allclose(again.positions, [[0.3, 0.5]], atol=0.02)
+    assert again.charges.tolist() == [0.5]
+
+    moved = datasets.analytic_defects([(0.7, 0.4)], [-0.5], n=64, l_n=0.03)
+    ds["Q"].values[...] = moved["Q"].values  # in place: same objects, new numbers
+    d = acc.defects()
+    np.testing.assert_allclose(d.positions, [[0.7, 0.4]], atol=0.02)
+    assert d.charges.tolist() == [-0.5]
+
+    r1 = acc.template()
+    ds.attrs["l_n"] = 0.06  # the default circle radius is 2.5 l_n
+    r2 = ds.hyperseed.template()
+    assert r2.vertex_radius == pytest.approx(2 * r1.vertex_radius)
+
+    given = hs.Defects(np.zeros((0, 2)), np.zeros(0))
+    ds.hyperseed.seeds(0.1, defects=given)  # defects of the caller's own ...
+    assert len(ds.hyperseed.defects().charges) == 1  # ... are not kept for later calls
+
+
+def test_fingerprint_is_content_and_refuses_what_it_should_not_keep():
+    from hyperseed_nb.field.fingerprint import fingerprint
+
+    ds = datasets.analytic_defects([(0.5, 0.5)], [0.5], n=32)
+    key = fingerprint(ds)
+    assert key is not None and fingerprint(ds.copy(deep=True)) == key
+    other = ds.copy(deep=True)
+    other["Q"].values[5, 7, 0, 1] = np.nextafter(other["Q"].values[5, 7, 0, 1], 1.0)
+    assert fingerprint(other) != key  # one ulp anywhere is a new field
+    assert fingerprint(ds.assign_coords(x=ds.x + 1.0)) != key
+    series = xr_concat_t(ds)
+    assert fingerprint(series) is None  # a time series: not kept after the call
+    assert fingerprint(ds.chunk({"x": 16})) is None  # lazy: hashing would compute it
+
+
+def xr_concat_t(ds):
+    import xarray as xr
+
+    return xr.concat([ds, ds], dim="t").assign_coords(t=[0.0, 1.0])

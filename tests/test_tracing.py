@@ -339,3 +339,60 @@ def test_parallel_kernels_from_threads_under_workqueue():
     )
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip() == "workqueue"
+
+
+def _one_line_reference(field, seeds, starts, dirs, cfg, cores):
+    """Each trace on its own through the one-line kernel (no lanes), joined as the
+    batch joins them: reversed backward trace without its seed, then forward."""
+    from hyperseed_nb.tracing.kernels import CLOSED, SEED, _trace_one
+    from hyperseed_nb.tracing.samples import HC_SIZE
+
+    buf = int(cfg[1]) + 2
+    head, si = np.full(1, -1, np.int64), np.zeros((1, 3), np.int64)
+    sf, cnt, hc = np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(HC_SIZE)
+    lines, ends = [], []
+    for (px, py), (vx, vy), d in zip(seeds, starts, dirs):
+        fwd, bwd = np.empty((buf, 2)), np.empty((buf, 2))
+        args = (field.q, field.inside, field.geom, cfg, cores, head, si, sf, cnt, hc, px, py)
+        nf, rf = _trace_one(*args, vx, vy, fwd)
+        if d == 0 and rf != CLOSED:
+            nb, rb = _trace_one(*args, -vx, -vy, bwd)
+        else:
+            nb, rb = 1, SEED if d != 0 else CLOSED
+        if nf + nb - 1 >= 2:
+            lines.append(np.vstack([bwd[1:nb][::-1], fwd[:nf]]))
+            ends.append((rb, rf))
+    return lines, np.array(ends)
+
+
+@pytest.mark.parametrize("integrator", ["rk2", "rk4"])
+def test_lanes_trace_exactly_as_one_line_at_a_time(integrator):
+    """The batch kernel advances several lines per thread, stage by stage, and hands a
+    lane the next trace when its line ends; every line must be the one the one-line
+    tracer draws, to the bit, whatever ends its neighbours (cores, edges, angles,
+    degenerate spots, out-of-plane parts, closed loops, one-way seeds)."""
+    n = 97
+    x = np.linspace(-1, 1, n)
+    X, Y = np.meshgrid(x, x)
+    theta = np.arctan2(Y, X) + np.pi / 2 + 0.4 * np.exp(-((X - 0.5) ** 2 + Y**2) / 0.05)
+    S = 0.6 * np.tanh(np.hypot(X + 0.4, Y - 0.4) / 0.08)  # a low-order spot
+    ds = hs.from_director(np.stack([np.cos(theta), np.sin(theta)], -1), S, x=x, y=x)
+    Q = ds["Q"].values.copy()
+    tilt = 0.08 * np.where(X > 0.6, 1.0, 0.0)  # out-of-plane parts on a strip
+    Q[..., 0, 2] = Q[..., 2, 0] = tilt
+    field = TraceField(Q, x, x)
+    rng = np.random.default_rng(3)
+    seeds = rng.uniform(-0.95, 0.95, size=(157, 2))
+    cores = np.array([[0.0, 0.0, 0.08], [-0.6, -0.6, 0.1]])
+    dirs = (rng.uniform(size=len(seeds)) < 0.2).astype(np.int64)
+    starts = field.major(seeds)
+    settings = hs.TraceSettings(step=0.7, max_length=4.0, integrator=integrator, max_angle=30)
+    L = trace_arrays(field, seeds, starts, dirs, settings=settings, cores=cores)
+    cfg = settings.kernel_config(field.h, field.diagonal, field.cl_bulk)
+    ref, ends = _one_line_reference(field, seeds, starts, dirs, cfg, cores)
+    assert len(L) == len(ref) > 100
+    for k, line in enumerate(ref):
+        np.testing.assert_array_equal(L.line(k)[:, :2], line)
+    np.testing.assert_array_equal(np.column_stack([L.stop_start, L.stop_end]), ends)
+    reasons = {STOP_REASONS[r] for r in ends.ravel()}
+    assert {"closed", "defect", "boundary", "seed"} <= reasons, reasons

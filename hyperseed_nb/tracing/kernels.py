@@ -10,14 +10,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .._numba import njit, pjit, prange
 from ..field.eigen import IN_PLANE_MIN, _eig3_fast
 from .samples import (
     D_TEST,
     ENABLED,
-    HC_SIZE,
     LAG,
     OWN,
     PUSH_START,
@@ -115,9 +112,8 @@ def _major(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cover
-    """In-plane major direction at (px, py), sign-aligned with (rx, ry); code 0 when fine."""
-    xx, xy, yy, xz, yz = _bilinear(q, px, py, x0, y0, idx, idy)
+def _orient(xx, xy, yy, xz, yz, rx, ry, cl_stop):  # pragma: no cover - compiled
+    """The in-plane major direction of Q, sign-aligned with (rx, ry); code 0 when fine."""
     gap, n0, n1, _n2 = _major(xx, xy, yy, xz, yz)
     if not (gap >= cl_stop):
         return DEGENERATE, 0.0, 0.0
@@ -126,10 +122,16 @@ def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cove
         return DEGENERATE, 0.0, 0.0
     n0 /= norm
     n1 /= norm
-    if n0 * rx + n1 * ry < 0.0:
-        n0 = -n0
-        n1 = -n1
-    return 0, n0, n1
+    # a select, not a branch: the sign is a coin toss
+    sgn = 1.0 - 2.0 * (n0 * rx + n1 * ry < 0.0)
+    return 0, sgn * n0, sgn * n1
+
+
+@njit(cache=True)
+def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cover
+    """In-plane major direction at (px, py), sign-aligned with (rx, ry); code 0 when fine."""
+    xx, xy, yy, xz, yz = _bilinear(q, px, py, x0, y0, idx, idy)
+    return _orient(xx, xy, yy, xz, yz, rx, ry, cl_stop)
 
 
 @njit(cache=True)
@@ -210,19 +212,11 @@ def _trace_one(
                 return npts, c2
             dx = 0.5 * (k1x + k2x)
             dy = 0.5 * (k1y + k2y)
-        dn = math.sqrt(dx * dx + dy * dy)
-        if dn < 1e-12:
-            return npts, DEGENERATE
-        if npts > 1 and (dx * vx + dy * vy) / dn < cos_max:
-            return npts, ANGLE
-        nx_, ny_ = px + h * dx, py + h * dy
-        if not _inside(inside, nx_, ny_, x0, y0, x1, y1, idx, idy):
-            return npts, BOUNDARY
-        for c in range(cores.shape[0]):
-            ddx = nx_ - cores[c, 0]
-            ddy = ny_ - cores[c, 1]
-            if ddx * ddx + ddy * ddy < cores[c, 2] * cores[c, 2]:
-                return npts, DEFECT
+        code, nx_, ny_, dn = _advance(
+            inside, cores, px, py, vx, vy, dx, dy, npts, h, cos_max, x0, y0, x1, y1, idx, idy
+        )
+        if code != 0:
+            return npts, code
         step_len = h * dn
         if use_hash:
             arc = sign * (length + step_len)  # forward > 0, backward < 0
@@ -256,33 +250,26 @@ def _trace_one(
     return npts, STEPS
 
 
-@pjit(cache=True)
-def _trace_batch(
-    q, inside, geom, cfg, cores, seeds, starts, dirs, fwd, bwd, nf, nb, rf, rb
-):  # pragma: no cover
-    """Every seed both ways (or one way along ``starts`` where ``dirs != 0``)."""
-    head = np.full(1, -1, dtype=np.int64)  # the sample hash, disabled
-    si = np.zeros((1, 3), dtype=np.int64)
-    sf = np.zeros((1, 3))
-    cnt = np.zeros(1, dtype=np.int64)
-    hc = np.zeros(HC_SIZE)
-    for k in prange(seeds.shape[0]):
-        px, py = seeds[k, 0], seeds[k, 1]
-        vx, vy = starts[k, 0], starts[k, 1]
-        n1, r1 = _trace_one(
-            q, inside, geom, cfg, cores, head, si, sf, cnt, hc, px, py, vx, vy, fwd[k]
-        )
-        nf[k] = n1
-        rf[k] = r1
-        if dirs[k] == 0 and r1 != CLOSED:
-            n2, r2 = _trace_one(
-                q, inside, geom, cfg, cores, head, si, sf, cnt, hc, px, py, -vx, -vy, bwd[k]
-            )
-            nb[k] = n2
-            rb[k] = r2
-        else:
-            nb[k] = 1
-            rb[k] = SEED if dirs[k] != 0 else CLOSED
+@njit(cache=True)
+def _advance(
+    inside, cores, px, py, vx, vy, dx, dy, npts, h, cos_max, x0, y0, x1, y1, idx, idy
+):  # pragma: no cover - compiled
+    """The end of a step along (dx, dy) from (px, py): (code, x, y, |d|); code 0 when
+    the new point is fine (no sharp turn, inside the domain, outside every core)."""
+    dn = math.sqrt(dx * dx + dy * dy)
+    if dn < 1e-12:
+        return DEGENERATE, px, py, dn
+    if npts > 1 and (dx * vx + dy * vy) / dn < cos_max:
+        return ANGLE, px, py, dn
+    nx_, ny_ = px + h * dx, py + h * dy
+    if not _inside(inside, nx_, ny_, x0, y0, x1, y1, idx, idy):
+        return BOUNDARY, px, py, dn
+    for c in range(cores.shape[0]):
+        ddx = nx_ - cores[c, 0]
+        ddy = ny_ - cores[c, 1]
+        if ddx * ddx + ddy * ddy < cores[c, 2] * cores[c, 2]:
+            return DEFECT, px, py, dn
+    return 0, nx_, ny_, dn
 
 
 @pjit(cache=True)

@@ -10,13 +10,24 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._numba import njit
 from ..field.eigen import eigh3
 from .field import TraceField
-from .kernels import _frames_kernel, _join, _trace_batch
+from .kernels import _frames_kernel, _join
+from .lanes import _trace_batch
 from .result import Hyperstreamlines
 from .settings import TraceSettings
 
 BUFFER_BYTES = 2**28  # the trace buffers of one chunk of seeds (256 MiB)
+
+
+@njit(cache=True)
+def _buffer(shape):  # pragma: no cover - compiled
+    """``np.empty(shape)`` from numba's allocator (malloc). numpy asks the kernel for
+    huge pages on large arrays, and where the kernel compacts memory to find them
+    (Linux's default ``defrag=madvise``) one call in two or three stalled for 0.15 s
+    (measured on 1M-point traces); the tracer's large, short-lived arrays skip it."""
+    return np.empty(shape)
 
 
 def settings_from(settings: TraceSettings | None, options: dict) -> TraceSettings:
@@ -43,7 +54,7 @@ def frames(field: TraceField, points: np.ndarray, offsets: np.ndarray):
     P = len(points)
     if not P:
         return (np.zeros((0, 3)),) * 4
-    lam, n, m, l = (np.empty((P, 3)) for _ in range(4))
+    lam, n, m, l = (_buffer((P, 3)) for _ in range(4))
     _frames_kernel(
         field.q,
         field.geom,
@@ -131,7 +142,7 @@ def trace_arrays(
         rf_all.append(rf_c)
     if parts:
         counts = np.concatenate([np.diff(o) for _, o in parts])
-        pts = np.vstack([p for p, _ in parts])
+        pts = parts[0][0] if len(parts) == 1 else np.vstack([p for p, _ in parts])
         kept, rb, rf = (np.concatenate(a) for a in (kept_all, rb_all, rf_all))
     else:
         counts, pts = np.zeros(0, np.int64), np.zeros((0, 3))
@@ -145,18 +156,21 @@ def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
     """Trace one chunk of seeds: (points, offsets) of its lines, the kept seed indices
     and the stop codes at both ends."""
     N = seeds.shape[0]
-    fwd = np.empty((N, buf, 2))
-    bwd = np.empty((N, buf, 2))
-    nf, nb, rf, rb = (np.zeros(N, np.int64) for _ in range(4))
+    tr = _buffer((2, N, buf, 2))  # forward and backward traces
+    counts = np.zeros((2, N), np.int64)
+    codes = np.zeros((2, N), np.int64)
     _trace_batch(
         field.q, field.inside, field.geom, cfg, cores, np.ascontiguousarray(seeds),
-        np.ascontiguousarray(starts), np.ascontiguousarray(dirs), fwd, bwd, nf, nb, rf, rb,
+        np.ascontiguousarray(starts), np.ascontiguousarray(dirs), tr, counts, codes,
     )  # fmt: skip
+    nf, nb, rf, rb = counts[0], counts[1], codes[0], codes[1]
+    fwd, bwd = tr[0], tr[1]
     # lines of a single point (seeds in a core or a degenerate spot) are dropped
     kept = np.nonzero((nf + nb - 1) >= 2)[0]
     counts = (nf + nb - 1)[kept]
     offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    pts = np.zeros((int(offsets[-1]), 3))
+    pts = _buffer((int(offsets[-1]), 3))
+    pts[:, 2] = 0.0
     # join: reversed backward part (without its seed point) + forward part
     _join(fwd, bwd, nf, nb, kept, offsets, pts)
     return (pts, offsets), kept, rb[kept], rf[kept]

@@ -1,0 +1,67 @@
+"""A cheap key that changes whenever a field Dataset does, for reusing prepared stages.
+
+The accessor keeps the prepared pipeline of a Dataset it has seen (validation, the
+defects, the tracer's arrays) while the Dataset stays the same. "The same" has to
+cover what xarray allows: variables replaced (``ds["Q"] = ...``), attributes edited
+(``ds.attrs["l_n"] = ...``) and the numbers changed in place
+(``ds["Q"].values[...] = ...``); so the key is made from content alone: every
+variable's name, dims, dtype and attributes and a checksum of its bytes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .._numba import pjit, prange
+
+# fields kept: one 2-D snapshot in memory (a time series or a 3-D volume would hold
+# every snapshot's prepared arrays, often more than the field itself, after the call)
+MAX_CACHED_BYTES = 2**30
+
+
+@pjit(cache=True)
+def _checksum(words):  # pragma: no cover - compiled
+    """A position-dependent 64-bit checksum of ``words`` (uint64), in 64 parallel parts."""
+    n = words.shape[0]
+    parts = 64
+    size = (n + parts - 1) // parts
+    acc = np.zeros(parts, np.uint64)
+    for p in prange(parts):
+        h = np.uint64(1469598103934665603 + p)
+        for i in range(p * size, min(n, (p + 1) * size)):
+            h = (h ^ words[i]) * np.uint64(1099511628211)
+        acc[p] = h
+    total = np.uint64(0)
+    for p in range(parts):
+        total = (total ^ acc[p]) * np.uint64(1099511628211)
+    return total
+
+
+def _content(values: np.ndarray) -> int | str:
+    if values.dtype.kind == "O":  # (small object coordinates)
+        return repr(values.tolist())
+    a = np.ascontiguousarray(values).reshape(-1).view(np.uint8)
+    if a.size % 8:
+        a = np.concatenate([a, np.zeros(8 - a.size % 8, np.uint8)])
+    return int(_checksum(a.view(np.uint64)))
+
+
+def fingerprint(ds: xr.Dataset) -> tuple | None:
+    """A hashable key of ``ds``'s variables, coordinates, attributes and data (by
+    content, so equal keys mean equal fields); None when the field is not worth
+    keeping prepared (lazy dask data, a time series, 3-D, or larger than
+    ``MAX_CACHED_BYTES``)."""
+    if not isinstance(ds, xr.Dataset) or "Q" not in ds.variables:
+        return None
+    q = ds.variables["Q"]
+    if q.chunks is not None or "z" in q.dims or ("t" in q.dims and q.sizes["t"] > 1):
+        return None
+    if ds.nbytes > MAX_CACHED_BYTES or any(v.chunks is not None for v in ds.variables.values()):
+        return None
+    parts: list = [repr(ds.attrs)]
+    for name, var in ds.variables.items():
+        values = var.values
+        parts.append((name, var.dims, values.shape, str(values.dtype), repr(var.attrs)))
+        parts.append(_content(values))
+    return tuple(parts)
