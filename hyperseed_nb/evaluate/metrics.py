@@ -137,7 +137,10 @@ def nearest_other_line(samples: np.ndarray, line: np.ndarray, tree: Any = None) 
         return d_out
     tree = cKDTree(samples) if tree is None else tree
     todo = np.arange(M)
-    k = 8
+    # samples l_s/10 apart on lines about l_s apart: some 20 of a sample's neighbours
+    # are its own line's, so a first query of 8 settled 1 % of them (measured); 24
+    # settles most, and the answer does not depend on it
+    k = 24
     while todo.size:
         kk = min(k, M)
         d, j = tree.query(samples[todo], k=kk, workers=-1)
