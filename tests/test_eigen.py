@@ -191,3 +191,30 @@ def test_uniaxial_major_eigenvector_is_director(S, a, b):
     lam, V = eigh3(Q[None])
     assert abs(abs(V[0, 0] @ n) - 1) < 1e-12
     np.testing.assert_allclose(lam[0], [2 * S / 3, -S / 3, -S / 3], atol=1e-12)
+
+
+def test_blocked_batch_equals_one_tensor_at_a_time():
+    """The batch runs blocks of tensors through one vectorised loop; every tensor must
+    come out exactly as the solver gives it alone, special ones too (isotropic, NaN,
+    uniaxial, tiny), wherever they fall in a block, and for counts that do not fill one."""
+    from hyperseed_nb.field.eigen import EIG_BLOCK, _eig3_fast
+
+    rng = np.random.default_rng(11)
+    n = 3 * EIG_BLOCK + 5
+    A = rng.normal(size=(n, 3, 3))
+    A = 0.5 * (A + np.swapaxes(A, 1, 2))
+    for k in (0, EIG_BLOCK - 1, EIG_BLOCK, n - 1):
+        A[k] = 0.0  # isotropic
+    A[7, 1, 1] = np.nan
+    A[EIG_BLOCK + 3] = np.diag([0.4, -0.2, -0.2])  # uniaxial: a degenerate pair
+    A[2 * EIG_BLOCK + 1] = np.diag([1e-200, 0.0, 0.0])
+    lam, vec = eigh3(A)
+    for k in range(n):
+        a = A[k]
+        one = _eig3_fast(a[0, 0], a[0, 1], a[0, 2], a[1, 1], a[1, 2], a[2, 2])
+        np.testing.assert_array_equal(lam[k], one[:3])
+        np.testing.assert_array_equal(vec[k, :2].ravel(), one[3:])
+    assert np.isnan(lam[7]).all() and np.isnan(vec[7]).all()
+    np.testing.assert_array_equal(vec[0], np.eye(3))
+    for size in (1, 5, EIG_BLOCK + 1):
+        np.testing.assert_array_equal(eigh3(A[:size])[0], lam[:size])

@@ -23,17 +23,13 @@ no in-plane direction: no in-plane line is traced there, and its lattice winding
 resolved (the projected angle turns faster than the lattice samples it)."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _largest_positive(v0, v1, v2):  # pragma: no cover - compiled
     """The sign convention: the component of largest magnitude is positive."""
-    big = v0
-    if abs(v1) > abs(big):
-        big = v1
-    if abs(v2) > abs(big):
-        big = v2
-    if big < 0.0:
-        return -v0, -v1, -v2
-    return v0, v1, v2
+    big = v1 if abs(v1) > abs(v0) else v0
+    big = v2 if abs(v2) > abs(big) else big
+    sgn = -1.0 if big < 0.0 else 1.0
+    return sgn * v0, sgn * v1, sgn * v2
 
 
 @njit(cache=True)
@@ -111,7 +107,7 @@ def _eig3(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     return l0, l1, l2, u0, u1, u2, v0, v1, v2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     """The most isolated eigenvalue in closed form + one exact plane rotation, accurate
     near degeneracy.
@@ -121,17 +117,17 @@ def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     a cross product of rows of C - mu I is accurate to round-off. The remaining 2x2
     block in the orthogonal plane is diagonalised exactly by one Jacobi rotation, so
     (nearly) degenerate pairs (uniaxial, planar Q) need no eigenvalue formula at all.
+
+    Written with selects only (no branch, no early return; the isotropic and NaN
+    cases are chosen at the end), and inlined: a loop over tensors calling it
+    becomes vector code (:func:`_eig_block`, 2.7x the branching version on one core).
     """
     q = (a00 + a11 + a22) / 3.0
     b00 = a00 - q
     b11 = a11 - q
     b22 = a22 - q
     p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0
-    if not (p2 > 1e-300):  # isotropic (or NaN): any frame
-        if p2 != p2:
-            nan = math.nan
-            return nan, nan, nan, nan, nan, nan, nan, nan, nan
-        return q, q, q, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0
+    iso = not (p2 > 1e-300)
     p = math.sqrt(p2)
     ip = 1.0 / p
     c00 = b00 * ip
@@ -146,20 +142,13 @@ def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
         + c02 * (c01 * c12 - c11 * c02)
     )
     r = 0.5 * det
-    if r > 1.0:
-        r = 1.0
-    elif r < -1.0:
-        r = -1.0
-    # the isolated eigenvalue of C, +-2 cos(acos|r| / 3) (the top one for r >= 0), is the
-    # root of 4c^3 - 3c = |r| in [cos(pi/6), 1], where the slope is >= 6: a cubic fit then
-    # two Newton steps reach round-off without acos and cos (measured: 1.2x the solver)
+    r = 1.0 if r > 1.0 else (-1.0 if r < -1.0 else r)
     ar = abs(r)
     c = 0.86609252 + ar * (0.16521472 + ar * (-0.04063051 + ar * 0.00937448))
     c -= (c * (4.0 * c * c - 3.0) - ar) / (12.0 * c * c - 3.0)
     c -= (c * (4.0 * c * c - 3.0) - ar) / (12.0 * c * c - 3.0)
     top = r >= 0.0
     mu = 2.0 * c if top else -2.0 * c
-    # rows of C - mu I
     r00, r01, r02 = c00 - mu, c01, c02
     r10, r11, r12 = c01, c11 - mu, c12
     r20, r21, r22 = c02, c12, c22 - mu
@@ -175,26 +164,29 @@ def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     z1 = r12 * r20 - r10 * r22
     z2 = r10 * r21 - r11 * r20
     nz = z0 * z0 + z1 * z1 + z2 * z2
-    if ny > nx:
-        x0, x1, x2, nx = y0, y1, y2, ny
-    if nz > nx:
-        x0, x1, x2, nx = z0, z1, z2, nz
+    sy = ny > nx
+    x0 = y0 if sy else x0
+    x1 = y1 if sy else x1
+    x2 = y2 if sy else x2
+    nx = ny if sy else nx
+    sz = nz > nx
+    x0 = z0 if sz else x0
+    x1 = z1 if sz else x1
+    x2 = z2 if sz else x2
+    nx = nz if sz else nx
     inv = 1.0 / math.sqrt(nx)
     e0, e1, e2 = x0 * inv, x1 * inv, x2 * inv
-    # a unit vector f orthogonal to e: cross e with the axis least aligned with it
     ae0, ae1, ae2 = abs(e0), abs(e1), abs(e2)
-    if ae0 <= ae1 and ae0 <= ae2:
-        f0, f1, f2 = 0.0, e2, -e1
-    elif ae1 <= ae2:
-        f0, f1, f2 = -e2, 0.0, e0
-    else:
-        f0, f1, f2 = e1, -e0, 0.0
+    c0_ = (ae0 <= ae1) & (ae0 <= ae2)
+    c1_ = ae1 <= ae2
+    f0 = 0.0 if c0_ else (-e2 if c1_ else e1)
+    f1 = e2 if c0_ else (0.0 if c1_ else -e0)
+    f2 = -e1 if c0_ else (e0 if c1_ else 0.0)
     inv = 1.0 / math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
     f0, f1, f2 = f0 * inv, f1 * inv, f2 * inv
     g0 = e1 * f2 - e2 * f1
     g1 = e2 * f0 - e0 * f2
     g2 = e0 * f1 - e1 * f0
-    # C e, C f, C g
     ce0 = c00 * e0 + c01 * e1 + c02 * e2
     ce1 = c01 * e0 + c11 * e1 + c12 * e2
     ce2 = c02 * e0 + c12 * e1 + c22 * e2
@@ -208,61 +200,122 @@ def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
     bff = f0 * cf0 + f1 * cf1 + f2 * cf2
     bfg = f0 * cg0 + f1 * cg1 + f2 * cg2
     bgg = g0 * cg0 + g1 * cg1 + g2 * cg2
-    # exact 2x2 rotation in the (f, g) plane
-    if bfg == 0.0:
-        c, s = 1.0, 0.0
-    else:
-        theta = (bgg - bff) / (2.0 * bfg)
-        t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
-        if theta < 0.0:
-            t = -t
-        c = 1.0 / math.sqrt(t * t + 1.0)
-        s = t * c
-    nu_a = bff * c * c - 2.0 * bfg * c * s + bgg * s * s
-    nu_b = bff * s * s + 2.0 * bfg * c * s + bgg * c * c
-    a0, a1, a2 = c * f0 - s * g0, c * f1 - s * g1, c * f2 - s * g2
-    d0, d1, d2 = s * f0 + c * g0, s * f1 + c * g1, s * f2 + c * g2
-    if nu_b > nu_a:
-        nu_a, nu_b = nu_b, nu_a
-        a0, a1, a2, d0, d1, d2 = d0, d1, d2, a0, a1, a2
-    # order: the isolated pair (nu_e, e) goes first (top) or last (bottom)
-    if top:
-        l0, l1, l2 = nu_e, nu_a, nu_b
-        u0, u1, u2, v0, v1, v2 = e0, e1, e2, a0, a1, a2
-    else:
-        l0, l1, l2 = nu_a, nu_b, nu_e
-        u0, u1, u2, v0, v1, v2 = a0, a1, a2, d0, d1, d2
-    u0, u1, u2 = _largest_positive(u0, u1, u2)
-    v0, v1, v2 = _largest_positive(v0, v1, v2)
-    return q + p * l0, q + p * l1, q + p * l2, u0, u1, u2, v0, v1, v2
+    zero = bfg == 0.0
+    theta = (bgg - bff) / (2.0 * bfg)
+    t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+    t = -t if theta < 0.0 else t
+    cc = 1.0 / math.sqrt(t * t + 1.0)
+    ss = t * cc
+    cc = 1.0 if zero else cc
+    ss = 0.0 if zero else ss
+    nu_a = bff * cc * cc - 2.0 * bfg * cc * ss + bgg * ss * ss
+    nu_b = bff * ss * ss + 2.0 * bfg * cc * ss + bgg * cc * cc
+    a0, a1, a2 = cc * f0 - ss * g0, cc * f1 - ss * g1, cc * f2 - ss * g2
+    d0, d1, d2 = ss * f0 + cc * g0, ss * f1 + cc * g1, ss * f2 + cc * g2
+    sw = nu_b > nu_a
+    na = nu_b if sw else nu_a
+    nb = nu_a if sw else nu_b
+    A0 = d0 if sw else a0
+    A1 = d1 if sw else a1
+    A2 = d2 if sw else a2
+    D0 = a0 if sw else d0
+    D1 = a1 if sw else d1
+    D2 = a2 if sw else d2
+    l0 = nu_e if top else na
+    l1 = na if top else nb
+    l2 = nb if top else nu_e
+    u0 = e0 if top else A0
+    u1 = e1 if top else A1
+    u2 = e2 if top else A2
+    v0 = A0 if top else D0
+    v1 = A1 if top else D1
+    v2 = A2 if top else D2
+    # the largest component positive
+    bu = u1 if abs(u1) > abs(u0) else u0
+    bu = u2 if abs(u2) > abs(bu) else bu
+    su = -1.0 if bu < 0.0 else 1.0
+    u0, u1, u2 = su * u0, su * u1, su * u2
+    bv = v1 if abs(v1) > abs(v0) else v0
+    bv = v2 if abs(v2) > abs(bv) else bv
+    sv = -1.0 if bv < 0.0 else 1.0
+    v0, v1, v2 = sv * v0, sv * v1, sv * v2
+    L0, L1, L2 = q + p * l0, q + p * l1, q + p * l2
+    # isotropic (or NaN) tensors: any frame
+    nan = p2 != p2
+    L0 = q if iso else L0
+    L1 = q if iso else L1
+    L2 = q if iso else L2
+    u0 = (math.nan if nan else 1.0) if iso else u0
+    u1 = (math.nan if nan else 0.0) if iso else u1
+    u2 = (math.nan if nan else 0.0) if iso else u2
+    v0 = (math.nan if nan else 0.0) if iso else v0
+    v1 = (math.nan if nan else 1.0) if iso else v1
+    v2 = (math.nan if nan else 0.0) if iso else v2
+    L0 = math.nan if nan else L0
+    L1 = math.nan if nan else L1
+    L2 = math.nan if nan else L2
+    return L0, L1, L2, u0, u1, u2, v0, v1, v2
+
+
+EIG_BLOCK = 64  # tensors per block of the closed-form batch
 
 
 @pjit(cache=True)
 def _eig_batch(A, lam, V, fast):  # pragma: no cover - compiled
-    for k in prange(A.shape[0]):
-        b01 = 0.5 * (A[k, 0, 1] + A[k, 1, 0])
-        b02 = 0.5 * (A[k, 0, 2] + A[k, 2, 0])
-        b12 = 0.5 * (A[k, 1, 2] + A[k, 2, 1])
-        if fast:
-            l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig3_fast(
-                A[k, 0, 0], b01, b02, A[k, 1, 1], b12, A[k, 2, 2]
-            )
-        else:
-            l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig3(
-                A[k, 0, 0], b01, b02, A[k, 1, 1], b12, A[k, 2, 2]
-            )
-        lam[k, 0] = l0
-        lam[k, 1] = l1
-        lam[k, 2] = l2
-        V[k, 0, 0] = n0
-        V[k, 0, 1] = n1
-        V[k, 0, 2] = n2
-        V[k, 1, 0] = m0
-        V[k, 1, 1] = m1
-        V[k, 1, 2] = m2
-        V[k, 2, 0] = n1 * m2 - n2 * m1
-        V[k, 2, 1] = n2 * m0 - n0 * m2
-        V[k, 2, 2] = n0 * m1 - n1 * m0
+    N = A.shape[0]
+    if fast:
+        for b in prange((N + EIG_BLOCK - 1) // EIG_BLOCK):
+            _eig_block(A, lam, V, b * EIG_BLOCK, min(N, (b + 1) * EIG_BLOCK))
+        return
+    for k in prange(N):
+        l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig3(
+            A[k, 0, 0], _sym(A, k, 0, 1), _sym(A, k, 0, 2), A[k, 1, 1], _sym(A, k, 1, 2),
+            A[k, 2, 2],
+        )  # fmt: skip
+        _put_frame(lam, V, k, l0, l1, l2, n0, n1, n2, m0, m1, m2)
+
+
+@njit(cache=True, inline="always")
+def _sym(A, k, i, j):  # pragma: no cover - compiled
+    return 0.5 * (A[k, i, j] + A[k, j, i])
+
+
+@njit(cache=True, inline="always")
+def _put_frame(lam, V, k, l0, l1, l2, n0, n1, n2, m0, m1, m2):  # pragma: no cover
+    lam[k, 0], lam[k, 1], lam[k, 2] = l0, l1, l2
+    V[k, 0, 0], V[k, 0, 1], V[k, 0, 2] = n0, n1, n2
+    V[k, 1, 0], V[k, 1, 1], V[k, 1, 2] = m0, m1, m2
+    V[k, 2, 0] = n1 * m2 - n2 * m1
+    V[k, 2, 1] = n2 * m0 - n0 * m2
+    V[k, 2, 2] = n0 * m1 - n1 * m0
+
+
+@njit(cache=True)
+def _eig_block(A, lam, V, a, b):  # pragma: no cover - compiled
+    """Tensors a to b through :func:`_eig3_fast` in one loop over a contiguous work
+    array (one column per tensor, passed whole with a count: a sliced view would hide
+    its unit stride from the vectoriser)."""
+    w = np.empty((15, EIG_BLOCK))
+    n = b - a
+    for j in range(n):
+        k = a + j
+        w[0, j], w[1, j], w[2, j] = A[k, 0, 0], _sym(A, k, 0, 1), _sym(A, k, 0, 2)
+        w[3, j], w[4, j], w[5, j] = A[k, 1, 1], _sym(A, k, 1, 2), A[k, 2, 2]
+    _eig_lanes(w, n)
+    for j in range(n):
+        _put_frame(
+            lam, V, a + j, w[6, j], w[7, j], w[8, j], w[9, j], w[10, j], w[11, j], w[12, j],
+            w[13, j], w[14, j],
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _eig_lanes(w, n):  # pragma: no cover - compiled
+    for j in range(n):
+        (
+            w[6, j], w[7, j], w[8, j], w[9, j], w[10, j], w[11, j], w[12, j], w[13, j],
+            w[14, j],
+        ) = _eig3_fast(w[0, j], w[1, j], w[2, j], w[3, j], w[4, j], w[5, j])  # fmt: skip
 
 
 def _fix_signs_numpy(vals: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
