@@ -23,6 +23,8 @@ import sys
 import threading
 from pathlib import Path
 
+import numpy as np
+
 
 def _code_cache_dir() -> str | None:
     """``<cache root>/numba/<digest of every .py file of the package>``, or None when the
@@ -173,3 +175,12 @@ def pjit(**options):
     """``numba.njit(parallel=True, **options)``, safe to call from several threads."""
 
     return lambda fn: _make(fn, dict(options, parallel=True), parallel=True)
+
+
+@njit(cache=True)
+def buffer(shape):  # pragma: no cover - compiled
+    """``np.empty(shape)`` from numba's allocator (malloc), for large short-lived
+    arrays. numpy asks the kernel for huge pages on arrays of 4 MB or more, and where
+    the kernel compacts memory to find them (Linux's default ``defrag=madvise``) one
+    tracing call in two or three stalled for about 0.15 s (measured on 1M-point traces)."""
+    return np.empty(shape)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._numba import njit
+from .._numba import buffer as _buffer
 from ..field.eigen import eigh3
 from .field import TraceField
 from .kernels import _frames_kernel, _join
@@ -19,15 +19,6 @@ from .result import Hyperstreamlines
 from .settings import TraceSettings
 
 BUFFER_BYTES = 2**28  # the trace buffers of one chunk of seeds (256 MiB)
-
-
-@njit(cache=True)
-def _buffer(shape):  # pragma: no cover - compiled
-    """``np.empty(shape)`` from numba's allocator (malloc). numpy asks the kernel for
-    huge pages on large arrays, and where the kernel compacts memory to find them
-    (Linux's default ``defrag=madvise``) one call in two or three stalled for 0.15 s
-    (measured on 1M-point traces); the tracer's large, short-lived arrays skip it."""
-    return np.empty(shape)
 
 
 def settings_from(settings: TraceSettings | None, options: dict) -> TraceSettings:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._numba import buffer
 from ..errors import ParameterError
 from .hash3d import new_hash
 from .kernels3d import _gather, _trace_batch
@@ -116,7 +117,7 @@ def _assemble(out: np.ndarray, counts: np.ndarray, m: int):
     sizes = np.maximum(kb[kept] - 1, 0) + kf[kept]
     off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
     P = int(off[-1])
-    arrays = [np.empty((P, 3)) for _ in range(5)]
+    arrays = [buffer((P, 3)) for _ in range(5)]
     _gather(out, counts, m, kept, off, *arrays)
     return arrays, off, kept
 
@@ -214,7 +215,7 @@ def trace3d(
         part = seeds[a : a + chunk]
         both = np.concatenate([part, part])
         signs = np.concatenate([np.ones(len(part), np.int64), -np.ones(len(part), np.int64)])
-        out = np.empty((len(both), cap, 12))
+        out = buffer((len(both), cap, 12))
         counts = np.zeros(len(both), np.int64)
         stop = np.zeros(len(both), np.int64)
         _trace_batch(
