@@ -253,3 +253,37 @@ def test_resample_matches_per_line_interpolation(lengths, step, seed, repeat):
         np.testing.assert_allclose(s, np.vstack(want_s), atol=1e-12)
     np.testing.assert_array_equal(line, want_l)
     np.testing.assert_allclose(w, want_w)
+
+
+def _kd_nearest_other(samples, line):
+    """The nearest other-line distance by brute force over a k-d tree's full sort."""
+    from scipy.spatial import cKDTree
+
+    d, j = cKDTree(samples).query(samples, k=len(samples))
+    d, j = d.reshape(len(samples), -1), j.reshape(len(samples), -1)
+    other = line[j] != line[:, None]
+    return np.where(other.any(axis=1), d[np.arange(len(d)), np.argmax(other, axis=1)], np.inf)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 2**31 - 1),
+    st.integers(1, 12),
+    st.sampled_from([None, 1, 2]),
+)
+def test_grid_nearest_other_line_equals_the_kd_tree(seed, n_lines, decimals):
+    """The compiled grid search gives exactly the k-d tree's distances: crowded or
+    sparse lines, duplicate points and ties (rounded coordinates), a single line (inf)."""
+    from hyperseed_nb.evaluate.nearest import nearest_other_2d
+
+    rng = np.random.default_rng(seed)
+    pts, lid = [], []
+    for i in range(n_lines):
+        n = int(rng.integers(1, 40))
+        t = np.linspace(0.0, rng.uniform(0.01, 1.5), n)[:, None]
+        pts.append(rng.uniform(-1, 1, 2) + t * rng.normal(size=2))
+        lid += [i] * n
+    samples, line = np.vstack(pts), np.array(lid)
+    if decimals is not None:
+        samples = np.round(samples, decimals)
+    np.testing.assert_array_equal(nearest_other_2d(samples, line), _kd_nearest_other(samples, line))

@@ -38,6 +38,7 @@ from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.eigen import eigh3
 from ..pipeline import Pipeline
+from .nearest import nearest_other_2d
 
 METRICS = (
     "lines",
@@ -128,9 +129,12 @@ def resample(
 
 def nearest_other_line(samples: np.ndarray, line: np.ndarray, tree: Any = None) -> np.ndarray:
     """Distance from every sample to the nearest sample of another line (inf if none);
-    ``tree``: a ``cKDTree`` of the samples, when the caller has one."""
+    ``tree``: a ``cKDTree`` of the samples, when the caller has one (3-D samples; 2-D
+    ones take the compiled grid search of :mod:`~hyperseed_nb.evaluate.nearest`)."""
     from scipy.spatial import cKDTree
 
+    if samples.ndim == 2 and samples.shape[1] == 2:
+        return nearest_other_2d(samples, line)
     M = len(samples)
     d_out = np.full(M, np.inf)
     if M == 0 or np.unique(line).size < 2:
@@ -302,13 +306,17 @@ def reversals(points: Any, offsets: Any) -> int:
     """Consecutive segment pairs of a line with a negative dot product (zigzags), in 2-D
     or 3-D."""
     pts, off = _csr(points, offsets, 3)
-    total = 0
-    for k in range(off.size - 1):
-        d = np.diff(pts[off[k] : off[k + 1]], axis=0)
-        d = d[np.linalg.norm(d, axis=1) > 0]
-        if len(d) > 1:
-            total += int(np.sum(np.einsum("ij,ij->i", d[1:], d[:-1]) < 0))
-    return total
+    if len(pts) < 3:
+        return 0
+    # all lines at once: the segments inside lines, without the zero-length ones, and
+    # the pairs of consecutive ones on the same line
+    inside = _within(off)
+    d = np.diff(pts, axis=0)
+    line = np.searchsorted(off, np.arange(len(d)), side="right") - 1
+    keep = inside & (np.linalg.norm(d, axis=1) > 0)
+    d, line = d[keep], line[keep]
+    pair = line[1:] == line[:-1]
+    return int(np.sum(np.einsum("ij,ij->i", d[1:], d[:-1])[pair] < 0))
 
 
 # ------------------------------------------------------------------ from a field

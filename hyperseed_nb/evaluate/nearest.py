@@ -1,0 +1,89 @@
+"""The distance from every line sample to the nearest sample of another line, in 2-D.
+
+A k-nearest-neighbour query has to step over a sample's own line first, and how
+far depends on the placement: on well-separated lines some 20 neighbours are the
+sample's own, on a cluttered one (the uniform baseline: 3,661 lines, 1.5 M samples
+on the many-defect square) the other lines are next to it. A grid of cells about
+four sample steps wide, searched ring by ring out from each sample's cell until no
+unsearched cell can hold anything closer, finds the exact nearest other-line sample
+either way, compiled and in parallel (measured: 4.2 s with the k-d tree on that
+uniform placement, see the benchmark in the README).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._numba import njit, pjit, prange
+
+
+def nearest_other_2d(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Distance from every sample (M, 2) to the nearest sample of another line (inf when
+    there is none), exactly."""
+    M = len(samples)
+    out = np.full(M, np.inf)
+    if M == 0 or np.unique(line).size < 2:
+        return out
+    pts = np.ascontiguousarray(samples[:, :2], dtype=float)
+    line = np.ascontiguousarray(line, dtype=np.int64)
+    same = line[1:] == line[:-1]
+    steps = np.hypot(*np.diff(pts, axis=0)[same].T)
+    steps = steps[steps > 0]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    extent = float(max(hi[0] - lo[0], hi[1] - lo[1], 1e-300))
+    # cells about four sample steps wide (a ring or two reaches the next line), but
+    # holding some 16 samples on average where the lines crowd (then the nearest other
+    # line is close, and a ring of small cells is enough)
+    area = float(max(hi[0] - lo[0], 1e-300) * max(hi[1] - lo[1], 1e-300))
+    cell = 4.0 * float(np.median(steps)) if steps.size else extent
+    cell = max(min(cell, math.sqrt(16.0 * area / M)), extent / max(1.0, 2.0 * math.sqrt(M)))
+    cell = max(cell, 1e-300)
+    ncx = int((hi[0] - lo[0]) / cell) + 1
+    ncy = int((hi[1] - lo[1]) / cell) + 1
+    cx = np.minimum(((pts[:, 0] - lo[0]) / cell).astype(np.int64), ncx - 1)
+    cy = np.minimum(((pts[:, 1] - lo[1]) / cell).astype(np.int64), ncy - 1)
+    key = cy * ncx + cx
+    order = np.argsort(key, kind="stable")
+    start = np.searchsorted(key[order], np.arange(ncx * ncy + 1))
+    _search(pts, line, cx, cy, order, start, ncx, ncy, cell, out)
+    return out
+
+
+@pjit(cache=True)
+def _search(pts, line, cx, cy, order, start, ncx, ncy, cell, out):  # pragma: no cover
+    for i in prange(pts.shape[0]):
+        out[i] = _one(pts, line, cx[i], cy[i], i, order, start, ncx, ncy, cell)
+
+
+@njit(cache=True)
+def _one(pts, line, ci, cj, i, order, start, ncx, ncy, cell):  # pragma: no cover
+    """Sample i's nearest other-line distance: rings of cells (ring r: Chebyshev
+    distance r from its cell) until every cell left is farther than the best found."""
+    px, py, own = pts[i, 0], pts[i, 1], line[i]
+    best = np.inf
+    rmax = max(ncx, ncy)
+    for r in range(rmax + 1):
+        for dj in range(-r, r + 1):
+            y = cj + dj
+            if y < 0 or y >= ncy:
+                continue
+            edge = dj == -r or dj == r
+            step = 1 if edge else 2 * r
+            for x in range(ci - r, ci + r + 1, max(step, 1)):
+                if x < 0 or x >= ncx:
+                    continue
+                c = y * ncx + x
+                for t in range(start[c], start[c + 1]):
+                    s = order[t]
+                    if line[s] != own:
+                        dx = pts[s, 0] - px
+                        dy = pts[s, 1] - py
+                        d2 = dx * dx + dy * dy
+                        if d2 < best:
+                            best = d2
+        # everything beyond ring r is at least r cells away
+        if best <= (r * cell) * (r * cell):
+            break
+    return math.sqrt(best)
