@@ -160,11 +160,7 @@ def _fold(rows: np.ndarray, offsets: np.ndarray, seed, codes, geo: np.ndarray):
     c[first, 0] = np.asarray(codes)[owner[first], 0]
     c[last, 1] = np.asarray(codes)[owner[last], 1]
     pieces = np.flatnonzero(keep)
-    sel = (
-        np.concatenate([np.arange(new_off[i], new_off[i + 1]) for i in pieces])
-        if len(pieces)
-        else np.zeros(0, int)
-    )
+    sel = np.flatnonzero(np.repeat(keep, np.diff(new_off)))  # the points of kept pieces
     sizes = np.diff(new_off)[pieces]
     return (
         rows[sel],
