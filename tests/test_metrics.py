@@ -287,3 +287,22 @@ def test_grid_nearest_other_line_equals_the_kd_tree(seed, n_lines, decimals):
     if decimals is not None:
         samples = np.round(samples, decimals)
     np.testing.assert_array_equal(nearest_other_2d(samples, line), _kd_nearest_other(samples, line))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.sampled_from([0.05, 0.1, 0.25, 1 / 3, 0.5]), st.booleans())
+def test_grid_coverage_equals_the_kd_tree(seed, radius, on_a_lattice):
+    """The compiled coverage count is the k-d tree's, strictly closer than the radius,
+    also where points and samples sit on one lattice (distances of exactly the radius,
+    and divisions that round across a cell edge)."""
+    from scipy.spatial import cKDTree
+
+    from hyperseed_nb.evaluate.nearest import covered_fraction_2d
+
+    rng = np.random.default_rng(seed)
+    samples = rng.uniform(-1, 1, size=(int(rng.integers(1, 300)), 2))
+    points = rng.uniform(-1.5, 1.5, size=(300, 2))
+    if on_a_lattice:
+        samples, points = np.round(samples, 1), np.round(points, 1)
+    d, _ = cKDTree(samples).query(points, distance_upper_bound=radius)
+    assert covered_fraction_2d(samples, points, radius) == float(np.mean(np.isfinite(d)))

@@ -38,7 +38,7 @@ from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.eigen import eigh3
 from ..pipeline import Pipeline
-from .nearest import nearest_other_2d
+from .nearest import covered_fraction_2d, nearest_other_2d
 
 METRICS = (
     "lines",
@@ -161,21 +161,12 @@ def nearest_other_line(samples: np.ndarray, line: np.ndarray, tree: Any = None) 
 
 def coverage(points: Any, offsets: Any, domain_points: Any, spacing: float) -> float:
     """Fraction of ``domain_points`` (a sampling of the domain) within ``spacing`` of a line."""
-    from scipy.spatial import cKDTree
-
     spacing = check_positive(spacing, name="spacing")
     dom = np.asarray(domain_points, dtype=float).reshape(-1, 2)
     if len(dom) == 0:
         raise ParameterError("domain_points is empty: give points that sample the domain.")
     s, _, _ = resample(points, offsets, spacing / 10)
-    if len(s) == 0:
-        return 0.0
-    return _covered(cKDTree(s), dom, spacing)
-
-
-def _covered(tree: Any, dom: np.ndarray, spacing: float) -> float:
-    d, _ = tree.query(dom, distance_upper_bound=spacing, workers=-1)
-    return float(np.mean(np.isfinite(d)))
+    return covered_fraction_2d(s, dom, spacing)
 
 
 def clutter(points: Any, offsets: Any, spacing: float, fraction: float = 0.25) -> float:
@@ -383,7 +374,6 @@ def placement_metrics(
 def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str, float]:
     """:func:`placement_metrics` of lines traced on snapshot ``k`` of a pipeline, with its
     cached defects and interpolation (the report and ``ds.hyperseed.metrics`` use this)."""
-    from scipy.spatial import cKDTree
 
     spacing = check_positive(spacing, name="spacing")
     pipe = pipeline
@@ -396,8 +386,7 @@ def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str,
     X, Y = np.meshgrid(x[::stride], y[::stride])
     dom = np.column_stack([X[mask[::stride, ::stride]], Y[mask[::stride, ::stride]]])
     samples, lid, w = resample(pts, off, spacing / 10)
-    tree = cKDTree(samples) if len(samples) else None
-    near = nearest_other_line(samples, lid, tree)
+    near = nearest_other_line(samples, lid)
     mean_sp, cv = _spacing(near, w)
     mid = segment_midpoints(pts, off)
     if len(mid):
@@ -409,7 +398,7 @@ def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str,
     return {
         "lines": int(off.size - 1),
         "total_length": float(np.sum(line_lengths(pts, off))),
-        "coverage": 0.0 if tree is None else _covered(tree, dom, spacing),
+        "coverage": covered_fraction_2d(samples, dom, spacing),
         "coverage_half": coverage(pts, off, dom, spacing / 2),  # (its own, finer samples)
         "clutter": _clutter(near, w, 0.25 * spacing),
         "spacing_cv": cv,

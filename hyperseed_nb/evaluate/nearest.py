@@ -1,13 +1,17 @@
-"""The distance from every line sample to the nearest sample of another line, in 2-D.
+"""Compiled grid searches for the 2-D placement measures, with a k-d tree's answers.
 
-A k-nearest-neighbour query has to step over a sample's own line first, and how
-far depends on the placement: on well-separated lines some 20 neighbours are the
-sample's own, on a cluttered one (the uniform baseline: 3,661 lines, 1.5 M samples
-on the many-defect square) the other lines are next to it. A grid of cells about
-four sample steps wide, searched ring by ring out from each sample's cell until no
-unsearched cell can hold anything closer, finds the exact nearest other-line sample
-either way, compiled and in parallel (measured: 4.2 s with the k-d tree on that
-uniform placement, see the benchmark in the README).
+:func:`nearest_other_2d`: the distance from every line sample to the nearest sample
+of another line. A k-nearest-neighbour query has to step over a sample's own line
+first, and how far depends on the placement: on well-separated lines some 20
+neighbours are the sample's own, on a cluttered one (the uniform baseline: 3,661
+lines, 1.5 M samples on the many-defect square) the other lines are next to it. A
+grid of cells about four sample steps wide (smaller where the samples crowd),
+searched ring by ring out from each sample's cell until no unsearched cell can hold
+anything closer, finds the exact nearest other-line sample either way.
+
+:func:`covered_fraction_2d`: the fraction of domain points with a sample strictly
+closer than a radius (the coverage measures), from the 3x3 cells of a radius-wide
+grid around each point.
 """
 
 from __future__ import annotations
@@ -83,7 +87,60 @@ def _one(pts, line, ci, cj, i, order, start, ncx, ncy, cell):  # pragma: no cove
                         d2 = dx * dx + dy * dy
                         if d2 < best:
                             best = d2
-        # everything beyond ring r is at least r cells away
-        if best <= (r * cell) * (r * cell):
+        # everything beyond ring r is at least r cells away (less a margin for the
+        # rounding of the cell indices)
+        reach = r * cell * (1.0 - 1e-9)
+        if best <= reach * reach:
             break
     return math.sqrt(best)
+
+
+def covered_fraction_2d(samples: np.ndarray, points: np.ndarray, radius: float) -> float:
+    """Fraction of ``points`` (N, 2) with a sample (M, 2) closer than ``radius`` (strictly,
+    as a k-d tree's ``distance_upper_bound``): a grid of cells ``radius`` wide, so a
+    point's neighbours all lie in its own cell and the eight around it."""
+    pts = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+    s = np.ascontiguousarray(samples, dtype=float).reshape(-1, 2)
+    if len(pts) == 0 or len(s) == 0:
+        return 0.0
+    lo = s.min(axis=0)
+    # a hair wider than the radius: the cell indices of a sample and a point less than
+    # a radius apart then differ by at most one, whatever the divisions round to
+    cell = float(radius) * (1.0 + 1e-6)
+    ncx = int((s[:, 0].max() - lo[0]) / cell) + 1
+    ncy = int((s[:, 1].max() - lo[1]) / cell) + 1
+    cx = np.minimum(((s[:, 0] - lo[0]) / cell).astype(np.int64), ncx - 1)
+    cy = np.minimum(((s[:, 1] - lo[1]) / cell).astype(np.int64), ncy - 1)
+    key = cy * ncx + cx
+    order = np.argsort(key, kind="stable")
+    start = np.searchsorted(key[order], np.arange(ncx * ncy + 1))
+    hit = np.zeros(len(pts), np.bool_)
+    _within(s, order, start, lo, cell, ncx, ncy, float(radius) * float(radius), pts, hit)
+    return float(np.mean(hit))
+
+
+@pjit(cache=True)
+def _within(s, order, start, lo, cell, ncx, ncy, r2, pts, hit):  # pragma: no cover
+    for i in prange(pts.shape[0]):
+        px, py = pts[i, 0], pts[i, 1]
+        fx = (px - lo[0]) / cell
+        fy = (py - lo[1]) / cell
+        if fx < -1.0 or fy < -1.0 or fx >= ncx + 1.0 or fy >= ncy + 1.0:
+            continue  # more than a cell outside the samples' box: nothing within reach
+        ci, cj = int(math.floor(fx)), int(math.floor(fy))
+        found = False
+        for y in range(max(cj - 1, 0), min(cj + 2, ncy)):
+            for x in range(max(ci - 1, 0), min(ci + 2, ncx)):
+                c = y * ncx + x
+                for t in range(start[c], start[c + 1]):
+                    k = order[t]
+                    dx = s[k, 0] - px
+                    dy = s[k, 1] - py
+                    if dx * dx + dy * dy < r2:
+                        found = True
+                        break
+                if found:
+                    break
+            if found:
+                break
+        hit[i] = found
