@@ -396,3 +396,12 @@ def test_lanes_trace_exactly_as_one_line_at_a_time(integrator):
     np.testing.assert_array_equal(np.column_stack([L.stop_start, L.stop_end]), ends)
     reasons = {STOP_REASONS[r] for r in ends.ravel()}
     assert {"closed", "defect", "boundary", "seed"} <= reasons, reasons
+
+
+def test_major_at_one_point_is_major():
+    """The fill's one-seed start direction is exactly the batch's (a different path:
+    one compiled call instead of the sampled tensor through eigh3)."""
+    ds = datasets.many_defect_square().isel(t=-1)
+    field = _field(ds)
+    pts = np.random.default_rng(5).uniform(ds.x.values[0], ds.x.values[-1], size=(2000, 2))
+    np.testing.assert_array_equal(np.array([field.major_at(p) for p in pts]), field.major(pts))

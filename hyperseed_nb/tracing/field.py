@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..errors import FieldError
 from ..field.context import FieldContext, inside_points
 from ..field.eigen import IN_PLANE_MIN, eigh3
 from ..field.interpolate import fill_outside
-from .kernels import _sample_points
+from .kernels import _major_point, _sample_points
 
 
 class TraceField:
@@ -70,6 +72,14 @@ class TraceField:
         v = vec[:, 0, :2]
         nv = np.linalg.norm(v, axis=1, keepdims=True)
         return np.where(nv >= IN_PLANE_MIN, v / np.maximum(nv, 1e-300), 0.0)
+
+    def major_at(self, point: np.ndarray) -> np.ndarray:
+        """:meth:`major` at one point (2,), with the same result, in one compiled call."""
+        v0, v1 = _major_point(self.q, self.geom, float(point[0]), float(point[1]))
+        nv = math.sqrt(v0 * v0 + v1 * v1)  # (as norm(axis=1) sums it: no fused multiply-add)
+        if not nv >= IN_PLANE_MIN:
+            return np.zeros(2)
+        return np.array([v0, v1]) / max(nv, 1e-300)
 
     def in_plane_part(self) -> np.ndarray:
         """(ny, nx): the length of the in-plane part of n at every node; below

@@ -403,3 +403,12 @@ def _sample_points(q, geom, pts, out):  # pragma: no cover - compiled
         out[k, 2, 0] = c3
         out[k, 2, 1] = c4
         out[k, 2, 2] = -c0 - c2
+
+
+@njit(cache=True)
+def _major_point(q, geom, px, py):  # pragma: no cover - compiled
+    """n (its x and y) at one point, exactly as ``eigh3`` of the sampled tensor gives it:
+    one seed's start direction without two parallel-kernel launches for one tensor."""
+    c0, c1, c2, c3, c4 = _bilinear(q, px, py, geom[0], geom[1], geom[4], geom[5])
+    _l0, _l1, _l2, n0, n1, _n2, _m0, _m1, _m2 = _eig3_fast(c0, c1, c3, c2, c4, -c0 - c2)
+    return n0, n1

@@ -165,7 +165,7 @@ class SeparatedTracer:
         None where n has no in-plane direction."""
         p = np.asarray(p, float)
         if v is None:
-            v = self.field.major(p[None])[0]
+            v = self.field.major_at(p)
         v = np.asarray(v, float)
         if not np.linalg.norm(v) > 0.0:
             return None
