@@ -97,6 +97,11 @@ def test_fingerprint_is_content_and_refuses_what_it_should_not_keep():
     other["Q"].values[5, 7, 0, 1] = np.nextafter(other["Q"].values[5, 7, 0, 1], 1.0)
     assert fingerprint(other) != key  # one ulp anywhere is a new field
     assert fingerprint(ds.assign_coords(x=ds.x + 1.0)) != key
+    long = ds.copy(deep=True)
+    long.attrs["weights"] = np.zeros(5000)
+    before = fingerprint(long)
+    long.attrs["weights"][2500] = 1.0  # (an array's repr elides its middle)
+    assert fingerprint(long) != before
     series = xr_concat_t(ds)
     assert fingerprint(series) is None  # a time series: not kept after the call
     assert fingerprint(ds.chunk({"x": 16})) is None  # lazy: hashing would compute it

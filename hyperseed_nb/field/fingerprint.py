@@ -59,9 +59,19 @@ def fingerprint(ds: xr.Dataset) -> tuple | None:
         return None
     if ds.nbytes > MAX_CACHED_BYTES or any(v.chunks is not None for v in ds.variables.values()):
         return None
-    parts: list = [repr(ds.attrs)]
+    parts: list = [_attrs_key(ds.attrs)]
     for name, var in ds.variables.items():
         values = var.values
-        parts.append((name, var.dims, values.shape, str(values.dtype), repr(var.attrs)))
+        parts.append((name, var.dims, values.shape, str(values.dtype), _attrs_key(var.attrs)))
         parts.append(_content(values))
     return tuple(parts)
+
+
+def _attrs_key(attrs: dict) -> tuple:
+    """Attributes by content (an array's repr elides the middle of a long one)."""
+    return tuple(
+        (str(k), v.shape, str(v.dtype), _content(v))
+        if isinstance(v, np.ndarray)
+        else (str(k), repr(v))
+        for k, v in attrs.items()
+    )

@@ -1,10 +1,12 @@
 """The batch tracer's kernel: lines advanced in lanes, several per thread.
 
-One line's steps form a chain of dependent evaluations (each position needs the
-last), which leaves most of a core idle; each thread advances LANES lines at once,
-stage by stage across the lanes, and a lane whose line ends takes the next trace.
-Every line is the one :func:`~hyperseed_nb.tracing.kernels._trace_one` draws, to the
-bit (tested).
+Each thread advances LANES lines at once, stage by stage across the lanes, and a
+lane whose line ends takes the next trace. What that buys (measured on 1M points):
+the direction solve of all lanes runs as one vector loop (19.5 ns an evaluation
+instead of 37), the lanes' independent steps overlap, and new points are staged per
+lane and copied out in runs (stores straight into eight far-apart line buffers cost
+a third of the time). Every line is the one
+:func:`~hyperseed_nb.tracing.kernels._trace_one` draws, to the bit (tested).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from .kernels import (
 )
 
 LANES = 8  # lines one thread advances together: their steps are independent chains
-_IDLE, _RUN = 0, 1
+_IDLE, _RUN, _ENDED = 0, 1, 2  # a lane's state
 KS, PH, NPTS, NSTEP, SB0 = range(5)  # rows of the lanes' integer state: seed, phase,
 # points so far, steps so far, index of the first staged point
 STAGED = 32  # points staged per lane
@@ -133,10 +135,9 @@ def _trace_batch(
     ``tr[0, k]`` (forward) and ``tr[1, k]`` (backward), with ``counts`` and ``codes``
     (2, N).
 
-    The steps of one line form a chain of dependent evaluations (each position
-    needs the last), so one line leaves most of a core idle; each thread advances
-    LANES lines at once, stage by stage, and a lane whose line ends takes the next
-    trace. Every line takes exactly the steps :func:`_trace_one` would take.
+    Blocks of seeds go to the threads; each block runs on LANES lanes
+    (:func:`_trace_block`). Every line takes exactly the steps :func:`_trace_one`
+    would take.
     """
     N = seeds.shape[0]
     per = 4 * LANES  # seeds per block
@@ -176,7 +177,7 @@ def _trace_block(
         # ends, and lanes taking new traces
         for ln in range(LANES):
             while state[ln] != _RUN:
-                if state[ln] == 2:  # a trace ended: start what follows
+                if state[ln] == _ENDED:  # a trace ended: start what follows
                     state[ln] = _IDLE
                     k = li[KS, ln]
                     if li[PH, ln] == 0:
@@ -195,7 +196,7 @@ def _trace_block(
                     state[ln] = _RUN
                     running += 1
                 else:
-                    state[ln] = 2
+                    state[ln] = _ENDED
         if running == 0:
             break
         # the Runge-Kutta stages, each for all lanes at once
@@ -222,7 +223,7 @@ def _trace_block(
                     _flush(tr, li[PH, ln], li[KS, ln], sbuf, ln, li, li[NPTS, ln])
                     codes[li[PH, ln], li[KS, ln]] = c
                     counts[li[PH, ln], li[KS, ln]] = li[NPTS, ln]
-                    state[ln] = 2
+                    state[ln] = _ENDED
                     running -= 1
                     continue
                 kk[ln, s, 0], kk[ln, s, 1] = kx, ky
@@ -271,5 +272,5 @@ def _trace_block(
                 _flush(tr, p, k, sbuf, ln, li, n)
                 codes[p, k] = c
                 counts[p, k] = n
-                state[ln] = 2
+                state[ln] = _ENDED
                 running -= 1
