@@ -141,10 +141,10 @@ def _lattice(field: TraceField3D, step: float) -> np.ndarray:
 
 def _fold(rows: np.ndarray, offsets: np.ndarray, seed, codes, geo: np.ndarray):
     """Periodic fields: points folded into the box, lines split where they cross a face
-    (the pieces keep their seed; the cut ends stop as "boundary")."""
+    (the pieces keep their seed; the cut ends stop as "boundary"). ``rows`` is the
+    caller's own scratch array: it is folded in place."""
     origin, period = geo[:3], geo[6:9]
     cell = np.floor((rows[:, :3] - origin) / period)
-    rows = rows.copy()
     rows[:, :3] -= cell * period
     line = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
     cut = np.flatnonzero(np.any(cell[1:] != cell[:-1], axis=1) & (line[1:] == line[:-1])) + 1
@@ -288,7 +288,8 @@ def place3d(
         field.q, field.valid, field.core, field.geo, cfg, seeds, sign, extra, hs, out,
         line_off, line_seed, line_codes, tmp, queue,
     )  # fmt: skip
-    rows, offs, seed_of, c = out[:npt].copy(), line_off[: nl + 1], line_seed[:nl], line_codes[:nl]
+    # (a view: _fold and _result copy what they keep, so the buffer is not held)
+    rows, offs, seed_of, c = out[:npt], line_off[: nl + 1], line_seed[:nl], line_codes[:nl]
     if field.geo[12] > 0:
         rows, offs, seed_of, c = _fold(rows, offs, seed_of, c, field.geo)
     return _result(rows, offs, seed_of, c, settings.step, time)
