@@ -113,3 +113,37 @@ def test_join_ends_joins_facing_ends_only():
     d = np.column_stack([np.full(20, 0.43), np.linspace(0.05, 0.3, 20)])
     lines, _ = join_ends([a, d], np.array([[bnd, prox], [prox, bnd]]), 0.1)
     assert len(lines) == 2
+
+
+def _numpy_side_candidates(field, pts, spacing):
+    """The fill's candidates in plain numpy (the compiled kernel's reference)."""
+    seg = np.diff(pts, axis=0)
+    length = np.linalg.norm(seg, axis=1)
+    s = np.concatenate([[0.0], np.cumsum(length)])
+    sc = np.arange(0.0, s[-1] + 1e-12, 0.5 * spacing)
+    q = np.clip(np.searchsorted(s, sc), 1, len(pts) - 1)
+    t = seg[q - 1] / np.maximum(length[q - 1], 1e-300)[:, None]
+    base = pts[q - 1] + (sc - s[q - 1])[:, None] * t
+    normal = np.column_stack([-t[:, 1], t[:, 0]])
+    c = np.stack([base + spacing * normal, base - spacing * normal], axis=1).reshape(-1, 2)
+    return c[field.inside_points(c)]
+
+
+def test_compiled_side_candidates_are_numpys():
+    """Candidates l_s to either side of a placed line, inside a disk's mask: the same
+    points in the same order as the numpy arithmetic, zero-length segments included."""
+    from hyperseed_nb.seeding.fill import _side_candidates
+    from hyperseed_nb.tracing import TraceField
+
+    ds = datasets.two_defect_disk().isel(t=-1)
+    field = TraceField(ds["Q"].values, ds.x.values, ds.y.values, ds["mask"].values)
+    rng = np.random.default_rng(2)
+    for k in range(120):
+        pts = np.cumsum(rng.normal(0, 0.01, size=(int(rng.integers(2, 150)), 2)), axis=0)
+        pts += rng.uniform(-0.9, 0.9, 2)
+        if k % 4 == 0:
+            pts[2:5] = pts[1]
+        sp = float(rng.choice([0.02, 0.05, 0.1]))
+        np.testing.assert_array_equal(
+            _side_candidates(field, pts, sp), _numpy_side_candidates(field, pts, sp)
+        )

@@ -30,6 +30,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .._numba import njit
 from .._validation import check_positive
 from ..tracing import (
     Hyperstreamlines,
@@ -164,8 +165,8 @@ def place_separated(
     while not place.full:
         while place.queue and not place.full:
             _, k = heapq.heappop(place.queue)
-            cands = _side_candidates(place.lines[k].points, spacing)
-            place.try_candidates(cands[field.inside_points(cands)], clearance)
+            cands = _side_candidates(field, place.lines[k].points, spacing)
+            place.try_candidates(cands, clearance)
         # (any() stops at the first fallback seed kept; the queue then runs again)
         if any(place.try_seed(p, clearance, v, w) for p, v, w in later_iter):
             continue
@@ -206,18 +207,70 @@ def _fallback_lattice(field: TraceField, spacing: float) -> np.ndarray:
     return lattice[np.argsort((lattice[:, 0] - cx) ** 2 + (lattice[:, 1] - cy) ** 2)]
 
 
-def _side_candidates(pts: np.ndarray, spacing: float) -> np.ndarray:
-    """Points l_s to either side of a line, every l_s/2 of its arc length (M, 2), in the
-    order along the line, left before right."""
-    seg = np.diff(pts, axis=0)
-    length = np.linalg.norm(seg, axis=1)
-    s = np.concatenate([[0.0], np.cumsum(length)])
-    sc = np.arange(0.0, s[-1] + 1e-12, 0.5 * spacing)
-    q = np.clip(np.searchsorted(s, sc), 1, len(pts) - 1)
-    t = seg[q - 1] / np.maximum(length[q - 1], 1e-300)[:, None]
-    base = pts[q - 1] + (sc - s[q - 1])[:, None] * t
-    normal = np.column_stack([-t[:, 1], t[:, 0]])
-    return np.stack([base + spacing * normal, base - spacing * normal], axis=1).reshape(-1, 2)
+def _side_candidates(field: TraceField, pts: np.ndarray, spacing: float) -> np.ndarray:
+    """Points l_s to either side of a line, every l_s/2 of its arc length, in the order
+    along the line, left before right; those inside the field's domain (M, 2)."""
+    pts = np.ascontiguousarray(pts[:, :2], dtype=float)
+    if len(pts) < 2:
+        return np.zeros((0, 2))
+    x, y = field.x, field.y
+    x0, x1, y0, y1 = float(x[0]), float(x[-1]), float(y[0]), float(y[-1])
+    eps = 1e-9 * max(x1 - x0, y1 - y0)
+    box = np.array(
+        [x0, x1, y0, y1, eps, 1.0 / ((x1 - x0) / (x.size - 1)), 1.0 / ((y1 - y0) / (y.size - 1))]
+    )
+    out = np.empty((2 * (int((_arc(pts) + 1e-12) / (0.5 * spacing)) + 2), 2))
+    n = _side_kernel(pts, float(spacing), box, field.inside, out)
+    return out[:n]
+
+
+def _arc(pts: np.ndarray) -> float:
+    return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+
+
+@njit(cache=True)
+def _side_kernel(pts, spacing, box, inside, out):  # pragma: no cover - compiled
+    """The candidates of :func:`_side_candidates` into ``out``, kept by the rule of
+    :func:`~hyperseed_nb.field.context.inside_points`; returns their count. (Compiled:
+    the fill asks for them once per placed line, and numpy's per-call overhead was
+    most of the cost.) The arithmetic is numpy's, step for step (tested)."""
+    n = pts.shape[0]
+    s = np.empty(n)
+    s[0] = 0.0
+    for i in range(1, n):
+        dx, dy = pts[i, 0] - pts[i - 1, 0], pts[i, 1] - pts[i - 1, 1]
+        s[i] = s[i - 1] + math.sqrt(dx * dx + dy * dy)
+    step = 0.5 * spacing
+    m = int(math.ceil((s[n - 1] + 1e-12) / step))  # (np.arange's length)
+    x0, x1, y0, y1, eps, idx, idy = box[0], box[1], box[2], box[3], box[4], box[5], box[6]
+    ny, nx = inside.shape
+    count = 0
+    j = 0
+    for c in range(m):
+        sc = c * step
+        while j < n and s[j] < sc:  # (searchsorted, side="left")
+            j += 1
+        q = min(max(j, 1), n - 1)
+        dx, dy = pts[q, 0] - pts[q - 1, 0], pts[q, 1] - pts[q - 1, 1]
+        length = max(math.sqrt(dx * dx + dy * dy), 1e-300)
+        t0, t1 = dx / length, dy / length
+        bx = pts[q - 1, 0] + (sc - s[q - 1]) * t0
+        by = pts[q - 1, 1] + (sc - s[q - 1]) * t1
+        for side in (1.0, -1.0):
+            if side > 0:
+                px, py = bx + spacing * -t1, by + spacing * t0
+            else:
+                px, py = bx - spacing * -t1, by - spacing * t0
+            ok = px >= x0 - eps and px <= x1 + eps and py >= y0 - eps and py <= y1 + eps
+            if ok:
+                jj = min(max(math.floor((px - x0) * idx + 0.5), 0.0), nx - 1.0)
+                ii = min(max(math.floor((py - y0) * idy + 0.5), 0.0), ny - 1.0)
+                ok = inside[int(ii), int(jj)]
+            if ok:
+                out[count, 0] = px
+                out[count, 1] = py
+                count += 1
+    return count
 
 
 def _end_tangent(pts: np.ndarray, end: int, reach: float) -> np.ndarray:
