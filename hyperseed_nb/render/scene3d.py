@@ -253,6 +253,12 @@ def _trails3d(pipeline: Pipeline, k: int):
     return paths_to_pyvista([p for _, p in tracks.paths(tracks.times[k], half)])
 
 
+# sides of the 3-D hyperstreamline tubes: a volume holds thousands of thin ones, and at
+# 8 sides a 128^3 quench's view at 2.5 l_n renders in 0.34-0.36 s instead of 0.44-0.45 s
+# (0.95 M vertices instead of 1.43 M), with no difference to see even zoomed 2.5x
+STREAM_SIDES = 8
+
+
 def stream_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
     """The 3-D hyperstreamlines of the region as elliptic tubes (empty when off)."""
     if not opts.hyperstreamlines:
@@ -265,7 +271,9 @@ def stream_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
     )
     if not len(lines):
         return {}
-    tubes = elliptic_tubes(lines, spacing=opts.tube_scale * s.spacing, scalars=opts.color_by)
+    tubes = elliptic_tubes(
+        lines, spacing=opts.tube_scale * s.spacing, scalars=opts.color_by, sides=STREAM_SIDES
+    )
     return {
         "streamtubes": (
             tubes,
