@@ -306,3 +306,26 @@ def test_grid_coverage_equals_the_kd_tree(seed, radius, on_a_lattice):
         samples, points = np.round(samples, 1), np.round(points, 1)
     d, _ = cKDTree(samples).query(points, distance_upper_bound=radius)
     assert covered_fraction_2d(samples, points, radius) == float(np.mean(np.isfinite(d)))
+
+
+def test_without_numba_the_measures_and_the_fingerprint_fall_back(monkeypatch):
+    """Without numba the grid searches would be plain Python loops: the k-d tree and
+    hashlib take over, with the same measures and a key that still sees every edit."""
+    import hyperseed_nb.evaluate.metrics as M
+    import hyperseed_nb.evaluate.nearest as N
+    import hyperseed_nb.field.fingerprint as F
+
+    rng = np.random.default_rng(4)
+    s, p = rng.uniform(size=(600, 2)), rng.uniform(size=(400, 2))
+    line = np.repeat(np.arange(60), 10)
+    compiled = N.covered_fraction_2d(s, p, 0.05), M.nearest_other_line(s, line)
+    ds = datasets.analytic_defects([(0.5, 0.5)], [0.5], n=32)
+    for mod in (M, N, F):
+        monkeypatch.setattr(mod, "HAVE_NUMBA", False)
+    assert N.covered_fraction_2d(s, p, 0.05) == compiled[0]
+    np.testing.assert_array_equal(M.nearest_other_line(s, line), compiled[1])
+    key = F.fingerprint(ds)
+    assert F.fingerprint(ds.copy(deep=True)) == key
+    edited = ds.copy(deep=True)
+    edited["Q"].values[3, 3, 0, 1] += 1e-12
+    assert F.fingerprint(edited) != key

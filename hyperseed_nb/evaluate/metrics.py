@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from .._numba import HAVE_NUMBA
 from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.eigen import eigh3
@@ -133,7 +134,7 @@ def nearest_other_line(samples: np.ndarray, line: np.ndarray, tree: Any = None) 
     ones take the compiled grid search of :mod:`~hyperseed_nb.evaluate.nearest`)."""
     from scipy.spatial import cKDTree
 
-    if samples.ndim == 2 and samples.shape[1] == 2:
+    if HAVE_NUMBA and samples.ndim == 2 and samples.shape[1] == 2:
         return nearest_other_2d(samples, line)
     M = len(samples)
     d_out = np.full(M, np.inf)

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .._numba import njit, pjit, prange
+from .._numba import HAVE_NUMBA, njit, pjit, prange
 
 
 def nearest_other_2d(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
@@ -103,6 +103,11 @@ def covered_fraction_2d(samples: np.ndarray, points: np.ndarray, radius: float) 
     s = np.ascontiguousarray(samples, dtype=float).reshape(-1, 2)
     if len(pts) == 0 or len(s) == 0:
         return 0.0
+    if not HAVE_NUMBA:  # (the grid search as plain Python would be far slower)
+        from scipy.spatial import cKDTree
+
+        d, _ = cKDTree(s).query(pts, distance_upper_bound=radius)
+        return float(np.mean(np.isfinite(d)))
     lo = s.min(axis=0)
     # a hair wider than the radius: the cell indices of a sample and a point less than
     # a radius apart then differ by at most one, whatever the divisions round to

@@ -10,10 +10,12 @@ variable's name, dims, dtype and attributes and a checksum of its bytes.
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 import xarray as xr
 
-from .._numba import pjit, prange
+from .._numba import HAVE_NUMBA, pjit, prange
 
 # fields kept: one 2-D snapshot in memory (a time series or a 3-D volume would hold
 # every snapshot's prepared arrays, often more than the field itself, after the call)
@@ -42,6 +44,8 @@ def _content(values: np.ndarray) -> int | str:
     if values.dtype.kind == "O":  # (small object coordinates)
         return repr(values.tolist())
     a = np.ascontiguousarray(values).reshape(-1).view(np.uint8)
+    if not HAVE_NUMBA:  # (a Python loop over the words would take seconds)
+        return hashlib.blake2b(a.data, digest_size=16).hexdigest()
     if a.size % 8:
         a = np.concatenate([a, np.zeros(8 - a.size % 8, np.uint8)])
     return int(_checksum(a.view(np.uint64)))
