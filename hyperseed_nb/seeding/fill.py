@@ -219,19 +219,13 @@ def _side_candidates(field: TraceField, pts: np.ndarray, spacing: float) -> np.n
     box = np.array(
         [x0, x1, y0, y1, eps, 1.0 / ((x1 - x0) / (x.size - 1)), 1.0 / ((y1 - y0) / (y.size - 1))]
     )
-    out = np.empty((2 * (int((_arc(pts) + 1e-12) / (0.5 * spacing)) + 2), 2))
-    n = _side_kernel(pts, float(spacing), box, field.inside, out)
-    return out[:n]
-
-
-def _arc(pts: np.ndarray) -> float:
-    return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+    return _side_kernel(pts, float(spacing), box, field.inside)
 
 
 @njit(cache=True)
-def _side_kernel(pts, spacing, box, inside, out):  # pragma: no cover - compiled
-    """The candidates of :func:`_side_candidates` into ``out``, kept by the rule of
-    :func:`~hyperseed_nb.field.context.inside_points`; returns their count. (Compiled:
+def _side_kernel(pts, spacing, box, inside):  # pragma: no cover - compiled
+    """The candidates of :func:`_side_candidates`, kept by the rule of
+    :func:`~hyperseed_nb.field.context.inside_points`. (Compiled:
     the fill asks for them once per placed line, and numpy's per-call overhead was
     most of the cost.) The arithmetic is numpy's, step for step (tested)."""
     n = pts.shape[0]
@@ -244,6 +238,7 @@ def _side_kernel(pts, spacing, box, inside, out):  # pragma: no cover - compiled
     m = int(math.ceil((s[n - 1] + 1e-12) / step))  # (np.arange's length)
     x0, x1, y0, y1, eps, idx, idy = box[0], box[1], box[2], box[3], box[4], box[5], box[6]
     ny, nx = inside.shape
+    out = np.empty((2 * m, 2))
     count = 0
     j = 0
     for c in range(m):
@@ -270,7 +265,7 @@ def _side_kernel(pts, spacing, box, inside, out):  # pragma: no cover - compiled
                 out[count, 0] = px
                 out[count, 1] = py
                 count += 1
-    return count
+    return out[:count]
 
 
 def _end_tangent(pts: np.ndarray, end: int, reach: float) -> np.ndarray:

@@ -148,14 +148,13 @@ def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
     and the stop codes at both ends."""
     N = seeds.shape[0]
     tr = _buffer((2, N, buf, 2))  # forward and backward traces
-    counts = np.zeros((2, N), np.int64)
+    n_pts = np.zeros((2, N), np.int64)
     codes = np.zeros((2, N), np.int64)
     _trace_batch(
         field.q, field.inside, field.geom, cfg, cores, np.ascontiguousarray(seeds),
-        np.ascontiguousarray(starts), np.ascontiguousarray(dirs), tr, counts, codes,
+        np.ascontiguousarray(starts), np.ascontiguousarray(dirs), tr, n_pts, codes,
     )  # fmt: skip
-    nf, nb, rf, rb = counts[0], counts[1], codes[0], codes[1]
-    fwd, bwd = tr[0], tr[1]
+    (nf, nb), (rf, rb), (fwd, bwd) = n_pts, codes, tr
     # lines of a single point (seeds in a core or a degenerate spot) are dropped
     kept = np.nonzero((nf + nb - 1) >= 2)[0]
     counts = (nf + nb - 1)[kept]
