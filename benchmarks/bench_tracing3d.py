@@ -44,7 +44,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=128)
     ap.add_argument("--seeds", type=int, default=2000)
-    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--runs", type=int, default=5)
     args = ap.parse_args()
     director, distance, _ = _loop(0.25, 30.0)
     ds = _field(director, distance, args.n, 0.02, 0.6, 0.0, None, [np.zeros((1, 3))], [True],
@@ -88,7 +88,20 @@ def main() -> None:
         f"hyperseed_nb    : {min(t_ours):.3f}-{max(t_ours):.3f} s, {ours.n_points} points "
         f"({ours.n_points / np.median(t_ours) / 1e6:.2f} M/s), reversals {rev_ours}"
     )
-    print(f"ratio           : {ratio.min():.1f}-{ratio.max():.1f}x (target >= 3x)")
+    print(
+        "per round, ms   : vtk "
+        + " ".join(f"{1e3 * t:.0f}" for t in t_vtk)
+        + " | ours "
+        + " ".join(f"{1e3 * t:.0f}" for t in t_ours)
+    )
+    print(
+        f"ratio           : {ratio.min():.1f}-{ratio.max():.1f}x, median {np.median(ratio):.1f}x "
+        "(paired round by round; target >= 3x)"
+    )
+    # vtkStreamTracer stops where the stored sign flips and the interpolated vector
+    # vanishes (stagnation), so it traces fewer points for the same seeds
+    pps = (ours.n_points / np.array(t_ours)) / (out.n_points / np.array(t_vtk))
+    print(f"points per second: {pps.min():.1f}-{pps.max():.1f}x vtkStreamTracer's")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ one). So the package's kernels are cached under a digest of the whole package's 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib.util
@@ -184,3 +185,35 @@ def buffer(shape):  # pragma: no cover - compiled
     the kernel compacts memory to find them (Linux's default ``defrag=madvise``) one
     tracing call in two or three stalled for about 0.15 s (measured on 1M-point traces)."""
     return np.empty(shape)
+
+
+SCRATCH_KEEP = 128 * 2**20  # bytes: the largest work array kept between calls
+_SCRATCH_LOCK = threading.Lock()
+_SCRATCH: list = [None]
+
+
+@contextlib.contextmanager
+def scratch(shape):
+    """A float64 work array of ``shape``, contents undefined, kept for the next call.
+
+    Fresh memory is faulted in page by page on first touch, and glibc returns large
+    blocks to the kernel when they are freed, so every call paid that again: 15-20 ms
+    of a 90 ms 3-D trace of 2000 seeds (measured). One array of at most
+    :data:`SCRATCH_KEEP` bytes is kept per process (only the pages a call touched are
+    resident); a larger request, or one made while another thread holds it, gets a
+    fresh array. Nothing may keep a view of it past the ``with`` block.
+    """
+    size = 1
+    for s in shape:
+        size *= int(s)
+    if size * 8 > SCRATCH_KEEP or not _SCRATCH_LOCK.acquire(blocking=False):
+        yield buffer(shape)
+        return
+    try:
+        buf = _SCRATCH[0]
+        if buf is None or buf.size < size:
+            _SCRATCH[0] = None  # (the old one is freed before the new one is made)
+            buf = _SCRATCH[0] = buffer((size,))
+        yield buf[:size].reshape(shape)
+    finally:
+        _SCRATCH_LOCK.release()

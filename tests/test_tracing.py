@@ -405,3 +405,34 @@ def test_major_at_one_point_is_major():
     field = _field(ds)
     pts = np.random.default_rng(5).uniform(ds.x.values[0], ds.x.values[-1], size=(2000, 2))
     np.testing.assert_array_equal(np.array([field.major_at(p) for p in pts]), field.major(pts))
+
+
+def test_reused_work_array_leaves_no_trace_between_calls():
+    """The trace buffer is kept between calls (page faults cost a fifth of a call): a
+    long trace, then a short one, must give exactly what a fresh buffer gives, and a
+    second thread asking while it is held must get its own."""
+    import threading
+
+    from hyperseed_nb import _numba
+
+    ds = datasets.analytic_defects([(0.4, 0.5), (0.6, 0.5)], [0.5, -0.5], n=96, l_n=0.02)
+    f = _field(ds)
+    rng = np.random.default_rng(4)
+    many, few = rng.uniform(0.05, 0.95, (300, 2)), rng.uniform(0.05, 0.95, (7, 2))
+    trace_arrays(f, many, max_length=2.0)  # fills the kept array with long lines
+    reused = trace_arrays(f, few, max_length=0.3)
+    _numba._SCRATCH[0] = None
+    fresh = trace_arrays(f, few, max_length=0.3)
+    np.testing.assert_array_equal(reused.points, fresh.points)
+    np.testing.assert_array_equal(reused.offsets, fresh.offsets)
+    # held by one caller: another gets a distinct array, and the kept one survives
+    got = {}
+    with _numba.scratch((4, 5)) as a:
+        t = threading.Thread(target=lambda: got.update(b=_numba.scratch((4, 5)).__enter__()))
+        t.start()
+        t.join()
+        assert not np.shares_memory(a, got["b"])
+    with _numba.scratch((2, 3)) as c:
+        assert np.shares_memory(a, c)  # the kept array, reused
+    with _numba.scratch((_numba.SCRATCH_KEEP // 8 + 1,)) as big:
+        assert not np.shares_memory(big, _numba._SCRATCH[0])  # too large to keep

@@ -117,32 +117,43 @@ def _direction(q, p0, p1, p2, r0, r1, r2, geo, cl_stop):  # pragma: no cover
 def _power(xx, xy, yy, xz, yz, r0, r1, r2, iters):  # pragma: no cover - compiled
     """The major eigenvector of D = Q + I/3 by ``iters`` power iterations from the unit
     vector r. D is positive semi-definite, so the result keeps r's sign: the sign
-    alignment comes free. (0, 0, 0) when D r vanishes."""
+    alignment comes free. (0, 0, 0) when D^iters r vanishes.
+
+    Normalised once, at the end: D's eigenvalues lie in [0, 1] (trace 1), so a few
+    products neither overflow nor, for a nematic, underflow, and each square root and
+    division saved is off the step's critical path."""
     a, b, c = xx + 1.0 / 3.0, yy + 1.0 / 3.0, 1.0 / 3.0 - xx - yy
     v0, v1, v2 = r0, r1, r2
     for _ in range(iters):
         w0 = a * v0 + xy * v1 + xz * v2
         w1 = xy * v0 + b * v1 + yz * v2
         w2 = xz * v0 + yz * v1 + c * v2
-        nw = w0 * w0 + w1 * w1 + w2 * w2
-        if nw == 0.0:
-            return 0.0, 0.0, 0.0
-        inv = 1.0 / math.sqrt(nw)
-        v0, v1, v2 = w0 * inv, w1 * inv, w2 * inv
-    return v0, v1, v2
+        v0, v1, v2 = w0, w1, w2
+    nw = v0 * v0 + v1 * v1 + v2 * v2
+    if not (nw > 1e-280):  # (also NaN)
+        return 0.0, 0.0, 0.0
+    inv = 1.0 / math.sqrt(nw)
+    return v0 * inv, v1 * inv, v2 * inv
 
 
 @njit(cache=True, inline="always")
-def _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2):  # pragma: no cover - compiled
-    """Eigenvalues of Q given its major eigenvector v: lambda1 by the Rayleigh quotient,
-    lambda2 and lambda3 from the invariants (trace 0, the sum of the 2x2 minors)."""
+def _rayleigh(xx, xy, yy, xz, yz, v0, v1, v2):  # pragma: no cover - compiled
+    """(lambda1, disc) of Q given its major eigenvector v: lambda1 by the Rayleigh
+    quotient; lambda2,3 = (-lambda1 +- sqrt(disc)) / 2 from the invariants (trace 0,
+    the sum of the 2x2 minors)."""
     zz = -xx - yy
     l1 = (
         xx * v0 * v0 + yy * v1 * v1 + zz * v2 * v2
         + 2.0 * (xy * v0 * v1 + xz * v0 * v2 + yz * v1 * v2)
     )  # fmt: skip
     p2q = -0.5 * (xx * xx + yy * yy + zz * zz + 2.0 * (xy * xy + xz * xz + yz * yz))
-    disc = l1 * l1 - 4.0 * (p2q + l1 * l1)
+    return l1, l1 * l1 - 4.0 * (p2q + l1 * l1)
+
+
+@njit(cache=True, inline="always")
+def _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2):  # pragma: no cover - compiled
+    """Eigenvalues of Q given its major eigenvector v (:func:`_rayleigh`)."""
+    l1, disc = _rayleigh(xx, xy, yy, xz, yz, v0, v1, v2)
     root = math.sqrt(disc) if disc > 0.0 else 0.0
     return l1, 0.5 * (-l1 + root), 0.5 * (-l1 - root)
 
@@ -150,11 +161,16 @@ def _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2):  # pragma: no cover - compiled
 @njit(cache=True)
 def _predict(q, p0, p1, p2, r0, r1, r2, geo, cl_stop):  # pragma: no cover - compiled
     """The major direction at p near the unit vector r (the previous direction), for the
-    Euler stage of a step; and whether c_l = lambda1 - lambda2 passes the stop."""
+    Euler stage of a step; and whether c_l = lambda1 - lambda2 passes the stop.
+
+    With lambda2 = (-lambda1 + sqrt(disc)) / 2, c_l >= cl_stop reads
+    sqrt(disc) <= 3 lambda1 - 2 cl_stop: compared squared, no square root."""
     xx, xy, yy, xz, yz = _trilinear(q, p0, p1, p2, geo)
     v0, v1, v2 = _power(xx, xy, yy, xz, yz, r0, r1, r2, 2)
-    l1, l2, _l3 = _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2)
-    return (l1 - l2) >= cl_stop and (v0 != 0.0 or v1 != 0.0 or v2 != 0.0), v0, v1, v2
+    l1, disc = _rayleigh(xx, xy, yy, xz, yz, v0, v1, v2)
+    rhs = 3.0 * l1 - 2.0 * cl_stop
+    ok = rhs >= 0.0 and (disc <= 0.0 or disc <= rhs * rhs)
+    return ok and (v0 != 0.0 or v1 != 0.0 or v2 != 0.0), v0, v1, v2
 
 
 @njit(cache=True)
@@ -169,23 +185,23 @@ def _frame(q, p0, p1, p2, n0, n1, n2, m0, m1, m2, geo, cl_stop):  # pragma: no c
         return False, n0, n1, n2, m0, m1, m2, 0.0, 0.0, 0.0
     l1, l2, l3 = _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2)
     a, b, c = xx + 1.0 / 3.0, yy + 1.0 / 3.0, 1.0 / 3.0 - xx - yy
-    u0, u1, u2 = m0, m1, m2
+    # (normalised once, at the end, as in _power: D's eigenvalues are at most 1)
+    d = m0 * v0 + m1 * v1 + m2 * v2
+    u0, u1, u2 = m0 - d * v0, m1 - d * v1, m2 - d * v2
     for _ in range(2):
-        d = u0 * v0 + u1 * v1 + u2 * v2
-        u0, u1, u2 = u0 - d * v0, u1 - d * v1, u2 - d * v2
         w0 = a * u0 + xy * u1 + xz * u2
         w1 = xy * u0 + b * u1 + yz * u2
         w2 = xz * u0 + yz * u1 + c * u2
         d = w0 * v0 + w1 * v1 + w2 * v2
-        w0, w1, w2 = w0 - d * v0, w1 - d * v1, w2 - d * v2
-        nw = w0 * w0 + w1 * w1 + w2 * w2
-        if nw < 1e-30:  # m along n: any normal of n
-            w0, w1, w2 = -v1, v0, 0.0
-            nw = w0 * w0 + w1 * w1
-            if nw < 1e-30:
-                w0, w1, w2, nw = 0.0, -v2, v1, v1 * v1 + v2 * v2
-        inv = 1.0 / math.sqrt(nw)
-        u0, u1, u2 = w0 * inv, w1 * inv, w2 * inv
+        u0, u1, u2 = w0 - d * v0, w1 - d * v1, w2 - d * v2
+    nw = u0 * u0 + u1 * u1 + u2 * u2
+    if nw < 1e-30:  # m along n: any normal of n
+        u0, u1, u2 = -v1, v0, 0.0
+        nw = u0 * u0 + u1 * u1
+        if nw < 1e-30:
+            u0, u1, u2, nw = 0.0, -v2, v1, v1 * v1 + v2 * v2
+    inv = 1.0 / math.sqrt(nw)
+    u0, u1, u2 = u0 * inv, u1 * inv, u2 * inv
     return (l1 - l2) >= cl_stop, v0, v1, v2, u0, u1, u2, l1, l2, l3
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._numba import SCRATCH_KEEP, scratch
 from .._numba import buffer as _buffer
 from ..field.eigen import eigh3
 from .field import TraceField
@@ -18,7 +19,7 @@ from .lanes import _trace_batch
 from .result import Hyperstreamlines
 from .settings import TraceSettings
 
-BUFFER_BYTES = 2**28  # the trace buffers of one chunk of seeds (256 MiB)
+BUFFER_BYTES = SCRATCH_KEEP  # the trace buffers of one chunk of seeds (reused)
 
 
 def settings_from(settings: TraceSettings | None, options: dict) -> TraceSettings:
@@ -147,20 +148,20 @@ def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
     """Trace one chunk of seeds: (points, offsets) of its lines, the kept seed indices
     and the stop codes at both ends."""
     N = seeds.shape[0]
-    tr = _buffer((2, N, buf, 2))  # forward and backward traces
     n_pts = np.zeros((2, N), np.int64)
     codes = np.zeros((2, N), np.int64)
-    _trace_batch(
-        field.q, field.inside, field.geom, cfg, cores, np.ascontiguousarray(seeds),
-        np.ascontiguousarray(starts), np.ascontiguousarray(dirs), tr, n_pts, codes,
-    )  # fmt: skip
-    (nf, nb), (rf, rb), (fwd, bwd) = n_pts, codes, tr
-    # lines of a single point (seeds in a core or a degenerate spot) are dropped
-    kept = np.nonzero((nf + nb - 1) >= 2)[0]
-    counts = (nf + nb - 1)[kept]
-    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    pts = _buffer((int(offsets[-1]), 3))
-    pts[:, 2] = 0.0
-    # join: reversed backward part (without its seed point) + forward part
-    _join(fwd, bwd, nf, nb, kept, offsets, pts)
+    with scratch((2, N, buf, 2)) as tr:  # forward and backward traces
+        _trace_batch(
+            field.q, field.inside, field.geom, cfg, cores, np.ascontiguousarray(seeds),
+            np.ascontiguousarray(starts), np.ascontiguousarray(dirs), tr, n_pts, codes,
+        )  # fmt: skip
+        (nf, nb), (rf, rb), (fwd, bwd) = n_pts, codes, tr
+        # lines of a single point (seeds in a core or a degenerate spot) are dropped
+        kept = np.nonzero((nf + nb - 1) >= 2)[0]
+        counts = (nf + nb - 1)[kept]
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        pts = _buffer((int(offsets[-1]), 3))
+        pts[:, 2] = 0.0
+        # join: reversed backward part (without its seed point) + forward part
+        _join(fwd, bwd, nf, nb, kept, offsets, pts)
     return (pts, offsets), kept, rb[kept], rf[kept]

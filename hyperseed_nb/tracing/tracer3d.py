@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._numba import buffer
+from .._numba import SCRATCH_KEEP, buffer, scratch
 from ..errors import ParameterError
 from .hash3d import new_hash
 from .kernels3d import _gather, _trace_batch
@@ -21,7 +21,7 @@ from .placement3d import _place
 from .result import Hyperstreamlines
 from .settings import StopReason, TraceSettings
 
-BUFFER_BYTES = 256 * 2**20  # the trace buffer of one chunk of independent seeds
+BUFFER_BYTES = SCRATCH_KEEP  # the trace buffer of one chunk of independent seeds (reused)
 MAX_POINTS = 2**23  # the separated placement's point buffer (at most 0.8 GiB)
 
 
@@ -211,13 +211,13 @@ def trace3d(
         part = seeds[a : a + chunk]
         both = np.concatenate([part, part])
         signs = np.concatenate([np.ones(len(part), np.int64), -np.ones(len(part), np.int64)])
-        out = buffer((len(both), cap, 12))
         counts = np.zeros(len(both), np.int64)
         stop = np.zeros(len(both), np.int64)
-        _trace_batch(
-            field.q, field.valid, field.core, field.geo, cfg, both, signs, out, counts, stop
-        )
-        arrays, off, kept = _assemble(out, counts, len(part))
+        with scratch((len(both), cap, 12)) as out:
+            _trace_batch(
+                field.q, field.valid, field.core, field.geo, cfg, both, signs, out, counts, stop
+            )
+            arrays, off, kept = _assemble(out, counts, len(part))
         parts.append(arrays)
         offs.append(offs[-1][-1] + off[1:])
         seed_of.append(a + kept)
