@@ -55,7 +55,7 @@ def _cell(p, a, geo):  # pragma: no cover - compiled
     return i, u - i, i + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _trilinear(q, p0, p1, p2, geo):  # pragma: no cover - compiled
     """The five components at (p0, p1, p2); q is (nz, ny, nx, 5): a node's components
     side by side, so the eight corners touch a few cache lines. No allocation: a tuple."""
@@ -158,7 +158,7 @@ def _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2):  # pragma: no cover - compiled
     return l1, 0.5 * (-l1 + root), 0.5 * (-l1 - root)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _predict(q, p0, p1, p2, r0, r1, r2, geo, cl_stop):  # pragma: no cover - compiled
     """The major direction at p near the unit vector r (the previous direction), for the
     Euler stage of a step; and whether c_l = lambda1 - lambda2 passes the stop.
@@ -173,7 +173,7 @@ def _predict(q, p0, p1, p2, r0, r1, r2, geo, cl_stop):  # pragma: no cover - com
     return ok and (v0 != 0.0 or v1 != 0.0 or v2 != 0.0), v0, v1, v2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _frame(q, p0, p1, p2, n0, n1, n2, m0, m1, m2, geo, cl_stop):  # pragma: no cover
     """The frame at p from the previous one: n (power iterations of D from the direction
     of travel, so its sign follows), m (power iterations of D with n projected out, from
@@ -205,7 +205,7 @@ def _frame(q, p0, p1, p2, n0, n1, n2, m0, m1, m2, geo, cl_stop):  # pragma: no c
     return (l1 - l2) >= cl_stop, v0, v1, v2, u0, u1, u2, l1, l2, l3
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _allowed(p0, p1, p2, geo, valid, core, cfg):  # pragma: no cover - compiled
     """0 when p may be on a line, else the stop code (boundary/mask/region, line core)."""
     i = _nearest(p0, 0, geo)
