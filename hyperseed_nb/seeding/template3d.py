@@ -110,14 +110,20 @@ def build_template3d(
         cw = np.cumsum(w, axis=1) * r * (theta[1] - theta[0])
         total = cw[:, -1]
         count = (total / spacing).astype(int) + 1
-        for i in np.flatnonzero(ok.any(axis=1)):
-            targets = (np.arange(count[i]) + 0.5) * total[i] / count[i]
-            pick = np.clip(np.searchsorted(cw[i], targets), 0, RING_SAMPLES - 1)
-            pick = pick[ok[i, pick]]
-            along = np.einsum("ij,ij->i", n[i, pick], radial[i, pick])
-            seeds.append(ring_pts[i, pick])
-            signs.append(np.where(np.abs(along) > 0.3, np.sign(along), 0).astype(np.int64))
-            kinds.append(np.zeros(len(pick), np.int64))
+        # every ring's seeds at once (a loop over thousands of rings took 0.1 s): seed k
+        # of ring i sits at the first sample whose cumulative weight reaches its target
+        rows = np.flatnonzero(ok.any(axis=1))
+        per = count[rows]
+        ring = np.repeat(rows, per)
+        k = np.arange(ring.size) - np.repeat(np.cumsum(per) - per, per)
+        targets = (k + 0.5) * total[ring] / count[ring]
+        pick = np.minimum((cw[ring] < targets[:, None]).sum(axis=1), RING_SAMPLES - 1)
+        keep = ok[ring, pick]
+        ring, pick = ring[keep], pick[keep]
+        along = np.einsum("ij,ij->i", n[ring, pick], radial[ring, pick])
+        seeds.append(ring_pts[ring, pick])
+        signs.append(np.where(np.abs(along) > 0.3, np.sign(along), 0).astype(np.int64))
+        kinds.append(np.zeros(len(pick), np.int64))
     # segments between lines, at their closest approach
     gap = 8.0 * r if max_gap is None else float(max_gap)
     for d, pa, pb in _closest_approaches(lines):

@@ -15,7 +15,7 @@ import math
 from .._numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _hcell(p0, p1, p2, hg):  # pragma: no cover - compiled
     """Linear index of the hash cell of p."""
     lin = 0
@@ -30,7 +30,7 @@ def _hcell(p0, p1, p2, hg):  # pragma: no cover - compiled
     return lin
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _push(h, p0, p1, p2, line, arc, hs):  # pragma: no cover - compiled
     """Insert sample number h (the caller keeps the count); returns h + 1 or -1 when full."""
     hg, head, nxt, pos, owner, arcs = hs
@@ -56,46 +56,53 @@ def _pop_line(h, hs, line):  # pragma: no cover - compiled
     return h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _wrap(v, n, periodic):  # pragma: no cover - compiled
+    """Cell index v along an axis of n cells: wrapped, or -1 outside a bounded box."""
+    if periodic:
+        return v % n
+    return v if 0 <= v < n else -1
+
+
+@njit(cache=True, inline="always")
 def _near(p0, p1, p2, radius, line, arc, lag, hs):  # pragma: no cover - compiled
     """Is a sample of another line (or of this one, more than ``lag`` of arc away)
     within ``radius`` of p? Looks at the cells within ``radius`` (the 27 around p when the
     cells are ``radius`` wide: the tracer's d_test; the seeds' d_sep reaches two)."""
     hg, head, nxt, pos, owner, arcs = hs
-    period = hg[10:13]
+    periodic = hg[9] > 0
     r2 = radius * radius
-    dims = (int(hg[6]), int(hg[7]), int(hg[8]))
+    nx, ny, nz = int(hg[6]), int(hg[7]), int(hg[8])
     cx = int(math.floor((p0 - hg[0]) * hg[3]))
     cy = int(math.floor((p1 - hg[1]) * hg[4]))
     cz = int(math.floor((p2 - hg[2]) * hg[5]))
     rx = int(math.ceil(radius * hg[3] - 1e-9))
     ry = int(math.ceil(radius * hg[4] - 1e-9))
     rz = int(math.ceil(radius * hg[5] - 1e-9))
-    for dz in range(-rz, rz + 1):
+    # (cells are numbered x-major, as in _hcell)
+    for dx in range(-rx, rx + 1):
+        vx = _wrap(cx + dx, nx, periodic)
+        if vx < 0:
+            continue
         for dy in range(-ry, ry + 1):
-            for dx in range(-rx, rx + 1):
-                c = (cx + dx, cy + dy, cz + dz)
-                lin = 0
-                ok = True
-                for a in range(3):
-                    v = c[a]
-                    if hg[9] > 0:
-                        v %= dims[a]
-                    elif v < 0 or v >= dims[a]:
-                        ok = False
-                    lin = lin * dims[a] + v if a else v
-                if not ok:
+            vy = _wrap(cy + dy, ny, periodic)
+            if vy < 0:
+                continue
+            row = (vx * ny + vy) * nz
+            for dz in range(-rz, rz + 1):
+                vz = _wrap(cz + dz, nz, periodic)
+                if vz < 0:
                     continue
-                s = head[lin]
+                s = head[row + vz]
                 while s >= 0:
                     if owner[s] != line or abs(arcs[s] - arc) > lag:
                         d0 = pos[s, 0] - p0
                         d1 = pos[s, 1] - p1
                         d2 = pos[s, 2] - p2
-                        if hg[9] > 0:
-                            d0 -= period[0] * round(d0 / period[0])
-                            d1 -= period[1] * round(d1 / period[1])
-                            d2 -= period[2] * round(d2 / period[2])
+                        if periodic:
+                            d0 -= hg[10] * round(d0 / hg[10])
+                            d1 -= hg[11] * round(d1 / hg[11])
+                            d2 -= hg[12] * round(d2 / hg[12])
                         if d0 * d0 + d1 * d1 + d2 * d2 < r2:
                             return True
                     s = nxt[s]
