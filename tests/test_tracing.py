@@ -436,3 +436,42 @@ def test_reused_work_array_leaves_no_trace_between_calls():
         assert np.shares_memory(a, c)  # the kept array, reused
     with _numba.scratch((_numba.SCRATCH_KEEP // 8 + 1,)) as big:
         assert not np.shares_memory(big, _numba._SCRATCH[0])  # too large to keep
+
+
+def test_blocked_frames_equal_one_point_at_a_time():
+    """The eigen-data along lines are solved a block of points at a time (in-plane closed
+    form and general solver side by side, chosen per point); every number must be what
+    one point at a time through ``_eig_any`` gives, signs included: n along the travel,
+    m continuous. Lines of 1, 2, 63-65 and 200 points, tensors in and out of the plane."""
+    from hyperseed_nb.tracing import kernels, tracer
+
+    ds = datasets.analytic_defects([(0.4, 0.5), (0.6, 0.5)], [0.5, -0.5], n=64, l_n=0.03)
+    Q = ds["Q"].values.copy()
+    X = np.meshgrid(ds.x.values, ds.y.values)[0]
+    Q[..., 1, 2] = Q[..., 2, 1] = np.where(X > 0.55, 0.05, 0.0)  # a tilted half
+    field = TraceField(Q, ds.x.values, ds.y.values)
+    rng = np.random.default_rng(6)
+    sizes = [1, 2, 63, 64, 65, 200, 129]
+    walk = [
+        np.cumsum(rng.normal(0, 0.01, (s, 2)), axis=0) + rng.uniform(0.2, 0.8, 2) for s in sizes
+    ]
+    pts = np.clip(np.vstack(walk), 0.01, 0.99)
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    lam, n, m, l = tracer.frames(field, pts, offsets)
+    g = field.geom
+    for li in range(len(sizes)):
+        a, b = offsets[li], offsets[li + 1]
+        pm = np.zeros(3)
+        for k in range(a, b):
+            c = kernels._bilinear(field.q, pts[k, 0], pts[k, 1], g[0], g[1], g[4], g[5])
+            e = np.array(kernels._eig_any(*c))
+            t = pts[min(k + 1, b - 1)] - pts[max(k - 1, a) if k + 1 == b else k]
+            t = e[3:5] if b - a == 1 else t
+            nn = -e[3:6] if e[3:5] @ t < 0 else e[3:6]
+            mm = -e[6:9] if k > a and e[6:9] @ pm < 0 else e[6:9]
+            pm = mm
+            np.testing.assert_array_equal(lam[k], e[:3] + 1.0 / 3.0)
+            np.testing.assert_array_equal(n[k], nn)
+            np.testing.assert_array_equal(m[k], mm)
+            np.testing.assert_array_equal(l[k], np.cross(nn, mm))
+    assert np.any(n[:, 2] != 0) and np.any(n[:, 2] == 0)  # both solvers took part

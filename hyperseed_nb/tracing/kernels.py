@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .._numba import njit, pjit, prange
-from ..field.eigen import IN_PLANE_MIN, _eig3_fast
+from ..field.eigen import EIG_BLOCK, IN_PLANE_MIN, _eig3_fast, _eig_lanes
 from .samples import (
     D_TEST,
     ENABLED,
@@ -78,24 +80,31 @@ def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - com
     return inside[i, j]
 
 
+@njit(cache=True, inline="always")
+def _inplane(xx, xy, yy):  # pragma: no cover - compiled
+    """Eigen-pairs of an in-plane Q in closed form: (lambda+, lambda-, lambda_z, v) with
+    v the unit eigenvector of lambda+ in the plane. Selects only, so loops over lanes
+    calling it become vector code."""
+    half = 0.5 * (xx - yy)
+    r = math.sqrt(half * half + xy * xy)
+    mid = 0.5 * (xx + yy)
+    lp, lm, lz = mid + r, mid - r, -xx - yy
+    ge = xx >= yy
+    v0 = (lp - yy) if ge else xy
+    v1 = xy if ge else (lp - xx)
+    nv = math.sqrt(v0 * v0 + v1 * v1)
+    zero = nv == 0.0
+    v0 = 1.0 if zero else v0 / nv
+    v1 = 0.0 if zero else v1 / nv
+    return lp, lm, lz, v0, v1
+
+
 @njit(cache=True)
 def _eig_any(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
     """Sorted eigen-pairs (l0, l1, l2, n, m) of Q; exact fast path for in-plane tensors."""
     if xz != 0.0 or yz != 0.0:
         return _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
-    half = 0.5 * (xx - yy)
-    r = math.sqrt(half * half + xy * xy)
-    mid = 0.5 * (xx + yy)
-    lp, lm, lz = mid + r, mid - r, -xx - yy
-    if xx >= yy:
-        v0, v1 = lp - yy, xy
-    else:
-        v0, v1 = xy, lp - xx
-    nv = math.sqrt(v0 * v0 + v1 * v1)
-    if nv == 0.0:
-        v0, v1 = 1.0, 0.0
-    else:
-        v0, v1 = v0 / nv, v1 / nv
+    lp, lm, lz, v0, v1 = _inplane(xx, xy, yy)
     # (lp, v), (lm, v_perp), (lz, z): order them
     if lz >= lp:
         return lz, lp, lm, 0.0, 0.0, 1.0, v0, v1, 0.0
@@ -272,36 +281,75 @@ def _advance(
     return 0, nx_, ny_, dn
 
 
+@njit(cache=True)
+def _eig2_lanes(w, cnt):  # pragma: no cover - compiled
+    """:func:`_eig_any`'s in-plane closed form for columns 0 to cnt of ``w`` (rows XX, XY,
+    YY in, eigen-data to rows 15-23), written with selects: vector code, same numbers."""
+    for j in range(cnt):
+        lp, lm, lz, v0, v1 = _inplane(w[0, j], w[1, j], w[3, j])
+        top = lz >= lp  # n along z
+        mid_z = (not top) and lz >= lm  # m along z
+        w[15, j] = lz if top else lp
+        w[16, j] = lp if top else (lz if mid_z else lm)
+        w[17, j] = lm if (top or mid_z) else lz
+        w[18, j] = 0.0 if top else v0
+        w[19, j] = 0.0 if top else v1
+        w[20, j] = 1.0 if top else 0.0
+        w[21, j] = v0 if top else (0.0 if mid_z else -v1)
+        w[22, j] = v1 if top else (0.0 if mid_z else v0)
+        w[23, j] = 0.0 if top else (1.0 if mid_z else 0.0)
+
+
 @pjit(cache=True)
 def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - compiled
-    """Eigen-data along each line: n along the travel direction, m continuous, l = n x m."""
+    """Eigen-data along each line: n along the travel direction, m continuous, l = n x m.
+
+    A line's points go through in blocks of EIG_BLOCK: interpolated into one work array,
+    solved across the block as vector code (the in-plane closed form, and the general
+    solver where a block has out-of-plane parts: :func:`_eig_any`'s choice, per point),
+    then signed in order along the line."""
     for li in prange(offsets.size - 1):
         a, b = offsets[li], offsets[li + 1]
+        w = np.empty((24, EIG_BLOCK))
         pm0, pm1, pm2 = 0.0, 0.0, 0.0
-        for k in range(a, b):
-            c0, c1, c2, c3, c4 = _bilinear(
-                q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
-            )
-            l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig_any(c0, c1, c2, c3, c4)
-            if k + 1 < b:
-                t0, t1 = pts[k + 1, 0] - pts[k, 0], pts[k + 1, 1] - pts[k, 1]
-            elif k > a:
-                t0, t1 = pts[k, 0] - pts[k - 1, 0], pts[k, 1] - pts[k - 1, 1]
-            else:
-                t0, t1 = n0, n1
-            if n0 * t0 + n1 * t1 < 0.0:
-                n0, n1, n2 = -n0, -n1, -n2
-            if k > a and m0 * pm0 + m1 * pm1 + m2 * pm2 < 0.0:
-                m0, m1, m2 = -m0, -m1, -m2
-            pm0, pm1, pm2 = m0, m1, m2
-            lam[k, 0] = l0 + 1.0 / 3.0
-            lam[k, 1] = l1 + 1.0 / 3.0
-            lam[k, 2] = l2 + 1.0 / 3.0
-            n[k, 0], n[k, 1], n[k, 2] = n0, n1, n2
-            m[k, 0], m[k, 1], m[k, 2] = m0, m1, m2
-            l[k, 0] = n1 * m2 - n2 * m1
-            l[k, 1] = n2 * m0 - n0 * m2
-            l[k, 2] = n0 * m1 - n1 * m0
+        for a0 in range(a, b, EIG_BLOCK):
+            cnt = min(EIG_BLOCK, b - a0)
+            out_of_plane = False
+            for j in range(cnt):
+                k = a0 + j
+                xx, xy, yy, xz, yz = _bilinear(
+                    q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
+                )
+                w[0, j], w[1, j], w[2, j], w[3, j], w[4, j], w[5, j] = xx, xy, xz, yy, yz, -xx - yy
+                out_of_plane |= xz != 0.0 or yz != 0.0
+            _eig2_lanes(w, cnt)
+            if out_of_plane:
+                _eig_lanes(w, cnt)  # (rows 6-14)
+            for j in range(cnt):
+                k = a0 + j
+                r = 6 if w[2, j] != 0.0 or w[4, j] != 0.0 else 15
+                l0, l1, l2 = w[r, j], w[r + 1, j], w[r + 2, j]
+                n0, n1, n2 = w[r + 3, j], w[r + 4, j], w[r + 5, j]
+                m0, m1, m2 = w[r + 6, j], w[r + 7, j], w[r + 8, j]
+                if k + 1 < b:
+                    t0, t1 = pts[k + 1, 0] - pts[k, 0], pts[k + 1, 1] - pts[k, 1]
+                elif k > a:
+                    t0, t1 = pts[k, 0] - pts[k - 1, 0], pts[k, 1] - pts[k - 1, 1]
+                else:
+                    t0, t1 = n0, n1
+                if n0 * t0 + n1 * t1 < 0.0:
+                    n0, n1, n2 = -n0, -n1, -n2
+                if k > a and m0 * pm0 + m1 * pm1 + m2 * pm2 < 0.0:
+                    m0, m1, m2 = -m0, -m1, -m2
+                pm0, pm1, pm2 = m0, m1, m2
+                lam[k, 0] = l0 + 1.0 / 3.0
+                lam[k, 1] = l1 + 1.0 / 3.0
+                lam[k, 2] = l2 + 1.0 / 3.0
+                n[k, 0], n[k, 1], n[k, 2] = n0, n1, n2
+                m[k, 0], m[k, 1], m[k, 2] = m0, m1, m2
+                l[k, 0] = n1 * m2 - n2 * m1
+                l[k, 1] = n2 * m0 - n0 * m2
+                l[k, 2] = n0 * m1 - n1 * m0
 
 
 @pjit(cache=True)

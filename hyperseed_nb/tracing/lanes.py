@@ -28,6 +28,7 @@ from .kernels import (
     _advance,
     _bilinear,
     _close,
+    _inplane,
     _inside,
     _orient,
 )
@@ -71,19 +72,8 @@ def _lanes_direction(q, geom, w, cl_stop):  # pragma: no cover - compiled
             q, w[EX, ln], w[EY, ln], x0, y0, idx, idy
         )
     for ln in range(lanes):
-        xx, xy, yy = w[XX, ln], w[XY, ln], w[YY, ln]
         # (lp, v) is the major pair unless lz >= lp (n along z: no in-plane direction)
-        half = 0.5 * (xx - yy)
-        r = math.sqrt(half * half + xy * xy)
-        mid = 0.5 * (xx + yy)
-        lp, lm, lz = mid + r, mid - r, -xx - yy
-        ge = xx >= yy
-        v0 = (lp - yy) if ge else xy
-        v1 = xy if ge else (lp - xx)
-        nv = math.sqrt(v0 * v0 + v1 * v1)
-        zero = nv == 0.0
-        v0 = 1.0 if zero else v0 / nv
-        v1 = 0.0 if zero else v1 / nv
+        lp, lm, lz, v0, v1 = _inplane(w[XX, ln], w[XY, ln], w[YY, ln])
         gap = lp - (lz if lz >= lm else lm)
         norm = math.sqrt(v0 * v0 + v1 * v1)
         n0 = v0 / norm
