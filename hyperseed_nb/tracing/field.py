@@ -35,8 +35,10 @@ class TraceField:
         if not inside.any():
             raise FieldError("The field has no finite value inside its domain.")
         Q = fill_outside(Q, inside)
+        # (ny, nx, 5): a node's five components side by side, so a bilinear lookup
+        # touches four cache lines, not ten (tracing waits on memory)
         self.q = np.ascontiguousarray(
-            np.stack([Q[..., 0, 0], Q[..., 0, 1], Q[..., 1, 1], Q[..., 0, 2], Q[..., 1, 2]])
+            np.stack([Q[..., 0, 0], Q[..., 0, 1], Q[..., 1, 1], Q[..., 0, 2], Q[..., 1, 2]], -1)
         )
         self.inside = np.ascontiguousarray(inside)
         self.x, self.y = np.asarray(x, float), np.asarray(y, float)
@@ -84,7 +86,7 @@ class TraceField:
     def in_plane_part(self) -> np.ndarray:
         """(ny, nx): the length of the in-plane part of n at every node; below
         ``IN_PLANE_MIN`` (n within about 6 degrees of z) no in-plane line can be traced."""
-        q = self.q
+        q = np.moveaxis(self.q, -1, 0)
         Q = np.empty(q.shape[1:] + (3, 3))
         Q[..., 0, 0], Q[..., 0, 1], Q[..., 1, 1], Q[..., 0, 2], Q[..., 1, 2] = q
         Q[..., 1, 0], Q[..., 2, 0], Q[..., 2, 1] = q[1], q[3], q[4]

@@ -43,8 +43,9 @@ CLOSED, PROXIMITY, SEED = (
 
 @njit(cache=True)
 def _bilinear(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
-    """The five components at (px, py) (the caller checked it is in the rectangle)."""
-    ny, nx = q.shape[1], q.shape[2]
+    """The five components at (px, py) (the caller checked it is in the rectangle); q is
+    (ny, nx, 5)."""
+    ny, nx = q.shape[0], q.shape[1]
     fx = (px - x0) * idx
     fy = (py - y0) * idy
     j = int(math.floor(fx))
@@ -63,11 +64,11 @@ def _bilinear(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
     w01 = tx * (1 - ty)
     w10 = (1 - tx) * ty
     w11 = tx * ty
-    c0 = w00 * q[0, i, j] + w01 * q[0, i, j + 1] + w10 * q[0, i + 1, j] + w11 * q[0, i + 1, j + 1]
-    c1 = w00 * q[1, i, j] + w01 * q[1, i, j + 1] + w10 * q[1, i + 1, j] + w11 * q[1, i + 1, j + 1]
-    c2 = w00 * q[2, i, j] + w01 * q[2, i, j + 1] + w10 * q[2, i + 1, j] + w11 * q[2, i + 1, j + 1]
-    c3 = w00 * q[3, i, j] + w01 * q[3, i, j + 1] + w10 * q[3, i + 1, j] + w11 * q[3, i + 1, j + 1]
-    c4 = w00 * q[4, i, j] + w01 * q[4, i, j + 1] + w10 * q[4, i + 1, j] + w11 * q[4, i + 1, j + 1]
+    c0 = w00 * q[i, j, 0] + w01 * q[i, j + 1, 0] + w10 * q[i + 1, j, 0] + w11 * q[i + 1, j + 1, 0]
+    c1 = w00 * q[i, j, 1] + w01 * q[i, j + 1, 1] + w10 * q[i + 1, j, 1] + w11 * q[i + 1, j + 1, 1]
+    c2 = w00 * q[i, j, 2] + w01 * q[i, j + 1, 2] + w10 * q[i + 1, j, 2] + w11 * q[i + 1, j + 1, 2]
+    c3 = w00 * q[i, j, 3] + w01 * q[i, j + 1, 3] + w10 * q[i + 1, j, 3] + w11 * q[i + 1, j + 1, 3]
+    c4 = w00 * q[i, j, 4] + w01 * q[i, j + 1, 4] + w10 * q[i + 1, j, 4] + w11 * q[i + 1, j + 1, 4]
     return c0, c1, c2, c3, c4
 
 
