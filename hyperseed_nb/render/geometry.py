@@ -27,7 +27,15 @@ def tube_scale(lines: Hyperstreamlines, spacing: float, fill: float = 0.8) -> fl
     neighbouring tubes ``spacing`` apart never overlap.
     """
     spacing = check_positive(spacing, name="spacing")
-    lam_max = float(np.max(lines.eigenvalues[:, 1])) if lines.n_points else 1.0
+    return _scale_for(_widest(lines), spacing, fill)
+
+
+def _widest(lines: Hyperstreamlines) -> float:
+    """The largest lambda_m of the lines (1 with no points)."""
+    return float(np.max(lines.eigenvalues[:, 1])) if lines.n_points else 1.0
+
+
+def _scale_for(lam_max: float, spacing: float, fill: float = 0.8) -> float:
     return 0.5 * fill * spacing / max(lam_max, 1e-12)
 
 
@@ -117,15 +125,20 @@ def tube_arrays(lines: Hyperstreamlines, scale: float, sides: int = 12):
         Line k, side j is the strip ``connectivity[offsets[k*sides+j]:offsets[k*sides+j+1]]``;
         lines with a single point have empty strips.
     """
-    P = lines.n_points
-    off = np.asarray(lines.offsets, np.int64)
+    return _tubes(lines.points, lines.offsets, lines.eigenvalues, lines.m, scale, sides)
+
+
+def _tubes(points, offsets, lam, m, scale: float, sides: int):
+    """:func:`tube_arrays` from the arrays it reads (points, offsets, eigenvalues, m)."""
+    P = len(points)
+    off = np.asarray(offsets, np.int64)
     verts = np.empty((P * sides, 3), np.float32)
     normals = np.empty((P * sides, 3), np.float32)
     _tube_kernel(
-        np.ascontiguousarray(lines.points),
+        np.ascontiguousarray(points),
         off,
-        np.ascontiguousarray(lines.eigenvalues),
-        np.ascontiguousarray(lines.m),
+        np.ascontiguousarray(lam),
+        np.ascontiguousarray(m),
         float(scale),
         int(sides),
         verts,
@@ -180,10 +193,11 @@ def elliptic_tubes(
         quarter pixel shows. Without it the tubes stay fine at any zoom.
     """
     pv = _pv()
+    lam_max = _widest(lines)  # (once: a strided pass over every point)
     if scale is None:
         if spacing is None:
             raise ValueError("give spacing (l_s) or scale for the tube cross-sections")
-        scale = tube_scale(lines, spacing)
+        scale = _scale_for(lam_max, check_positive(spacing, name="spacing"))
     sides = int(sides)
     if sides < 3:
         raise ValueError(f"sides must be >= 3; got {sides}")
@@ -192,7 +206,7 @@ def elliptic_tubes(
         values = np.asarray(scalars, dtype=float).reshape(-1)
         if values.size != lines.n_points:
             raise ValueError(f"scalars must have one value per line point ({lines.n_points})")
-    widest = scale * float(np.max(lines.eigenvalues[:, 1], initial=0.0))
+    widest = scale * (lam_max if lines.n_points else 0.0)
     if tolerance is None:
         tolerance = 0.02 * widest
     if pixel is not None:
@@ -202,11 +216,14 @@ def elliptic_tubes(
         # (the eigenvalue tolerance stays: the colour follows the eigenvalues)
         tolerance = max(float(tolerance), 0.25 * pixel)
         sides = min(sides, _sides_for(widest / pixel))
-    kept = lines._simplify_mask(float(tolerance), None, 5.0, 32)
-    if kept is not None:
-        lines = lines._subset(*kept, lines.step)
-        values = None if values is None else values[kept[0]]
-    verts, normals, strip_off, conn = tube_arrays(lines, scale, sides)
+    kept = lines._simplify_mask(float(tolerance), 0.01 * lam_max, 5.0, 32)
+    pts, off, lam, m = lines.points, lines.offsets, lines.eigenvalues, lines.m
+    if kept is not None:  # (only what the tubes read: a fifth of a copy of every point)
+        idx = np.flatnonzero(kept[0])
+        pts, lam, m = (np.take(a, idx, axis=0) for a in (pts, lam, m))
+        off = np.concatenate([[0], np.cumsum(kept[1])]).astype(np.int64)
+        values = None if values is None else values[idx]
+    verts, normals, strip_off, conn = _tubes(pts, off, lam, m, scale, sides)
     keep = np.diff(strip_off) >= 4  # a strip needs two rings
     if not keep.any():
         return pv.PolyData()
@@ -224,7 +241,7 @@ def elliptic_tubes(
         names = {"lambda1": 0, "lambda2": 1, "lambda3": 2}
         if scalars not in names:
             raise ValueError(f"unknown scalars {scalars!r}; expected one of {list(names)}")
-        values = lines.eigenvalues[:, names[scalars]]
+        values = lam[:, names[scalars]]
         name = scalars
     else:
         name = "scalars"
