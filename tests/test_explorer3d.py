@@ -27,6 +27,9 @@ def test_explorer_dispatches_3d_and_shows_lines_and_planes(quench):
     beta = ex._shown["disclinations"].point_data["beta"]
     assert 0 <= beta.min() and beta.max() <= 180
     assert "spanning" in ex.status or "loop" in ex.status
+    # the beta bar's labels go below it, so VTK's title cannot cover the middle one
+    bar = ex.plotter.scalar_bars["beta (deg)"]
+    assert bar.GetOrientation() == 0 and bar.GetTextPosition() == bar.PrecedeScalarBar
     ex.close()
 
 

@@ -207,12 +207,15 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
                 "scalars": "beta",
                 "cmap": BETA_CMAP,
                 "clim": [0.0, 180.0],
+                # (labels below the bar, then the title: see _tidy_bars)
                 "scalar_bar_args": {
                     "title": "beta (deg)",
+                    "n_labels": 3,
+                    "fmt": "%.0f",
                     "position_x": 0.12,
-                    "position_y": 0.03,
+                    "position_y": 0.01,
                     "width": 0.6,
-                    "height": 0.07,
+                    "height": 0.13,
                 },
             },
         )
@@ -284,9 +287,11 @@ def stream_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
                 "scalar_bar_args": {
                     "title": opts.color_by,
                     "vertical": True,
-                    "position_x": 0.88,
+                    "n_labels": 3,
+                    "fmt": "%.3g",
+                    "position_x": 0.86,
                     "position_y": 0.25,
-                    "width": 0.08,
+                    "width": 0.1,
                     "height": 0.5,
                 },
             },
@@ -330,7 +335,18 @@ def show_meshes(
     for name, (mesh, kw) in meshes.items():
         if shown.get(name) is not mesh:
             plotter.add_mesh(mesh, name=name, render=False, **kw)
+    _tidy_bars(plotter)
     return {n: m for n, (m, _) in meshes.items()}
+
+
+def _tidy_bars(plotter: Any) -> None:
+    """Keep scalar-bar titles off their labels: VTK draws a horizontal bar's title over
+    its middle label and a vertical bar's over its top one (seen on the 3-D scene)."""
+    for bar in plotter.scalar_bars.values():
+        if bar.GetOrientation() == 0:  # horizontal: labels below the bar, title under them
+            bar.SetTextPositionToPrecedeScalarBar()
+        else:
+            bar.SetVerticalTitleSeparation(12)
 
 
 def add_scene3d(plotter: Any, pipeline: Pipeline, k: int, opts: View3D) -> dict[str, Any]:
