@@ -14,7 +14,7 @@ import xarray as xr
 
 from .._validation import check_window_size, require
 from ..pipeline import Pipeline
-from .scene import ViewOptions, compute_frame, frame_meshes
+from .scene import ViewOptions, compute_frame, frame_meshes, tidy_scalar_bars
 from .scene3d import View3D, add_scene3d, set_camera3d
 
 _WASM_DIR: str | None = None
@@ -88,6 +88,7 @@ def add_frame(
             if styles is not None:
                 styles[name] = style
         shown[name] = mesh
+    tidy_scalar_bars(plotter)
     return frame, shown
 
 

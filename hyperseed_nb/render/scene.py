@@ -124,6 +124,17 @@ def colour_range(values: np.ndarray) -> list[float]:
     return [lo - pad, hi + pad] if hi - lo < pad else [lo, hi]
 
 
+def tidy_scalar_bars(plotter: Any) -> None:
+    """Keep scalar-bar titles off their labels: VTK draws a horizontal bar's title over
+    its middle label and a vertical bar's over its top one (seen on the demo's figure
+    and the 3-D explorer)."""
+    for bar in plotter.scalar_bars.values():
+        if bar.GetOrientation() == 0:  # horizontal: labels below the bar, title under them
+            bar.SetTextPositionToPrecedeScalarBar()
+        else:
+            bar.SetVerticalTitleSeparation(12)
+
+
 def _bar_args(title: str, values: np.ndarray) -> dict:
     """Scalar-bar options: three labels, two when the values (nearly) do not vary."""
     lo, hi = colour_range(values)

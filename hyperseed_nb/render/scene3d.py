@@ -16,7 +16,7 @@ from ..pipeline import Pipeline
 from ..seeding import SeedSettings
 from ..seeding.region3d import Region
 from .convert import disclinations_to_pyvista, paths_to_pyvista
-from .scene import ViewOptions, compute_frame, frame_meshes, tracks_of
+from .scene import ViewOptions, compute_frame, frame_meshes, tidy_scalar_bars, tracks_of
 
 BETA_CMAP = "coolwarm"
 """beta 0 (a +1/2-profile wedge) blue, 90 (twist) white, 180 (a -1/2 wedge) red."""
@@ -207,7 +207,7 @@ def line_meshes(pipeline: Pipeline, k: int, opts: View3D) -> dict[str, tuple]:
                 "scalars": "beta",
                 "cmap": BETA_CMAP,
                 "clim": [0.0, 180.0],
-                # (labels below the bar, then the title: see _tidy_bars)
+                # (labels below the bar, then the title: see tidy_scalar_bars)
                 "scalar_bar_args": {
                     "title": "beta (deg)",
                     "n_labels": 3,
@@ -335,18 +335,8 @@ def show_meshes(
     for name, (mesh, kw) in meshes.items():
         if shown.get(name) is not mesh:
             plotter.add_mesh(mesh, name=name, render=False, **kw)
-    _tidy_bars(plotter)
+    tidy_scalar_bars(plotter)
     return {n: m for n, (m, _) in meshes.items()}
-
-
-def _tidy_bars(plotter: Any) -> None:
-    """Keep scalar-bar titles off their labels: VTK draws a horizontal bar's title over
-    its middle label and a vertical bar's over its top one (seen on the 3-D scene)."""
-    for bar in plotter.scalar_bars.values():
-        if bar.GetOrientation() == 0:  # horizontal: labels below the bar, title under them
-            bar.SetTextPositionToPrecedeScalarBar()
-        else:
-            bar.SetVerticalTitleSeparation(12)
 
 
 def add_scene3d(plotter: Any, pipeline: Pipeline, k: int, opts: View3D) -> dict[str, Any]:
