@@ -19,6 +19,7 @@ import contextlib
 import functools
 import hashlib
 import importlib.util
+import math
 import os
 import sys
 import threading
@@ -203,9 +204,7 @@ def scratch(shape):
     resident); a larger request, or one made while another thread holds it, gets a
     fresh array. Nothing may keep a view of it past the ``with`` block.
     """
-    size = 1
-    for s in shape:
-        size *= int(s)
+    size = math.prod(int(s) for s in shape)
     if size * 8 > SCRATCH_KEEP or not _SCRATCH_LOCK.acquire(blocking=False):
         yield buffer(shape)
         return

@@ -475,3 +475,9 @@ def test_blocked_frames_equal_one_point_at_a_time():
             np.testing.assert_array_equal(m[k], mm)
             np.testing.assert_array_equal(l[k], np.cross(nn, mm))
     assert np.any(n[:, 2] != 0) and np.any(n[:, 2] == 0)  # both solvers took part
+    # and an independent solver agrees (both paths share the scalar closed forms)
+    from hyperseed_nb.field.eigen import eigh3
+
+    ref, vec = eigh3(field.tensor(pts), backend="numpy")
+    np.testing.assert_allclose(lam, ref + 1.0 / 3.0, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", n, vec[:, 0])), 1.0, atol=1e-9)

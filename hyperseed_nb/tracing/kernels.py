@@ -100,18 +100,32 @@ def _inplane(xx, xy, yy):  # pragma: no cover - compiled
     return lp, lm, lz, v0, v1
 
 
+@njit(cache=True, inline="always")
+def _inplane_sorted(xx, xy, yy):  # pragma: no cover - compiled
+    """Sorted eigen-pairs (l0, l1, l2, n, m) of an in-plane Q: (lp, v), (lm, v_perp) and
+    (lz, z) ordered, with selects (vector code in a loop over lanes)."""
+    lp, lm, lz, v0, v1 = _inplane(xx, xy, yy)
+    top = lz >= lp  # n along z
+    mid_z = (not top) and lz >= lm  # m along z
+    return (
+        lz if top else lp,
+        lp if top else (lz if mid_z else lm),
+        lm if (top or mid_z) else lz,
+        0.0 if top else v0,
+        0.0 if top else v1,
+        1.0 if top else 0.0,
+        v0 if top else (0.0 if mid_z else -v1),
+        v1 if top else (0.0 if mid_z else v0),
+        0.0 if top else (1.0 if mid_z else 0.0),
+    )
+
+
 @njit(cache=True)
 def _eig_any(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
     """Sorted eigen-pairs (l0, l1, l2, n, m) of Q; exact fast path for in-plane tensors."""
     if xz != 0.0 or yz != 0.0:
         return _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
-    lp, lm, lz, v0, v1 = _inplane(xx, xy, yy)
-    # (lp, v), (lm, v_perp), (lz, z): order them
-    if lz >= lp:
-        return lz, lp, lm, 0.0, 0.0, 1.0, v0, v1, 0.0
-    if lz >= lm:
-        return lp, lz, lm, v0, v1, 0.0, 0.0, 0.0, 1.0
-    return lp, lm, lz, v0, v1, 0.0, -v1, v0, 0.0
+    return _inplane_sorted(xx, xy, yy)
 
 
 @njit(cache=True)
@@ -287,18 +301,10 @@ def _eig2_lanes(w, cnt):  # pragma: no cover - compiled
     """:func:`_eig_any`'s in-plane closed form for columns 0 to cnt of ``w`` (rows XX, XY,
     YY in, eigen-data to rows 15-23), written with selects: vector code, same numbers."""
     for j in range(cnt):
-        lp, lm, lz, v0, v1 = _inplane(w[0, j], w[1, j], w[3, j])
-        top = lz >= lp  # n along z
-        mid_z = (not top) and lz >= lm  # m along z
-        w[15, j] = lz if top else lp
-        w[16, j] = lp if top else (lz if mid_z else lm)
-        w[17, j] = lm if (top or mid_z) else lz
-        w[18, j] = 0.0 if top else v0
-        w[19, j] = 0.0 if top else v1
-        w[20, j] = 1.0 if top else 0.0
-        w[21, j] = v0 if top else (0.0 if mid_z else -v1)
-        w[22, j] = v1 if top else (0.0 if mid_z else v0)
-        w[23, j] = 0.0 if top else (1.0 if mid_z else 0.0)
+        (
+            w[15, j], w[16, j], w[17, j], w[18, j], w[19, j], w[20, j], w[21, j], w[22, j],
+            w[23, j],
+        ) = _inplane_sorted(w[0, j], w[1, j], w[3, j])  # fmt: skip
 
 
 @pjit(cache=True)
