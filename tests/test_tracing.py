@@ -481,3 +481,28 @@ def test_blocked_frames_equal_one_point_at_a_time():
     ref, vec = eigh3(field.tensor(pts), backend="numpy")
     np.testing.assert_allclose(lam, ref + 1.0 / 3.0, atol=1e-12)
     np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", n, vec[:, 0])), 1.0, atol=1e-9)
+
+
+def test_in_plane_field_stored_as_three_components_traces_the_same():
+    """A field with xz = yz = 0 everywhere is stored as three components a node (the
+    kernels read less memory); the lines, eigen-data and sampled tensors must be exactly
+    those of the five-component layout, and one out-of-plane node anywhere keeps five."""
+    ds = datasets.analytic_defects([(0.4, 0.5), (0.6, 0.5)], [0.5, -0.5], n=80, l_n=0.02)
+    f3 = _field(ds)
+    assert f3.q.shape == (80, 80, 3)
+    f5 = _field(ds)
+    f5.q = np.ascontiguousarray(np.concatenate([f3.q, np.zeros((80, 80, 2))], -1))
+    seeds = np.random.default_rng(6).uniform(0.05, 0.95, (200, 2))
+    cores = np.array([[0.4, 0.5, 0.03]])
+    for integrator in ("rk2", "rk4"):
+        a = trace_arrays(f3, seeds, integrator=integrator, cores=cores)
+        b = trace_arrays(f5, seeds, integrator=integrator, cores=cores)
+        assert len(a) > 150
+        for name in ("points", "offsets", "eigenvalues", "n", "m", "l", "stop_end"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    np.testing.assert_array_equal(f3.tensor(seeds), f5.tensor(seeds))
+    np.testing.assert_array_equal(f3.in_plane_part(), f5.in_plane_part())
+    assert all(np.array_equal(f3.major_at(p), f5.major_at(p)) for p in seeds[:40])
+    Q = ds["Q"].values.copy()
+    Q[3, 7, 0, 2] = Q[3, 7, 2, 0] = 1e-3
+    assert TraceField(Q, ds.x.values, ds.y.values).q.shape == (80, 80, 5)

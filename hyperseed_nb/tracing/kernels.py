@@ -14,6 +14,7 @@ import numpy as np
 
 from .._numba import njit, pjit, prange
 from ..field.eigen import EIG_BLOCK, IN_PLANE_MIN, _eig3_fast, _eig_lanes
+from .lookup import _bilinear, _bilinear3, _bilinear5, _inside
 from .samples import (
     D_TEST,
     ENABLED,
@@ -39,46 +40,6 @@ CLOSED, PROXIMITY, SEED = (
     int(StopReason.PROXIMITY),
     int(StopReason.SEED),
 )
-
-
-@njit(cache=True)
-def _bilinear(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
-    """The five components at (px, py) (the caller checked it is in the rectangle); q is
-    (ny, nx, 5)."""
-    ny, nx = q.shape[0], q.shape[1]
-    fx = (px - x0) * idx
-    fy = (py - y0) * idy
-    j = int(math.floor(fx))
-    i = int(math.floor(fy))
-    if j >= nx - 1:
-        j = nx - 2
-    if i >= ny - 1:
-        i = ny - 2
-    if j < 0:
-        j = 0
-    if i < 0:
-        i = 0
-    tx = fx - j
-    ty = fy - i
-    w00 = (1 - tx) * (1 - ty)
-    w01 = tx * (1 - ty)
-    w10 = (1 - tx) * ty
-    w11 = tx * ty
-    c0 = w00 * q[i, j, 0] + w01 * q[i, j + 1, 0] + w10 * q[i + 1, j, 0] + w11 * q[i + 1, j + 1, 0]
-    c1 = w00 * q[i, j, 1] + w01 * q[i, j + 1, 1] + w10 * q[i + 1, j, 1] + w11 * q[i + 1, j + 1, 1]
-    c2 = w00 * q[i, j, 2] + w01 * q[i, j + 1, 2] + w10 * q[i + 1, j, 2] + w11 * q[i + 1, j + 1, 2]
-    c3 = w00 * q[i, j, 3] + w01 * q[i, j + 1, 3] + w10 * q[i + 1, j, 3] + w11 * q[i + 1, j + 1, 3]
-    c4 = w00 * q[i, j, 4] + w01 * q[i, j + 1, 4] + w10 * q[i + 1, j, 4] + w11 * q[i + 1, j + 1, 4]
-    return c0, c1, c2, c3, c4
-
-
-@njit(cache=True)
-def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - compiled
-    if not (px >= x0 and px <= x1 and py >= y0 and py <= y1):
-        return False
-    j = int(math.floor((px - x0) * idx + 0.5))
-    i = int(math.floor((py - y0) * idy + 0.5))
-    return inside[i, j]
 
 
 @njit(cache=True, inline="always")
@@ -315,6 +276,7 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
     solved across the block as vector code (the in-plane closed form, and the general
     solver where a block has out-of-plane parts: :func:`_eig_any`'s choice, per point),
     then signed in order along the line."""
+    in_plane = q.shape[2] == 3
     for li in prange(offsets.size - 1):
         a, b = offsets[li], offsets[li + 1]
         w = np.empty((24, EIG_BLOCK))
@@ -322,13 +284,25 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
         for a0 in range(a, b, EIG_BLOCK):
             cnt = min(EIG_BLOCK, b - a0)
             out_of_plane = False
-            for j in range(cnt):
-                k = a0 + j
-                xx, xy, yy, xz, yz = _bilinear(
-                    q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
-                )
-                w[0, j], w[1, j], w[2, j], w[3, j], w[4, j], w[5, j] = xx, xy, xz, yy, yz, -xx - yy
-                out_of_plane |= xz != 0.0 or yz != 0.0
+            if in_plane:
+                for j in range(cnt):
+                    k = a0 + j
+                    xx, xy, yy, _, _ = _bilinear3(
+                        q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
+                    )
+                    w[0, j], w[1, j], w[2, j], w[3, j], w[4, j], w[5, j] = (
+                        xx, xy, 0.0, yy, 0.0, -xx - yy
+                    )  # fmt: skip
+            else:
+                for j in range(cnt):
+                    k = a0 + j
+                    xx, xy, yy, xz, yz = _bilinear5(
+                        q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
+                    )
+                    w[0, j], w[1, j], w[2, j], w[3, j], w[4, j], w[5, j] = (
+                        xx, xy, xz, yy, yz, -xx - yy
+                    )  # fmt: skip
+                    out_of_plane |= xz != 0.0 or yz != 0.0
             _eig2_lanes(w, cnt)
             if out_of_plane:
                 _eig_lanes(w, cnt)  # (rows 6-14)

@@ -26,12 +26,11 @@ from .kernels import (
     SEED,
     STEPS,
     _advance,
-    _bilinear,
     _close,
     _inplane,
-    _inside,
     _orient,
 )
+from .lookup import _bilinear3, _bilinear5, _inside
 
 LANES = 8  # lines one thread advances together: their steps are independent chains
 _IDLE, _RUN, _ENDED = 0, 1, 2  # a lane's state
@@ -67,10 +66,17 @@ def _lanes_direction(q, geom, w, cl_stop):  # pragma: no cover - compiled
     """
     x0, y0, idx, idy = geom[0], geom[1], geom[4], geom[5]
     lanes = w.shape[1]
-    for ln in range(lanes):
-        w[XX, ln], w[XY, ln], w[YY, ln], w[XZ, ln], w[YZ, ln] = _bilinear(
-            q, w[EX, ln], w[EY, ln], x0, y0, idx, idy
-        )
+    in_plane = q.shape[2] == 3
+    if in_plane:
+        for ln in range(lanes):
+            w[XX, ln], w[XY, ln], w[YY, ln], w[XZ, ln], w[YZ, ln] = _bilinear3(
+                q, w[EX, ln], w[EY, ln], x0, y0, idx, idy
+            )
+    else:
+        for ln in range(lanes):
+            w[XX, ln], w[XY, ln], w[YY, ln], w[XZ, ln], w[YZ, ln] = _bilinear5(
+                q, w[EX, ln], w[EY, ln], x0, y0, idx, idy
+            )
     for ln in range(lanes):
         # (lp, v) is the major pair unless lz >= lp (n along z: no in-plane direction)
         lp, lm, lz, v0, v1 = _inplane(w[XX, ln], w[XY, ln], w[YY, ln])
@@ -83,7 +89,7 @@ def _lanes_direction(q, geom, w, cl_stop):  # pragma: no cover - compiled
         w[KX, ln] = 0.0 if bad else sgn * n0
         w[KY, ln] = 0.0 if bad else sgn * n1
         w[BAD, ln] = 1.0 if bad else 0.0
-    for ln in range(lanes):
+    for ln in range(0 if in_plane else lanes):  # the in-plane field has none
         if w[XZ, ln] != 0.0 or w[YZ, ln] != 0.0:
             c, w[KX, ln], w[KY, ln] = _orient(
                 w[XX, ln], w[XY, ln], w[YY, ln], w[XZ, ln], w[YZ, ln], w[RX, ln], w[RY, ln],
