@@ -143,7 +143,7 @@ def main() -> None:
     # (c) this tracer, paired round by round with (a); and the public call
     field = TraceField(Q, x, y)
     opts = dict(step=STEP, max_length=MAX_LEN, cl_stop=0.0)
-    trace_arrays(field, seeds[:10], **opts)  # compile
+    elliptic_tubes(trace_arrays(field, seeds[:10], **opts), spacing=0.02, sides=12)  # compile
     ds.hyperseed.hyperstreamlines(seeds=seeds[:10], stop_at_defects=False, **opts)
     t_as, t_cs, t_cts, t_ps = [], [], [], []
     for _ in range(args.rounds):
@@ -210,6 +210,8 @@ def main() -> None:
         " ".join(f"{t * 1e3:.0f}" for t in t_as),
         "| (c)",
         " ".join(f"{t * 1e3:.0f}" for t in t_cs),
+        "| (c) + tubes",
+        " ".join(f"{t * 1e3:.0f}" for t in t_cts),
         "| public",
         " ".join(f"{t * 1e3:.0f}" for t in t_ps),
     )

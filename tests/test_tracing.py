@@ -506,3 +506,25 @@ def test_in_plane_field_stored_as_three_components_traces_the_same():
     Q = ds["Q"].values.copy()
     Q[3, 7, 0, 2] = Q[3, 7, 2, 0] = 1e-3
     assert TraceField(Q, ds.x.values, ds.y.values).q.shape == (80, 80, 5)
+
+
+def test_field_with_every_node_inside_skips_the_mask_and_traces_the_same():
+    """With every node inside, the kernels test the rectangle only (an empty mask); the
+    lines must be those the full all-True mask gives, and a masked field keeps its mask."""
+    ds = datasets.analytic_defects([(0.4, 0.5), (0.6, 0.5)], [0.5, -0.5], n=80, l_n=0.02)
+    f = _field(ds)
+    assert f.trace_mask.size == 0 and f.inside.all()
+    full = _field(ds)
+    full.trace_mask = full.inside
+    seeds = np.random.default_rng(7).uniform(0.0, 1.0, (200, 2))  # some on the edges
+    a, b = trace_arrays(f, seeds, max_length=3.0), trace_arrays(full, seeds, max_length=3.0)
+    assert "boundary" in set(a.reasons())
+    for name in ("points", "offsets", "stop_start", "stop_end"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    mask = np.ones((80, 80), bool)
+    mask[30:50, 30:50] = False
+    g = TraceField(ds["Q"].values, ds.x.values, ds.y.values, mask)
+    assert g.trace_mask is g.inside and not g.inside[40, 40]
+    c = trace_arrays(g, seeds)
+    assert len(c) > 150
+    assert not np.any((np.abs(c.points[:, 0] - 0.5) < 0.1) & (np.abs(c.points[:, 1] - 0.5) < 0.1))

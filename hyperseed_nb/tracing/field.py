@@ -46,6 +46,9 @@ class TraceField:
             parts += [Q[..., 0, 2], Q[..., 1, 2]]
         self.q = np.ascontiguousarray(np.stack(parts, -1))
         self.inside = np.ascontiguousarray(inside)
+        # what the tracing kernels test: nothing when every node is inside, so the
+        # rectangle alone decides (a mask lookup per stage was 12 % of a trace)
+        self.trace_mask = np.zeros((0, 0), bool) if inside.all() else self.inside
         self.x, self.y = np.asarray(x, float), np.asarray(y, float)
         dx = (self.x[-1] - self.x[0]) / (len(self.x) - 1)
         dy = (self.y[-1] - self.y[0]) / (len(self.y) - 1)

@@ -67,8 +67,12 @@ def _bilinear(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - compiled
+    """(px, py) is in the rectangle and its nearest node inside the domain; an empty
+    ``inside`` means every node is (:attr:`TraceField.trace_mask`)."""
     if not (px >= x0 and px <= x1 and py >= y0 and py <= y1):
         return False
+    if inside.size == 0:
+        return True
     j = int(math.floor((px - x0) * idx + 0.5))
     i = int(math.floor((py - y0) * idy + 0.5))
     return inside[i, j]

@@ -155,7 +155,7 @@ class SeparatedTracer:
         h.hc[SIGN] = sign
         h.hc[PUSH_START] = 1.0 if push_start else 0.0
         return _trace_one(
-            f.q, f.inside, f.geom, self.cfg, self.cores, h.head, h.si, h.sf, h.cnt, h.hc,
+            f.q, f.trace_mask, f.geom, self.cfg, self.cores, h.head, h.si, h.sf, h.cnt, h.hc,
             p[0], p[1], v[0], v[1], buf,
         )  # fmt: skip
 

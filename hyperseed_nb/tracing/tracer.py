@@ -152,7 +152,7 @@ def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
     codes = np.zeros((2, N), np.int64)
     with scratch((2, N, buf, 2)) as tr:  # forward and backward traces
         _trace_batch(
-            field.q, field.inside, field.geom, cfg, cores, np.ascontiguousarray(seeds),
+            field.q, field.trace_mask, field.geom, cfg, cores, np.ascontiguousarray(seeds),
             np.ascontiguousarray(starts), np.ascontiguousarray(dirs), tr, n_pts, codes,
         )  # fmt: skip
         (nf, nb), (rf, rb), (fwd, bwd) = n_pts, codes, tr
