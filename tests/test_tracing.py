@@ -528,3 +528,26 @@ def test_field_with_every_node_inside_skips_the_mask_and_traces_the_same():
     c = trace_arrays(g, seeds)
     assert len(c) > 150
     assert not np.any((np.abs(c.points[:, 0] - 0.5) < 0.1) & (np.abs(c.points[:, 1] - 0.5) < 0.1))
+
+
+def test_seeds_are_traced_in_an_order_that_keeps_near_seeds_together():
+    """The batch takes seeds in Z-order (lanes side by side read the same cells); the
+    order is a permutation whose neighbours are near, whatever the seeds (outside the
+    rectangle, NaN), and the lines come back in the caller's order."""
+    from hyperseed_nb.tracing.tracer import locality_order
+
+    geom = np.array([0.0, 0.0, 2.0, 1.0, 10.0, 10.0])
+    p = np.random.default_rng(8).uniform([0, 0], [2, 1], (5000, 2))
+    o = locality_order(p, geom)
+    np.testing.assert_array_equal(np.sort(o), np.arange(5000))
+    step = np.linalg.norm(np.diff(p[o], axis=0), axis=1)
+    assert np.median(step) < 0.1 * np.median(np.linalg.norm(np.diff(p, axis=0), axis=1))
+    odd = np.array([[np.nan, 0.5], [-3.0, 9.0], [1.0, 0.5]])
+    np.testing.assert_array_equal(np.sort(locality_order(odd, geom)), [0, 1, 2])
+    ds = datasets.analytic_defects([(0.4, 0.5), (0.6, 0.5)], [0.5, -0.5], n=64, l_n=0.02)
+    f = _field(ds)
+    seeds = np.random.default_rng(9).uniform(0.05, 0.95, (100, 2))
+    L = trace_arrays(f, seeds, max_length=0.2)
+    np.testing.assert_array_equal(L.seed, np.arange(100))
+    for k in (0, 37, 99):
+        assert np.min(np.linalg.norm(L.line(k)[:, :2] - seeds[k], axis=1)) < 1e-12

@@ -406,7 +406,8 @@ def _simplify_kernel(
 
 @pjit(cache=True)
 def _join(fwd, bwd, nf, nb, kept, offsets, pts):  # pragma: no cover - compiled
-    """Line k = reversed backward trace (without the seed) + forward trace."""
+    """Line k = reversed backward trace (without the seed) + forward trace, at z = 0 (in
+    parallel: the result's fresh pages are faulted in by both cores)."""
     for j in prange(kept.size):
         k = kept[j]
         o = offsets[j]
@@ -414,9 +415,11 @@ def _join(fwd, bwd, nf, nb, kept, offsets, pts):  # pragma: no cover - compiled
         for i in range(b):
             pts[o + i, 0] = bwd[k, b - i, 0]
             pts[o + i, 1] = bwd[k, b - i, 1]
+            pts[o + i, 2] = 0.0
         for i in range(nf[k]):
             pts[o + b + i, 0] = fwd[k, i, 0]
             pts[o + b + i, 1] = fwd[k, i, 1]
+            pts[o + b + i, 2] = 0.0
 
 
 @pjit(cache=True)

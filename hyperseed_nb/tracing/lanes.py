@@ -125,30 +125,31 @@ def _begin(
 
 @pjit(cache=True)
 def _trace_batch(
-    q, inside, geom, cfg, cores, seeds, starts, dirs, tr, counts, codes
+    q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, counts, codes
 ):  # pragma: no cover
     """Every seed both ways (or one way along ``starts`` where ``dirs != 0``), into
     ``tr[0, k]`` (forward) and ``tr[1, k]`` (backward), with ``counts`` and ``codes``
     (2, N).
 
-    Blocks of seeds go to the threads; each block runs on LANES lanes
-    (:func:`_trace_block`). Every line takes exactly the steps :func:`_trace_one`
-    would take.
+    Blocks of seeds, taken in ``order`` (a permutation of the seeds: near seeds
+    together, so a block's lanes share cached cells of q), go to the threads; each block
+    runs on LANES lanes (:func:`_trace_block`). Every line takes exactly the steps
+    :func:`_trace_one` would take.
     """
     N = seeds.shape[0]
     per = 4 * LANES  # seeds per block
     for b in prange((N + per - 1) // per):
         _trace_block(
-            q, inside, geom, cfg, cores, seeds, starts, dirs, tr, counts, codes,
+            q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, counts, codes,
             b * per, min(N, (b + 1) * per),
         )  # fmt: skip
 
 
 @njit(cache=True)
 def _trace_block(
-    q, inside, geom, cfg, cores, seeds, starts, dirs, tr, counts, codes, s0, s1
+    q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, counts, codes, s0, s1
 ):  # pragma: no cover - compiled
-    """Seeds s0 to s1 of :func:`_trace_batch` on LANES lanes (a function of its own:
+    """Seeds order[s0:s1] of :func:`_trace_batch` on LANES lanes (a function of its own:
     compiled outside the parallel loop's body, it runs 1.8x faster)."""
     x0, y0, x1, y1, idx, idy = geom[0], geom[1], geom[2], geom[3], geom[4], geom[5]
     h, max_steps, max_len = cfg[0], int(cfg[1]), cfg[2]
@@ -188,7 +189,7 @@ def _trace_block(
                 if nxt >= s1:
                     break
                 nxt += 1
-                if _begin(*lane, nxt - 1, 0, ln):
+                if _begin(*lane, order[nxt - 1], 0, ln):
                     state[ln] = _RUN
                     running += 1
                 else:
