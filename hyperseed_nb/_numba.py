@@ -144,6 +144,63 @@ def njit(*args, **kwargs):
     return lambda fn: _make(fn, dict(kwargs), parallel=False)
 
 
+class _LazyIntrinsic(_Lazy):
+    """A numba intrinsic made, like the kernels, when numba is loaded."""
+
+    def make(self, numba):
+        if self.real is None:
+            self.real = self.fn(numba)
+        return self.real
+
+
+def _make_prefetch(numba):
+    """``prefetch(a, i, j)``: ask the CPU to bring the cache line of ``a[i, j, 0]`` in
+    (no fault, no result: a hint). LLVM's ``llvm.prefetch`` for reading, kept in every
+    cache level."""
+    from llvmlite import ir
+    from numba.core import cgutils, types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def prefetch(typingctx, arr, i, j):
+        if not isinstance(arr, types.Array) or arr.ndim < 2:
+            return None
+        sig = types.void(arr, types.intp, types.intp)
+
+        def codegen(context, builder, signature, args):
+            aryty = signature.args[0]
+            ary = context.make_array(aryty)(context, builder, args[0])
+            zero = context.get_constant(types.intp, 0)
+            idx = [args[1], args[2]] + [zero] * (aryty.ndim - 2)
+            ptr = cgutils.get_item_pointer(context, builder, aryty, ary, idx, wraparound=False)
+            if getattr(ptr.type, "is_opaque", False):  # LLVM >= 15's opaque pointers
+                name = "llvm.prefetch.p0"
+            else:
+                ptr = builder.bitcast(ptr, ir.IntType(8).as_pointer())
+                name = "llvm.prefetch.p0i8"
+            i32 = ir.IntType(32)
+            fnty = ir.FunctionType(ir.VoidType(), [ptr.type, i32, i32, i32])
+            fn = cgutils.get_or_insert_function(builder.module, fnty, name)
+            # read, keep in all cache levels, data cache
+            builder.call(fn, [ptr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    return prefetch
+
+
+def _no_prefetch(arr, i, j) -> None:
+    """Without numba there is nothing to prefetch for."""
+
+
+if HAVE_NUMBA:
+    prefetch = _LazyIntrinsic(_make_prefetch, {}, parallel=False)
+    _PENDING.append(prefetch)
+else:  # pragma: no cover
+    prefetch = _no_prefetch
+
+
 _SERIAL: bool | None = None  # decided once a parallel region has run
 
 

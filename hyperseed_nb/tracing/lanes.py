@@ -30,7 +30,7 @@ from .kernels import (
     _inplane,
     _orient,
 )
-from .lookup import _bilinear3, _bilinear5, _inside
+from .lookup import _bilinear3, _bilinear5, _inside, _prefetch_cell
 
 LANES = 8  # lines one thread advances together: their steps are independent chains
 _IDLE, _RUN, _ENDED = 0, 1, 2  # a lane's state
@@ -253,6 +253,8 @@ def _trace_block(
                 length = lv[ln, 2] + h * dn
                 lp[ln, 0], lp[ln, 1] = nx_, ny_
                 lv[ln, 0], lv[ln, 1], lv[ln, 2] = dx / dn, dy / dn, length
+                # the next step's predictor point: its cell is loaded while the lanes work
+                _prefetch_cell(q, nx_ + h * lv[ln, 0], ny_ + h * lv[ln, 1], x0, y0, idx, idy)
                 sx, sy = lp[ln, 2], lp[ln, 3]
                 if length > 4 * loop_tol and (nx_ - sx) ** 2 + (ny_ - sy) ** 2 < (
                     loop_tol * loop_tol
