@@ -551,3 +551,17 @@ def test_seeds_are_traced_in_an_order_that_keeps_near_seeds_together():
     np.testing.assert_array_equal(L.seed, np.arange(100))
     for k in (0, 37, 99):
         assert np.min(np.linalg.norm(L.line(k)[:, :2] - seeds[k], axis=1)) < 1e-12
+
+
+def test_kept_rows_are_the_masked_rows_line_by_line():
+    """The parallel gather behind ``simplified`` and the tubes gives exactly a[keep]."""
+    ds = datasets.analytic_defects([(0.4, 0.5), (0.6, 0.5)], [0.5, -0.5], n=64, l_n=0.02)
+    L = trace_arrays(_field(ds), np.random.default_rng(10).uniform(0.1, 0.9, (40, 2)))
+    keep = np.random.default_rng(11).uniform(size=L.n_points) < 0.2
+    counts = np.add.reduceat(keep.astype(np.int64), L.offsets[:-1])
+    offsets, (p, n) = L.kept_rows(keep, counts, [L.points, L.n])
+    np.testing.assert_array_equal(p, L.points[keep])
+    np.testing.assert_array_equal(n, L.n[keep])
+    np.testing.assert_array_equal(np.diff(offsets), counts)
+    S = L.simplified(tolerance=1e-3)
+    assert S.n_points < L.n_points and len(S) == len(L)

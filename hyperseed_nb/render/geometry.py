@@ -219,10 +219,8 @@ def elliptic_tubes(
     kept = lines._simplify_mask(float(tolerance), 0.01 * lam_max, 5.0, 32)
     pts, off, lam, m = lines.points, lines.offsets, lines.eigenvalues, lines.m
     if kept is not None:  # (only what the tubes read: a fifth of a copy of every point)
-        idx = np.flatnonzero(kept[0])
-        pts, lam, m = (np.take(a, idx, axis=0) for a in (pts, lam, m))
-        off = np.concatenate([[0], np.cumsum(kept[1])]).astype(np.int64)
-        values = None if values is None else values[idx]
+        off, (pts, lam, m) = lines.kept_rows(*kept, [pts, lam, m])
+        values = None if values is None else values[kept[0]]
     verts, normals, strip_off, conn = _tubes(pts, off, lam, m, scale, sides)
     keep = np.diff(strip_off) >= 4  # a strip needs two rings
     if not keep.any():

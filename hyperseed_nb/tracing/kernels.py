@@ -14,7 +14,7 @@ import numpy as np
 
 from .._numba import njit, pjit, prange
 from ..field.eigen import EIG_BLOCK, IN_PLANE_MIN, _eig3_fast, _eig_lanes
-from .lookup import _bilinear, _bilinear3, _bilinear5, _inside
+from .lookup import _bilinear, _bilinear3, _bilinear5, _inside, _prefetch_cell
 from .samples import (
     D_TEST,
     ENABLED,
@@ -27,6 +27,8 @@ from .samples import (
     test_distance,
 )
 from .settings import StopReason
+
+AHEAD = 24  # points ahead along a line whose cells the eigen-data pass prefetches
 
 # the stop codes as plain integers: numba folds module globals into constants
 LENGTH, STEPS, BOUNDARY = int(StopReason.LENGTH), int(StopReason.STEPS), int(StopReason.BOUNDARY)
@@ -277,6 +279,7 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
     solver where a block has out-of-plane parts: :func:`_eig_any`'s choice, per point),
     then signed in order along the line."""
     in_plane = q.shape[2] == 3
+    g = (geom[0], geom[1], geom[4], geom[5])
     for li in prange(offsets.size - 1):
         a, b = offsets[li], offsets[li + 1]
         w = np.empty((24, EIG_BLOCK))
@@ -287,6 +290,8 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
             if in_plane:
                 for j in range(cnt):
                     k = a0 + j
+                    if k + AHEAD < b:  # the points are known: load their cells early
+                        _prefetch_cell(q, pts[k + AHEAD, 0], pts[k + AHEAD, 1], *g)
                     xx, xy, yy, _, _ = _bilinear3(
                         q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
                     )
@@ -296,6 +301,8 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
             else:
                 for j in range(cnt):
                     k = a0 + j
+                    if k + AHEAD < b:
+                        _prefetch_cell(q, pts[k + AHEAD, 0], pts[k + AHEAD, 1], *g)
                     xx, xy, yy, xz, yz = _bilinear5(
                         q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
                     )
@@ -402,6 +409,16 @@ def _simplify_kernel(
             keep[b - 1] = True
             n_keep += 1
         counts[li] = n_keep
+
+
+@pjit(cache=True)
+def _take_rows(idx, src, dst):  # pragma: no cover - compiled
+    """``dst[i] = src[idx[i]]`` for rows of three columns, in parallel."""
+    for i in prange(idx.size):
+        k = idx[i]
+        dst[i, 0] = src[k, 0]
+        dst[i, 1] = src[k, 1]
+        dst[i, 2] = src[k, 2]
 
 
 @pjit(cache=True)
