@@ -154,24 +154,29 @@ class _LazyIntrinsic(_Lazy):
 
 
 def _make_prefetch(numba):
-    """``prefetch(a, i, j)``: ask the CPU to bring the cache line of ``a[i, j, 0]`` in
-    (no fault, no result: a hint). LLVM's ``llvm.prefetch`` for reading, kept in every
-    cache level."""
+    """``prefetch(a, index)``: ask the CPU to bring in the cache line of ``a[index]``, an
+    index tuple for the leading dims, 0 for the rest (no fault, no result: a hint).
+    LLVM's ``llvm.prefetch`` for reading, kept in every cache level."""
     from llvmlite import ir
     from numba.core import cgutils, types
     from numba.extending import intrinsic
 
     @intrinsic
-    def prefetch(typingctx, arr, i, j):
-        if not isinstance(arr, types.Array) or arr.ndim < 2:
+    def prefetch(typingctx, arr, index):
+        if not isinstance(arr, types.Array) or not isinstance(index, types.UniTuple):
             return None
-        sig = types.void(arr, types.intp, types.intp)
+        if not isinstance(index.dtype, types.Integer) or index.count > arr.ndim:
+            return None
+        sig = types.void(arr, index)
 
         def codegen(context, builder, signature, args):
-            aryty = signature.args[0]
+            aryty, idxty = signature.args
             ary = context.make_array(aryty)(context, builder, args[0])
-            zero = context.get_constant(types.intp, 0)
-            idx = [args[1], args[2]] + [zero] * (aryty.ndim - 2)
+            idx = [
+                context.cast(builder, v, idxty.dtype, types.intp)
+                for v in cgutils.unpack_tuple(builder, args[1], idxty.count)
+            ]
+            idx += [context.get_constant(types.intp, 0)] * (aryty.ndim - idxty.count)
             ptr = cgutils.get_item_pointer(context, builder, aryty, ary, idx, wraparound=False)
             if getattr(ptr.type, "is_opaque", False):  # LLVM >= 15's opaque pointers
                 name = "llvm.prefetch.p0"
@@ -190,7 +195,7 @@ def _make_prefetch(numba):
     return prefetch
 
 
-def _no_prefetch(arr, i, j) -> None:
+def _no_prefetch(arr, index) -> None:
     """Without numba there is nothing to prefetch for."""
 
 

@@ -536,14 +536,19 @@ def test_seeds_are_traced_in_an_order_that_keeps_near_seeds_together():
     rectangle, NaN), and the lines come back in the caller's order."""
     from hyperseed_nb.tracing.tracer import locality_order
 
-    geom = np.array([0.0, 0.0, 2.0, 1.0, 10.0, 10.0])
+    lo, span = np.array([0.0, 0.0]), np.array([2.0, 1.0])
     p = np.random.default_rng(8).uniform([0, 0], [2, 1], (5000, 2))
-    o = locality_order(p, geom)
+    o = locality_order(p, lo, span)
     np.testing.assert_array_equal(np.sort(o), np.arange(5000))
     step = np.linalg.norm(np.diff(p[o], axis=0), axis=1)
     assert np.median(step) < 0.1 * np.median(np.linalg.norm(np.diff(p, axis=0), axis=1))
     odd = np.array([[np.nan, 0.5], [-3.0, 9.0], [1.0, 0.5]])
-    np.testing.assert_array_equal(np.sort(locality_order(odd, geom)), [0, 1, 2])
+    np.testing.assert_array_equal(np.sort(locality_order(odd, lo, span)), [0, 1, 2])
+    p3 = np.random.default_rng(8).uniform(0, 1, (4000, 3))
+    o3 = locality_order(p3, np.zeros(3), np.ones(3))
+    np.testing.assert_array_equal(np.sort(o3), np.arange(4000))
+    step3 = np.linalg.norm(np.diff(p3[o3], axis=0), axis=1)
+    assert np.median(step3) < 0.25 * np.median(np.linalg.norm(np.diff(p3, axis=0), axis=1))
     ds = datasets.analytic_defects([(0.4, 0.5), (0.6, 0.5)], [0.5, -0.5], n=64, l_n=0.02)
     f = _field(ds)
     seeds = np.random.default_rng(9).uniform(0.05, 0.95, (100, 2))

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from .._numba import njit, pjit, prange
+from .._numba import njit, pjit, prange, prefetch
 from ..field.eigen import _eig3_fast
 from .hash3d import _near, _push
 from .settings import StopReason
@@ -53,6 +53,20 @@ def _cell(p, a, geo):  # pragma: no cover - compiled
     if i < 0:
         i = 0
     return i, u - i, i + 1
+
+
+@njit(cache=True)
+def _prefetch_cell(q, p0, p1, p2, geo):  # pragma: no cover - compiled
+    """Start loading the cell holding p, a line of q per corner pair along x (a hint: a
+    line asks two steps ahead; q of 128^3 is larger than the cache, and its lookups
+    waited on memory). Prefetching the other node of each pair too gained nothing."""
+    i, _, _ = _cell(p0, 0, geo)
+    j, _, j1 = _cell(p1, 1, geo)
+    k, _, k1 = _cell(p2, 2, geo)
+    prefetch(q, (k, j, i))
+    prefetch(q, (k, j1, i))
+    prefetch(q, (k1, j, i))
+    prefetch(q, (k1, j1, i))
 
 
 @njit(cache=True, inline="always")
@@ -296,6 +310,7 @@ def _trace_dir(
             break
         n0, n1, n2 = b0, b1, b2
         arc += hlen
+        _prefetch_cell(q, p0 + 2 * hlen * n0, p1 + 2 * hlen * n1, p2 + 2 * hlen * n2, geo)
         # closing on the own seed (a loop): only forward, once far enough along
         if sign > 0 and arc > cfg[LAG]:
             c0, c1, c2 = p0 - s0, p1 - s1, p2 - s2
@@ -317,8 +332,11 @@ def _trace_dir(
 
 
 @pjit(cache=True)
-def _trace_batch(q, valid, core, geo, cfg, seeds, signs, out, counts, codes):  # pragma: no cover
-    """Independent lines (no separation), in parallel: seed s writes rows of out[s]."""
+def _trace_batch(
+    q, valid, core, geo, cfg, seeds, signs, order, out, counts, codes
+):  # pragma: no cover
+    """Independent lines (no separation), in parallel: seed s writes rows of out[s]; the
+    seeds are taken in ``order`` (near seeds together: their lines share cached cells)."""
     # (no separation: an empty hash of one cell, never read)
     hs = (
         np.zeros(13),
@@ -329,7 +347,8 @@ def _trace_batch(q, valid, core, geo, cfg, seeds, signs, out, counts, codes):  #
         np.zeros(1),
     )
     cap = out.shape[1]
-    for s in prange(seeds.shape[0]):
+    for si in prange(seeds.shape[0]):
+        s = order[si]
         if _allowed(seeds[s, 0], seeds[s, 1], seeds[s, 2], geo, valid, core, cfg) != 0:
             counts[s] = 0
             codes[s] = BOUNDARY

@@ -70,10 +70,10 @@ def _prefetch_cell(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
     """Start loading the four nodes of the cell holding (px, py) (a hint: the tracer
     asks one step ahead, and its lookups had waited on memory 40 % of the time)."""
     i, j, _, _, _, _ = _cell(q, px, py, x0, y0, idx, idy)
-    prefetch(q, i, j)
-    prefetch(q, i, j + 1)  # (two nodes may straddle a cache line)
-    prefetch(q, i + 1, j)
-    prefetch(q, i + 1, j + 1)
+    prefetch(q, (i, j))
+    prefetch(q, (i, j + 1))  # (two nodes may straddle a cache line)
+    prefetch(q, (i + 1, j))
+    prefetch(q, (i + 1, j + 1))
 
 
 @njit(cache=True)

@@ -144,21 +144,22 @@ def trace_arrays(
     return Hyperstreamlines(pts, offsets, lam, n, m, l, kept, rb, rf, float(st.step), time)
 
 
-def locality_order(points: np.ndarray, geom: np.ndarray, bits: int = 10) -> np.ndarray:
-    """A permutation of points (N, 2) that puts near points together: their Z-order
-    (Morton) codes on a 2^bits grid over the field's rectangle ``geom``.
+def locality_order(points: np.ndarray, lo, span, bits: int = 10) -> np.ndarray:
+    """A permutation of points (N, d) that puts near points together: their Z-order
+    (Morton) codes on a 2^bits grid over the box ``lo`` to ``lo + span``.
 
     Lines traced side by side from near seeds read the same cells of the field, so
-    the batch tracer takes seeds in this order: 1.1-1.2x faster on random seeds.
+    the batch tracers take seeds in this order (2-D: 1.1-1.2x faster on random seeds).
     """
-    x0, y0, x1, y1 = geom[:4]
+    d = points.shape[1]
     side = 1 << bits
-    with np.errstate(invalid="ignore"):
-        u = (points - [x0, y0]) / [max(x1 - x0, 1e-300), max(y1 - y0, 1e-300)] * side
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = (points - np.asarray(lo)) / np.maximum(np.asarray(span, float), 1e-300) * side
         g = np.clip(np.nan_to_num(u), 0, side - 1).astype(np.int64)
     code = np.zeros(len(points), np.int64)
     for b in range(bits):
-        code |= ((g[:, 0] >> b) & 1) << (2 * b) | ((g[:, 1] >> b) & 1) << (2 * b + 1)
+        for a in range(d):
+            code |= ((g[:, a] >> b) & 1) << (d * b + a)
     return np.argsort(code, kind="stable")
 
 
@@ -172,7 +173,8 @@ def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
         _trace_batch(
             field.q, field.trace_mask, field.geom, cfg, cores, np.ascontiguousarray(seeds),
             np.ascontiguousarray(starts), np.ascontiguousarray(dirs),
-            locality_order(seeds, field.geom), tr, n_pts, codes,
+            locality_order(seeds, field.geom[:2], field.geom[2:4] - field.geom[:2]), tr,
+            n_pts, codes,
         )  # fmt: skip
         (nf, nb), (rf, rb), (fwd, bwd) = n_pts, codes, tr
         # lines of a single point (seeds in a core or a degenerate spot) are dropped

@@ -20,6 +20,7 @@ from .kernels3d import _gather, _trace_batch
 from .placement3d import _place
 from .result import Hyperstreamlines
 from .settings import StopReason, TraceSettings
+from .tracer import locality_order
 
 BUFFER_BYTES = SCRATCH_KEEP  # the trace buffer of one chunk of independent seeds (reused)
 MAX_POINTS = 2**23  # the separated placement's point buffer (at most 0.8 GiB)
@@ -214,9 +215,12 @@ def trace3d(
         counts = np.zeros(len(both), np.int64)
         stop = np.zeros(len(both), np.int64)
         with scratch((len(both), cap, 12)) as out:
+            near = locality_order(part, field.geo[:3], field.geo[6:9])
+            order = np.stack([near, near + len(part)], 1).ravel()  # both ways side by side
             _trace_batch(
-                field.q, field.valid, field.core, field.geo, cfg, both, signs, out, counts, stop
-            )
+                field.q, field.valid, field.core, field.geo, cfg, both, signs, order, out,
+                counts, stop,
+            )  # fmt: skip
             arrays, off, kept = _assemble(out, counts, len(part))
         parts.append(arrays)
         offs.append(offs[-1][-1] + off[1:])
