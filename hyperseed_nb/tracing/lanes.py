@@ -32,7 +32,9 @@ from .kernels import (
 )
 from .lookup import _bilinear3, _bilinear5, _inside, _prefetch_cell
 
-LANES = 8  # lines one thread advances together: their steps are independent chains
+# lines one thread advances together: their steps are independent chains (8 lanes
+# were 1.08x slower once the field's cells were prefetched; 32 about the same as 16)
+LANES = 16
 _IDLE, _RUN, _ENDED = 0, 1, 2  # a lane's state
 KS, PH, NPTS, NSTEP, SB0 = range(5)  # rows of the lanes' integer state: seed, phase,
 # points so far, steps so far, index of the first staged point
