@@ -4,9 +4,12 @@ Each thread advances LANES lines at once, stage by stage across the lanes, and a
 lane whose line ends takes the next trace. What that buys (measured on 1M points):
 the direction solve of all lanes runs as one vector loop (19.5 ns an evaluation
 instead of 37), the lanes' independent steps overlap, and new points are staged per
-lane and copied out in runs (stores straight into eight far-apart line buffers cost
-a third of the time). Every line is the one
-:func:`~hyperseed_nb.tracing.kernels._trace_one` draws, to the bit (tested).
+lane and copied out in runs (stores straight into the lanes' far-apart line buffers
+cost a third of the time). Two more things keep the lanes from waiting on memory (a
+profile showed 40 % of an evaluation stalled on its first load of the field): seeds
+are taken in Z-order, so a block's lanes start near each other and share cached
+cells, and each lane prefetches the cell of its next predictor point. Every line is
+the one :func:`~hyperseed_nb.tracing.kernels._trace_one` draws, to the bit (tested).
 """
 
 from __future__ import annotations
@@ -166,7 +169,7 @@ def _trace_block(
     lv = np.zeros((LANES, 3))  # previous direction, length
     w = np.zeros((LANE_ROWS, LANES))
     # new points are staged per lane and copied out in runs: stores straight into
-    # eight far-apart line buffers miss the cache and cost a third of the time
+    # the lanes' far-apart line buffers miss the cache and cost a third of the time
     sbuf = np.empty((LANES, STAGED, 2))
     w[EX], w[EY] = x0, y0
     kk = np.zeros((LANES, 4, 2))  # the stages' directions
