@@ -203,7 +203,7 @@ def main() -> None:
     )
 
     def span(r: np.ndarray) -> str:
-        return f"{r.min():.1f}-{r.max():.1f}x"
+        return f"{r.min():.1f}-{r.max():.1f}x, median {np.median(r):.1f}x"
 
     print(
         "per round, ms: (a)",
