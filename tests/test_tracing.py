@@ -564,7 +564,7 @@ def test_kept_rows_are_the_masked_rows_line_by_line():
     L = trace_arrays(_field(ds), np.random.default_rng(10).uniform(0.1, 0.9, (40, 2)))
     keep = np.random.default_rng(11).uniform(size=L.n_points) < 0.2
     counts = np.add.reduceat(keep.astype(np.int64), L.offsets[:-1])
-    offsets, (p, n) = L.kept_rows(keep, counts, [L.points, L.n])
+    offsets, (p, n) = L._kept_rows(keep, counts, [L.points, L.n])
     np.testing.assert_array_equal(p, L.points[keep])
     np.testing.assert_array_equal(n, L.n[keep])
     np.testing.assert_array_equal(np.diff(offsets), counts)

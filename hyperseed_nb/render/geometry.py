@@ -219,7 +219,7 @@ def elliptic_tubes(
     kept = lines._simplify_mask(float(tolerance), 0.01 * lam_max, 5.0, 32)
     pts, off, lam, m = lines.points, lines.offsets, lines.eigenvalues, lines.m
     if kept is not None:  # (only what the tubes read: a fifth of a copy of every point)
-        off, (pts, lam, m) = lines.kept_rows(*kept, [pts, lam, m])
+        off, (pts, lam, m) = lines._kept_rows(*kept, [pts, lam, m])
         values = None if values is None else values[kept[0]]
     verts, normals, strip_off, conn = _tubes(pts, off, lam, m, scale, sides)
     keep = np.diff(strip_off) >= 4  # a strip needs two rings

@@ -292,9 +292,7 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
                     k = a0 + j
                     if k + AHEAD < b:  # the points are known: load their cells early
                         _prefetch_cell(q, pts[k + AHEAD, 0], pts[k + AHEAD, 1], *g)
-                    xx, xy, yy, _, _ = _bilinear3(
-                        q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
-                    )
+                    xx, xy, yy, _, _ = _bilinear3(q, pts[k, 0], pts[k, 1], *g)
                     w[0, j], w[1, j], w[2, j], w[3, j], w[4, j], w[5, j] = (
                         xx, xy, 0.0, yy, 0.0, -xx - yy
                     )  # fmt: skip
@@ -303,9 +301,7 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
                     k = a0 + j
                     if k + AHEAD < b:
                         _prefetch_cell(q, pts[k + AHEAD, 0], pts[k + AHEAD, 1], *g)
-                    xx, xy, yy, xz, yz = _bilinear5(
-                        q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5]
-                    )
+                    xx, xy, yy, xz, yz = _bilinear5(q, pts[k, 0], pts[k, 1], *g)
                     w[0, j], w[1, j], w[2, j], w[3, j], w[4, j], w[5, j] = (
                         xx, xy, xz, yy, yz, -xx - yy
                     )  # fmt: skip

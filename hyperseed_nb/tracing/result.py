@@ -65,7 +65,7 @@ class Hyperstreamlines:
         cs = np.concatenate([[0.0], np.cumsum(seg)])
         return cs[self.offsets[1:] - 1] - cs[self.offsets[:-1]]
 
-    def kept_rows(
+    def _kept_rows(
         self, keep: np.ndarray, new_counts: np.ndarray, arrays: list[np.ndarray]
     ) -> tuple[np.ndarray, list[np.ndarray]]:
         """The offsets of the lines cut down to the points ``keep`` marks (``new_counts``
@@ -86,7 +86,7 @@ class Hyperstreamlines:
 
     def _subset(self, keep: np.ndarray, new_counts: np.ndarray, step: float) -> Hyperstreamlines:
         arrays = [self.points, self.eigenvalues, self.n, self.m, self.l]
-        offsets, (pts, lam, n, m, l) = self.kept_rows(keep, new_counts, arrays)
+        offsets, (pts, lam, n, m, l) = self._kept_rows(keep, new_counts, arrays)
         return Hyperstreamlines(
             pts, offsets, lam, n, m, l, self.seed, self.stop_start, self.stop_end, step, self.time
         )
