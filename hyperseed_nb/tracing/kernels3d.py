@@ -13,6 +13,12 @@ voxel hash of samples).
 Packed settings ``cfg``: step length, max steps, c_l stop, cos(max turn), r_core,
 d_test, d_sep, own-line lag (arc length), closing distance, minimum line length, fill
 flag, candidate stride (samples between fill candidates).
+
+numba inlines (``inline="always"``, at the level of its own IR) only the two stages of a
+step and the hash's query and insert, and leaves the small helpers below them to LLVM.
+Inlining at every level copied each helper's IR into every caller, level by level: the
+placement kernel took 50-80 s to compile, and takes about 20 s now, tracing as fast and
+drawing the same lines to the bit (measured A/B).
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ CLOSED, PROXIMITY, SEED = int(StopReason.CLOSED), int(StopReason.PROXIMITY), int
 STEP, MAXSTEPS, CLSTOP, COSMAX, RCORE, DTEST, DSEP, LAG, DCLOSE, MINLEN, FILL, STRIDE = range(12)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _cell(p, a, geo):  # pragma: no cover - compiled
     """(index, fraction) of coordinate p along axis a (x=0, y=1, z=2) of the lattice."""
     n = int(geo[9 + a])
@@ -69,7 +75,7 @@ def _prefetch_cell(q, p0, p1, p2, geo):  # pragma: no cover - compiled
     prefetch(q, (k1, j1, i))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _trilinear(q, p0, p1, p2, geo):  # pragma: no cover - compiled
     """The five components at (p0, p1, p2); q is (nz, ny, nx, 5): a node's components
     side by side, so the eight corners touch a few cache lines. No allocation: a tuple."""
@@ -105,7 +111,7 @@ def _trilinear(q, p0, p1, p2, geo):  # pragma: no cover - compiled
     return out0, out1, out2, out3, out4
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _nearest(p, a, geo):  # pragma: no cover - compiled
     """Nearest node index of coordinate p along axis a, or -1 outside a non-periodic box."""
     n = int(geo[9 + a])
@@ -127,7 +133,7 @@ def _direction(q, p0, p1, p2, r0, r1, r2, geo, cl_stop):  # pragma: no cover
     return (l0 - l1) >= cl_stop, n0, n1, n2, m0, m1, m2, l0, l1, l2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _power(xx, xy, yy, xz, yz, r0, r1, r2, iters):  # pragma: no cover - compiled
     """The major eigenvector of D = Q + I/3 by ``iters`` power iterations from the unit
     vector r. D is positive semi-definite, so the result keeps r's sign: the sign
@@ -150,7 +156,7 @@ def _power(xx, xy, yy, xz, yz, r0, r1, r2, iters):  # pragma: no cover - compile
     return v0 * inv, v1 * inv, v2 * inv
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rayleigh(xx, xy, yy, xz, yz, v0, v1, v2):  # pragma: no cover - compiled
     """(lambda1, disc) of Q given its major eigenvector v: lambda1 by the Rayleigh
     quotient; lambda2,3 = (-lambda1 +- sqrt(disc)) / 2 from the invariants (trace 0,
@@ -164,7 +170,7 @@ def _rayleigh(xx, xy, yy, xz, yz, v0, v1, v2):  # pragma: no cover - compiled
     return l1, l1 * l1 - 4.0 * (p2q + l1 * l1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _eigenvalues(xx, xy, yy, xz, yz, v0, v1, v2):  # pragma: no cover - compiled
     """Eigenvalues of Q given its major eigenvector v (:func:`_rayleigh`)."""
     l1, disc = _rayleigh(xx, xy, yy, xz, yz, v0, v1, v2)
@@ -379,7 +385,7 @@ def _gather(out, counts, m, kept, off, points, lam, n, mm, ll):  # pragma: no co
             w += 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _put(row, sgn, w, points, lam, n, mm, ll):  # pragma: no cover - compiled
     points[w, 0], points[w, 1], points[w, 2] = row[0], row[1], row[2]
     third = 1.0 / 3.0
