@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+import hyperseed_nb as hs
 from hyperseed_nb import datasets
 from hyperseed_nb.errors import ParameterError
 
@@ -39,6 +40,30 @@ def test_many_defect_square_and_cache(tmp_path):
     again = datasets.many_defect_square(cache=tmp_path)  # loads from disk
     np.testing.assert_array_equal(again["Q"].values, ds["Q"].values)
     assert again.attrs["l_n"] == ds.attrs["l_n"]
+
+
+def test_damaged_or_unwritable_cache_simulates_once(tmp_path, monkeypatch):
+    """A truncated cache file is simulated again and replaced (no BadZipFile); a cache
+    that cannot be written warns and simulates once, not twice."""
+    import hyperseed_nb.sources.datasets as D
+
+    runs = []
+    real = D.simulate
+    monkeypatch.setattr(D, "simulate", lambda **kw: runs.append(1) or real(**kw))
+    first = datasets.uniform_disk(cache=tmp_path)
+    (path,) = tmp_path.glob("*.npz")
+    path.write_bytes(path.read_bytes()[:300])  # a truncated write
+    with pytest.warns(hs.HyperseedWarning, match="damaged"):
+        again = datasets.uniform_disk(cache=tmp_path)
+    np.testing.assert_array_equal(again["Q"].values, first["Q"].values)
+    loaded = datasets.uniform_disk(cache=tmp_path)  # the file was replaced: it loads
+    np.testing.assert_array_equal(loaded["Q"].values, first["Q"].values)
+    assert len(runs) == 2 and [p.name for p in tmp_path.iterdir()] == [path.name]
+    blocked = tmp_path / "a_file"
+    blocked.write_text("not a folder")
+    with pytest.warns(hs.HyperseedWarning, match="not writable.*HYPERSEED_NB_CACHE"):
+        datasets.uniform_disk(cache=blocked / "sub")
+    assert len(runs) == 3
 
 
 def test_analytic_defects_ground_truth():

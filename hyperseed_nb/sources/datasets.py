@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+import tempfile
 import warnings
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -195,15 +197,33 @@ def _cache_dir(cache: Any) -> Path:
 
 
 def _cached(name: str, cache: Any, make) -> xr.Dataset:
-    """Run ``make()`` or load its result from ``<cache>/<name>.npz``."""
+    """Run ``make()`` or load its result from ``<cache>/<name>.npz``.
+
+    A damaged file (a truncated write, a full disk) is simulated again and replaced; an
+    unwritable cache folder only costs the caching, never a second simulation."""
     if not cache:
         return make()
     path = _cache_dir(cache) / f"{name}.npz"
+    if path.exists():
+        try:
+            return _load(path)
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+            warnings.warn(
+                f"dataset cache {path} is damaged ({e}); simulating it again.",
+                HyperseedWarning,
+                3,
+            )
+    ds = make()
     try:
-        return _load(path) if path.exists() else _store(path, make())
-    except (OSError, ValueError, KeyError) as e:  # an unwritable or damaged cache: recompute
-        warnings.warn(f"dataset cache {path} unusable ({e}); simulating.", HyperseedWarning, 2)
-        return make()
+        return _store(path, ds)
+    except OSError as e:
+        warnings.warn(
+            f"dataset cache {path} is not writable ({e}); the result is not cached. "
+            "Set HYPERSEED_NB_CACHE to a writable folder, or pass cache=False.",
+            HyperseedWarning,
+            3,
+        )
+        return ds
 
 
 def _load(path: Path) -> xr.Dataset:
@@ -232,9 +252,16 @@ def _store(path: Path, ds: xr.Dataset) -> xr.Dataset:
     if "mask" in ds:
         arrays["mask"] = ds["mask"].values
     arrays.update({f"attr_{k}": np.asarray(v) for k, v in ds.attrs.items()})
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, **arrays)
-    tmp.replace(path)
+    # a temporary name of its own: two kernels simulating the same dataset at once
+    # must not write into one file; the rename is atomic, so readers see whole files
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".npz", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return ds
 
 
