@@ -21,6 +21,7 @@ def _expected(ds):
     return sum(len(d) for d in ds.hyperseed.defects())
 
 
+@pytest.mark.slow  # worker processes start and compile their kernels
 def test_process_cluster_writes_results_and_restarts(square, tmp_path):
     df = hs.process(square, steps=("defects", "lines", "metrics"), workers=2, out=tmp_path,
                     progress=False)  # fmt: skip
@@ -107,6 +108,7 @@ def _die_once(block, marker=None):
     return block
 
 
+@pytest.mark.slow  # worker processes start and compile their kernels
 def test_a_dying_worker_loses_only_its_snapshot(square, tmp_path):
     da = pytest.importorskip("dask.array")
     marker = tmp_path / "died"

@@ -132,6 +132,7 @@ def test_bad_files_and_options(tmp_path, nc_file, capsys):
 
 
 @pytest.mark.render
+@pytest.mark.slow  # the whole demo: three cases, every method, the report
 def test_demo_command_writes_the_report(tmp_path):
     """The README's main job, through the installed console script."""
     out = tmp_path / "demo"
