@@ -15,6 +15,7 @@ one). So the package's kernels are cached under a digest of the whole package's 
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import functools
 import hashlib
@@ -278,3 +279,57 @@ def scratch(shape):
         yield buf[:size].reshape(shape)
     finally:
         _SCRATCH_LOCK.release()
+
+
+POOL_KEEP = 160 * 2**20  # bytes: freed result blocks kept (one result of 1.3 M points)
+POOL_MIN = 2**20  # bytes: smaller arrays are left to malloc, which reuses them anyway
+_POOL_LOCK = threading.Lock()
+_POOL: list = []  # free blocks (1-D float64), smallest first
+_RETURNED: collections.deque = collections.deque()  # blocks freed since the last call
+
+
+class _Owner:
+    """The owner of a pooled block: numpy arrays made from it keep it alive, and when the
+    last of them is gone, the block goes back to the pool instead of to the kernel."""
+
+    __slots__ = ("block", "__array_interface__")
+
+    def __init__(self, block: np.ndarray, shape: tuple) -> None:
+        self.block = block
+        self.__array_interface__ = {
+            "data": (block.ctypes.data, False),
+            "shape": shape,
+            "typestr": "<f8",
+            "version": 3,
+        }
+
+    def __del__(self) -> None:
+        # (may run on any thread, even inside pooled(): an atomic append, no lock)
+        try:
+            _RETURNED.append(self.block)
+        except (AttributeError, TypeError):  # at interpreter exit, the module is gone
+            pass
+
+
+def pooled(shape) -> np.ndarray:
+    """A float64 array of ``shape`` (contents undefined) for a result handed to the caller.
+
+    Large results are fresh memory, faulted in page by page on first touch, and glibc
+    gives freed blocks of that size back to the kernel: a 1 M-point trace (five arrays of
+    24 MB) spent 20-40 ms of its 60-90 ms faulting (measured). Blocks of at least
+    :data:`POOL_MIN` bytes therefore come from a pool: when every array made from one
+    is gone, the block is kept (at most :data:`POOL_KEEP` bytes in all) for a later call.
+    """
+    size = math.prod(int(s) for s in shape)
+    if size * 8 < POOL_MIN:
+        return buffer(tuple(int(s) for s in shape))
+    with _POOL_LOCK:
+        while _RETURNED:
+            _POOL.append(_RETURNED.popleft())
+        _POOL.sort(key=len)
+        while sum(b.size for b in _POOL) * 8 > POOL_KEEP:
+            _POOL.pop()  # the largest first
+        # the smallest free block that fits, and not one far too large for the request
+        pick = next((i for i, b in enumerate(_POOL) if size <= b.size <= 2 * size), None)
+        block = _POOL.pop(pick) if pick is not None else buffer((size,))
+    return np.asarray(_Owner(block, tuple(int(s) for s in shape)))

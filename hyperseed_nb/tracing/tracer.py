@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._numba import SCRATCH_KEEP, scratch
-from .._numba import buffer as _buffer
+from .._numba import SCRATCH_KEEP, pooled, scratch
 from ..field.eigen import eigh3
 from .field import TraceField
 from .kernels import _frames_kernel, _join
@@ -46,7 +45,7 @@ def frames(field: TraceField, points: np.ndarray, offsets: np.ndarray):
     P = len(points)
     if not P:
         return (np.zeros((0, 3)),) * 4
-    lam, n, m, l = (_buffer((P, 3)) for _ in range(4))
+    lam, n, m, l = (pooled((P, 3)) for _ in range(4))
     _frames_kernel(
         field.q,
         field.geom,
@@ -181,7 +180,7 @@ def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
         kept = np.nonzero((nf + nb - 1) >= 2)[0]
         counts = (nf + nb - 1)[kept]
         offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        pts = _buffer((int(offsets[-1]), 3))
+        pts = pooled((int(offsets[-1]), 3))
         # join: reversed backward part (without its seed point) + forward part, z = 0
         _join(fwd, bwd, nf, nb, kept, offsets, pts)
     return (pts, offsets), kept, rb[kept], rf[kept]

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._numba import SCRATCH_KEEP, buffer, scratch
+from .._numba import SCRATCH_KEEP, pooled, scratch
 from ..errors import ParameterError
 from .hash3d import new_hash
 from .kernels3d import _gather, _trace_batch
@@ -118,7 +118,7 @@ def _assemble(out: np.ndarray, counts: np.ndarray, m: int):
     sizes = np.maximum(kb[kept] - 1, 0) + kf[kept]
     off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
     P = int(off[-1])
-    arrays = [buffer((P, 3)) for _ in range(5)]
+    arrays = [pooled((P, 3)) for _ in range(5)]
     _gather(out, counts, m, kept, off, *arrays)
     return arrays, off, kept
 
