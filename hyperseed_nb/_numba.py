@@ -329,7 +329,8 @@ def pooled(shape) -> np.ndarray:
         _POOL.sort(key=len)
         while sum(b.size for b in _POOL) * 8 > POOL_KEEP:
             _POOL.pop()  # the largest first
-        # the smallest free block that fits, and not one far too large for the request
-        pick = next((i for i, b in enumerate(_POOL) if size <= b.size <= 2 * size), None)
+        # the smallest free block that fits, and not one much too large: a result holds
+        # its whole block, so it holds at most half as much again as it needs
+        pick = next((i for i, b in enumerate(_POOL) if size <= b.size <= size + size // 2), None)
         block = _POOL.pop(pick) if pick is not None else buffer((size,))
     return np.asarray(_Owner(block, tuple(int(s) for s in shape)))

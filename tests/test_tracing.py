@@ -451,7 +451,7 @@ def test_result_blocks_are_reused_only_once_every_view_is_gone():
     gc.collect()
     _numba._POOL.clear()
     _numba._RETURNED.clear()
-    n = _numba.POOL_MIN // 8 // 3 + 10  # (n, 3) float64: just above the pool's minimum
+    n = 2 * _numba.POOL_MIN // 8 // 3  # (n, 3) float64: twice the pool's minimum
     a = _numba.pooled((n, 3))
     assert a.shape == (n, 3) and a.dtype == np.float64 and a.flags.c_contiguous
     assert a.flags.writeable
@@ -464,12 +464,14 @@ def test_result_blocks_are_reused_only_once_every_view_is_gone():
     assert b.ctypes.data != addr  # a view was alive: the block was not free
     del view
     gc.collect()
+    half = _numba.pooled((6 * n // 10, 3))
+    assert half.ctypes.data != addr  # a block of 1.67x the request is not handed out
     c = _numba.pooled((n - 7, 3))
     assert c.ctypes.data == addr  # the freed block, reused
     assert not isinstance(_numba.pooled((2, 3)).base, _numba._Owner)  # small: malloc
     big = _numba.pooled((4 * n, 3))
     assert big.ctypes.data not in (addr, b.ctypes.data)  # no block that small stretches
-    del b, c, big
+    del b, c, big, half
     gc.collect()
     _numba.pooled((1, 2 * _numba.POOL_MIN // 8))  # drains the freed blocks into the pool
     assert sum(x.nbytes for x in _numba._POOL) <= _numba.POOL_KEEP
