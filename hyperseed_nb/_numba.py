@@ -15,7 +15,6 @@ one). So the package's kernels are cached under a digest of the whole package's 
 
 from __future__ import annotations
 
-import collections
 import contextlib
 import functools
 import hashlib
@@ -284,8 +283,8 @@ def scratch(shape):
 POOL_KEEP = 160 * 2**20  # bytes: freed result blocks kept (one result of 1.3 M points)
 POOL_MIN = 2**20  # bytes: smaller arrays are left to malloc, which reuses them anyway
 _POOL_LOCK = threading.Lock()
-_POOL: list = []  # free blocks (1-D float64), smallest first
-_RETURNED: collections.deque = collections.deque()  # blocks freed since the last call
+_POOL: list = []  # free blocks (1-D float64)
+_POOL_BYTES = [0]
 
 
 class _Owner:
@@ -304,11 +303,23 @@ class _Owner:
         }
 
     def __del__(self) -> None:
-        # (may run on any thread, even inside pooled(): an atomic append, no lock)
         try:
-            _RETURNED.append(self.block)
+            _give_back(self.block)
         except (AttributeError, TypeError):  # at interpreter exit, the module is gone
             pass
+
+
+def _give_back(block: np.ndarray) -> None:
+    # (never waits: this runs wherever the last array dies, on any thread; when another
+    # thread holds the pool, or it is full, the block is simply freed)
+    if not _POOL_LOCK.acquire(blocking=False):
+        return
+    try:
+        if _POOL_BYTES[0] + block.nbytes <= POOL_KEEP:
+            _POOL.append(block)
+            _POOL_BYTES[0] += block.nbytes
+    finally:
+        _POOL_LOCK.release()
 
 
 def pooled(shape) -> np.ndarray:
@@ -319,18 +330,29 @@ def pooled(shape) -> np.ndarray:
     24 MB) spent 20-40 ms of its 60-90 ms faulting (measured). Blocks of at least
     :data:`POOL_MIN` bytes therefore come from a pool: when every array made from one
     is gone, the block is kept (at most :data:`POOL_KEEP` bytes in all) for a later call.
+    :func:`release_pool` frees them.
     """
-    size = math.prod(int(s) for s in shape)
+    shape = tuple(int(s) for s in shape)
+    size = math.prod(shape)
     if size * 8 < POOL_MIN:
-        return buffer(tuple(int(s) for s in shape))
+        return buffer(shape)
+    block = None
     with _POOL_LOCK:
-        while _RETURNED:
-            _POOL.append(_RETURNED.popleft())
-        _POOL.sort(key=len)
-        while sum(b.size for b in _POOL) * 8 > POOL_KEEP:
-            _POOL.pop()  # the largest first
         # the smallest free block that fits, and not one much too large: a result holds
         # its whole block, so it holds at most half as much again as it needs
-        pick = next((i for i, b in enumerate(_POOL) if size <= b.size <= size + size // 2), None)
-        block = _POOL.pop(pick) if pick is not None else buffer((size,))
-    return np.asarray(_Owner(block, tuple(int(s) for s in shape)))
+        fits = [i for i, b in enumerate(_POOL) if size <= b.size <= size + size // 2]
+        if fits:
+            block = _POOL.pop(min(fits, key=lambda i: _POOL[i].size))
+            _POOL_BYTES[0] -= block.nbytes
+    if block is None:
+        block = buffer((size,))
+    return np.asarray(_Owner(block, shape))
+
+
+def release_pool() -> int:
+    """Free the result blocks the pool keeps; returns the bytes freed."""
+    with _POOL_LOCK:
+        freed = _POOL_BYTES[0]
+        _POOL.clear()
+        _POOL_BYTES[0] = 0
+    return freed

@@ -438,19 +438,19 @@ def test_reused_work_array_leaves_no_trace_between_calls():
         assert not np.shares_memory(big, _numba._SCRATCH[0])  # too large to keep
 
 
-def test_result_blocks_are_reused_only_once_every_view_is_gone():
+def test_result_blocks_are_reused_only_once_every_view_is_gone(monkeypatch):
     """Large result arrays come from a pool (fresh pages cost a third of a 1 M-point
-    call): a block is handed out again only when nothing made from it is alive, the
-    pool keeps at most POOL_KEEP bytes, and a result from pooled blocks is an ordinary
-    array (writable, C-ordered, picklable) whose lines equal a fresh trace's."""
+    call): a block is handed out again only when nothing made from it is alive, never
+    one much larger than asked for, the pool never keeps more than POOL_KEEP bytes, and
+    a result from pooled blocks is an ordinary array (writable, C-ordered, picklable)
+    whose lines equal a fresh trace's."""
     import gc
     import pickle
 
     from hyperseed_nb import _numba
 
     gc.collect()
-    _numba._POOL.clear()
-    _numba._RETURNED.clear()
+    _numba.release_pool()
     n = 2 * _numba.POOL_MIN // 8 // 3  # (n, 3) float64: twice the pool's minimum
     a = _numba.pooled((n, 3))
     assert a.shape == (n, 3) and a.dtype == np.float64 and a.flags.c_contiguous
@@ -459,22 +459,22 @@ def test_result_blocks_are_reused_only_once_every_view_is_gone():
     view = a[5:9]
     addr = a.ctypes.data
     del a
-    gc.collect()
     b = _numba.pooled((n, 3))
     assert b.ctypes.data != addr  # a view was alive: the block was not free
     del view
-    gc.collect()
     half = _numba.pooled((6 * n // 10, 3))
     assert half.ctypes.data != addr  # a block of 1.67x the request is not handed out
     c = _numba.pooled((n - 7, 3))
     assert c.ctypes.data == addr  # the freed block, reused
     assert not isinstance(_numba.pooled((2, 3)).base, _numba._Owner)  # small: malloc
-    big = _numba.pooled((4 * n, 3))
-    assert big.ctypes.data not in (addr, b.ctypes.data)  # no block that small stretches
-    del b, c, big, half
-    gc.collect()
-    _numba.pooled((1, 2 * _numba.POOL_MIN // 8))  # drains the freed blocks into the pool
-    assert sum(x.nbytes for x in _numba._POOL) <= _numba.POOL_KEEP
+    # the cap holds as blocks die, before any later call
+    monkeypatch.setattr(_numba, "POOL_KEEP", 2 * 3 * n * 8)
+    many = [_numba.pooled((n, 3)) for _ in range(5)]
+    del many, b, c, half
+    assert 0 < _numba._POOL_BYTES[0] <= _numba.POOL_KEEP
+    assert _numba._POOL_BYTES[0] == sum(x.nbytes for x in _numba._POOL)
+    assert _numba.release_pool() > 0 and not _numba._POOL
+    monkeypatch.undo()
     # lines traced into reused blocks: the same numbers, and they survive a pickle
     ds = datasets.analytic_defects([(0.4, 0.5), (0.6, 0.5)], [0.5, -0.5], n=200, l_n=0.01)
     f = _field(ds)
@@ -483,8 +483,8 @@ def test_result_blocks_are_reused_only_once_every_view_is_gone():
     assert isinstance(first.n.base, _numba._Owner)
     ref = {k: getattr(first, k).copy() for k in ("points", "eigenvalues", "n", "m", "l")}
     del first
-    gc.collect()
     again = trace_arrays(f, seeds, max_length=2.0)
+    assert isinstance(again.n.base, _numba._Owner) and _numba._POOL_BYTES[0] == 0
     for k, v in ref.items():
         np.testing.assert_array_equal(getattr(again, k), v)
     back = pickle.loads(pickle.dumps(again))
