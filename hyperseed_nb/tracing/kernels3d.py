@@ -15,7 +15,8 @@ d_test, d_sep, own-line lag (arc length), closing distance, minimum line length,
 flag, candidate stride (samples between fill candidates).
 
 numba inlines (``inline="always"``, at the level of its own IR) only the two stages of a
-step and the hash's query and insert, and leaves the small helpers below them to LLVM.
+step, the domain test and the hash's query and insert, and leaves the helpers below them
+(interpolation, power iteration, eigenvalues, node lookup) to LLVM.
 Inlining at every level copied each helper's IR into every caller, level by level: the
 placement kernel took 50-80 s to compile, and takes about 20 s now, tracing as fast and
 drawing the same lines to the bit (measured A/B).
