@@ -189,6 +189,7 @@ def test_damaged_files_and_bad_options_exit_2_naming_the_file(tmp_path, nc_file,
     assert "PNG" in capsys.readouterr().err and not (tmp_path / "out.jpg").exists()
 
 
+@pytest.mark.slow  # dask workers, a movie
 def test_track_and_movie_commands(tmp_path, capsys):
     pytest.importorskip("pandas")
     pytest.importorskip("distributed")

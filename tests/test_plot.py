@@ -102,6 +102,7 @@ def test_adaptive_rings_draw_the_same_picture(disk):
     assert _differ(*imgs) < 0.005  # under half a percent of the pixels change visibly
 
 
+@pytest.mark.slow  # the uniform method's 3,661 lines, drawn twice
 def test_pixel_sized_tubes_draw_the_same_picture():
     """A static figure's tubes are only as fine as its pixels show: far fewer vertices
     on a dense figure, the same picture (and the figures use them)."""
