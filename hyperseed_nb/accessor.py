@@ -75,18 +75,23 @@ class HyperseedAccessor:
         self._prepared: tuple | None = None  # (settings, fingerprint, pipeline)
 
     def _pipeline(
-        self, what: str, defect_options: dict | None = None, *, fresh: bool = False
+        self,
+        what: str,
+        defect_options: dict | None = None,
+        *,
+        fresh: bool = False,
+        allow_3d: bool = False,
     ) -> Pipeline:
         """The field's pipeline for these detector options: the prepared one while the
         field is unchanged, else a new one (always new when ``fresh``: the caller hands
-        it defects of its own)."""
+        it defects of its own). Only 2-D snapshots are kept prepared."""
         check_keywords(defect_options or {}, _DEFECT_OPTIONS, what)
         settings = DefectSettings(**(defect_options or {}))
         key = None if fresh else fingerprint(self._ds)
         hit = self._prepared
         if key is not None and hit is not None and hit[0] == settings and hit[1] == key:
             return hit[2]
-        p = Pipeline(self._ds, defect_settings=settings, what=what)
+        p = Pipeline(self._ds, defect_settings=settings, what=what, allow_3d=allow_3d)
         if key is not None:
             self._prepared = (settings, key, p)
         return p

@@ -42,6 +42,10 @@ from .tracing import Hyperstreamlines, TraceField, TraceSettings, trace_arrays
 
 T = TypeVar("T")
 
+FRAMES_KEPT = 6
+"""Frames a pipeline keeps for reuse (:meth:`Pipeline.frame`): the demo's five methods
+of one field, or an explorer's recent settings."""
+
 
 @dataclass
 class Frame:
@@ -329,9 +333,32 @@ class Pipeline(Stages3D):
         return s if self.ctx.periodic else replace(s, include_boundary=True)
 
     def frame(self, k: int, method: str, settings: SeedSettings, *, fill: bool = False) -> Frame:
-        """Defects, template, seeds and lines of snapshot k, with the time per stage."""
+        """Defects, template, seeds and lines of snapshot k, with the time per stage.
+
+        The last :data:`FRAMES_KEPT` frames whose seeding is reproducible (``rng`` an
+        integer) are kept: a figure and a table of the same placement, or an explorer
+        going back to a spacing, trace once. A kept frame comes back with its own copy
+        of the timings it was computed in; its arrays are shared, so treat them as
+        read-only.
+        """
         k = self.index_of(k)
         s = settings.resolved(self.ctx)
+        m = get_method(method)
+        # a Generator or None draws new seeds on every call: nothing to reuse
+        key = (k, m, s, fill) if isinstance(s.rng, (int, np.integer)) else None
+        kept = self.__dict__.setdefault("_frames", {})
+        if key in kept:
+            kept[key] = kept.pop(key)  # most recently used last
+            return replace(kept[key], timings=dict(kept[key].timings))
+        frame = self._frame(k, method, s, fill)
+        if key is not None:
+            kept[key] = frame
+            while len(kept) > FRAMES_KEPT:
+                kept.pop(next(iter(kept)))
+            return replace(frame, timings=dict(frame.timings))
+        return frame
+
+    def _frame(self, k: int, method: str, s: SeedSettings, fill: bool) -> Frame:
         t: dict[str, float] = {}
         t0 = _time.perf_counter()
         d = self.defects(k)
@@ -350,3 +377,13 @@ class Pipeline(Stages3D):
             lines = self.trace_seeds(k, seeds)
         t["lines"] = _time.perf_counter() - t0
         return Frame(d, tpl, seeds, lines, k, None, t)
+
+
+def shared_pipeline(ds: xr.Dataset, what: str, *, allow_3d: bool = False) -> Pipeline:
+    """The pipeline the Dataset's accessor keeps prepared (a new one for a field it does
+    not keep: a time series, lazy, 3-D or large): the figures, the report and the
+    accessor's calls on one unchanged snapshot then share its defects, templates,
+    interpolation and frames."""
+    if not isinstance(ds, xr.Dataset):  # (the pipeline says what it expected)
+        return Pipeline(ds, what=what, allow_3d=allow_3d)
+    return ds.hyperseed._pipeline(what, allow_3d=allow_3d)

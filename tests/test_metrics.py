@@ -329,3 +329,53 @@ def test_without_numba_the_measures_and_the_fingerprint_fall_back(monkeypatch):
     edited = ds.copy(deep=True)
     edited["Q"].values[3, 3, 0, 1] += 1e-12
     assert F.fingerprint(edited) != key
+
+
+def test_figure_and_report_of_a_field_trace_each_placement_once(monkeypatch):
+    """The report reuses the lines of a figure of the same field (one prepared pipeline),
+    and a report is reproducible: its random rows draw from rng=0 by default."""
+    pytest.importorskip("pyvista")
+    import hyperseed_nb.pipeline as pmod
+    from hyperseed_nb.evaluate import report
+
+    calls = []
+    real = pmod.Pipeline._frame
+    monkeypatch.setattr(
+        pmod.Pipeline, "_frame", lambda self, *a: calls.append(a[1]) or real(self, *a)
+    )
+    ds = datasets.two_defect_disk().isel(t=-1)
+    hs.plot_comparison(ds, ("uniform", "boundary"), panel_size=64)
+    assert calls == ["uniform", "boundary"]
+    rows = report.compare_methods(ds, methods=("uniform", "boundary", "random"))
+    assert calls == ["uniform", "boundary", "random"]  # one trace each
+    assert all(r["seconds"] > 0 for r in rows)  # (the time the lines took when traced)
+    again = report.compare_methods(ds, methods=("random",))
+    assert {k: v for k, v in again[0].items() if k != "seconds"} == {
+        k: v for k, v in rows[2].items() if k != "seconds"
+    }
+    fresh = report.compare_methods(ds.copy(deep=True), methods=("uniform",))
+    assert fresh[0]["lines"] == rows[0]["lines"] and len(calls) == 4  # a new field: traced
+
+
+def test_kept_frames_are_reused_for_reproducible_seeding_only():
+    from hyperseed_nb.pipeline import FRAMES_KEPT, Pipeline
+    from hyperseed_nb.seeding import SeedSettings
+
+    pipe = Pipeline(datasets.two_defect_disk().isel(t=-1))
+    a = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
+    a.timings["meshes"] = 1.0  # (a caller's own timings do not reach the kept frame)
+    b = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
+    assert b.lines is a.lines and "meshes" not in b.timings
+    assert set(b.timings) == {"defects+template", "seeds", "lines"}
+    # a fresh draw every call: nothing kept
+    r1 = pipe.frame(0, "random", SeedSettings(0.05, rng=None))
+    r2 = pipe.frame(0, "random", SeedSettings(0.05, rng=None))
+    assert r1.lines is not r2.lines and not np.array_equal(r1.seeds.points, r2.seeds.points)
+    # the same settings resolved (the default circle radius given explicitly) match
+    c = pipe.frame(
+        0, "uniform", SeedSettings(0.05, rng=0, vertex_radius=pipe.ctx.default_vertex_radius)
+    )
+    assert c.lines is a.lines
+    for k in range(FRAMES_KEPT):  # the oldest frames go first
+        pipe.frame(0, "uniform", SeedSettings(0.06 + 0.001 * k, rng=0))
+    assert pipe.frame(0, "uniform", SeedSettings(0.05, rng=0)).lines is not a.lines

@@ -38,7 +38,7 @@ from .._numba import HAVE_NUMBA
 from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.eigen import eigh3
-from ..pipeline import Pipeline
+from ..pipeline import Pipeline, shared_pipeline
 from .nearest import covered_fraction_2d, nearest_other_2d
 
 METRICS = (
@@ -361,7 +361,11 @@ def placement_metrics(
     and "at the boundary" within ``l_s / 2`` of it; all other ends are interior
     terminations.
     """
-    pipe = Pipeline(ds, what="placement_metrics()")
+    # (defects of the caller's go to a pipeline of their own, not the shared one)
+    if defects is None:
+        pipe = shared_pipeline(ds, "placement_metrics()")
+    else:
+        pipe = Pipeline(ds, what="placement_metrics()")
     if pipe.n_times != 1:
         raise ParameterError(
             f"placement_metrics measures one snapshot; the field has {pipe.n_times}. "

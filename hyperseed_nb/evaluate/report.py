@@ -12,13 +12,12 @@ import csv
 import html
 import json
 import os
-import time as _time
 from pathlib import Path
 from typing import Any
 
 import xarray as xr
 
-from ..pipeline import Pipeline
+from ..pipeline import shared_pipeline
 from ..seeding import SeedSettings, default_fill
 from .metrics import METRICS, measure
 
@@ -55,6 +54,7 @@ def compare_methods(
     spacing: float | None = None,
     methods: tuple[str, ...] = REPORT_METHODS,
     time: int = -1,
+    rng: Any = 0,
 ) -> list[dict[str, Any]]:
     """One row of :data:`~hyperseed_nb.metrics.METRICS` per method on one snapshot.
 
@@ -70,22 +70,26 @@ def compare_methods(
         default fill).
     time : int
         Snapshot index.
+    rng : int, Generator or None
+        For the random methods; an integer (the default, as in the figures) makes
+        the report reproducible, and lets it reuse the lines of a figure of the same
+        field.
 
     Returns
     -------
     list of dict
         ``{"method", "spacing", "seconds", **metrics}``; ``mean_spacing`` is in
-        units of l_s.
+        units of l_s, ``seconds`` the time the lines took (defects and templates
+        once per field).
     """
-    pipe = Pipeline(ds, what="compare_methods()")
+    pipe = shared_pipeline(ds, "compare_methods()")
     k = pipe.index_of(time)
-    settings = SeedSettings(spacing or pipe.ctx.default_spacing)
+    settings = SeedSettings(spacing or pipe.ctx.default_spacing, rng=rng)
     rows = []
     for m in methods:
         method, fill = VARIANTS.get(m, (m, default_fill(m)))
-        t0 = _time.perf_counter()
         frame = pipe.frame(k, method, settings, fill=fill)
-        elapsed = _time.perf_counter() - t0
+        elapsed = sum(frame.timings.values())
         row = measure(frame.lines, pipe, k, settings.spacing)
         row["mean_spacing"] = row["mean_spacing"] / settings.spacing
         rows.append({"method": m, "spacing": settings.spacing, "seconds": elapsed, **row})

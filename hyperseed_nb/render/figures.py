@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 
 from .._validation import check_window_size, require
-from ..pipeline import Pipeline
+from ..pipeline import Pipeline, shared_pipeline
 from .scene import ViewOptions, compute_frame, frame_meshes, tidy_scalar_bars
 from .scene3d import View3D, add_scene3d, set_camera3d
 
@@ -154,7 +154,7 @@ def plot(
     ndarray (H, W, 3)
         The image.
     """
-    pipe = Pipeline(ds, what="hs.plot", allow_3d=True)
+    pipe = shared_pipeline(ds, "hs.plot", allow_3d=True)
     if pipe.ctx.ndim == 3:
         view = View3D.of(method=method, spacing=spacing, **view_options)
         return render3d(pipe, _time_index(pipe, time), view, window_size, background, filename)[0]
@@ -273,7 +273,7 @@ def plot_comparison(
     panels_n = len(tuple(methods))
     check_window_size((panel_size * panels_n, panel_size), name="panel_size x panels")
     pv = require("pyvista", extra="viz", purpose="hs.plot_comparison")
-    pipe = Pipeline(ds, what="hs.plot_comparison")
+    pipe = shared_pipeline(ds, "hs.plot_comparison")
     k = _time_index(pipe, time)
     panels = [_panel(m, spacing, view_options) for m in methods]
     with render_environment():
