@@ -58,7 +58,9 @@ def nearest_other_2d(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
 @pjit(cache=True)
 def _search(pts, line, cx, cy, order, start, ncx, ncy, cell, out):  # pragma: no cover
     for i in prange(pts.shape[0]):
-        out[i] = _one(pts, line, cx[i], cy[i], i, order, start, ncx, ncy, cell)
+        # (i as int64: the parallel loop's index is unsigned in one of numba's two
+        # lowerings, which compiled _one twice)
+        out[i] = _one(pts, line, cx[i], cy[i], np.int64(i), order, start, ncx, ncy, cell)
 
 
 @njit(cache=True)

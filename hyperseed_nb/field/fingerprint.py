@@ -48,7 +48,11 @@ def _content(values: np.ndarray) -> int | str:
         return hashlib.blake2b(a.data, digest_size=16).hexdigest()
     if a.size % 8:
         a = np.concatenate([a, np.zeros(8 - a.size % 8, np.uint8)])
-    return int(_checksum(a.view(np.uint64)))
+    words = a.view(np.uint64)
+    # always read-only (an index coordinate's values are, a variable's are not): one
+    # compiled signature instead of two
+    words.flags.writeable = False
+    return int(_checksum(words))
 
 
 def fingerprint(ds: xr.Dataset) -> tuple | None:

@@ -160,7 +160,9 @@ def _trace_one(
     sx, sy = px, py
     out[0, 0] = px
     out[0, 1] = py
-    npts = 1
+    # an int64 from the start: a literal 1 made numba compile _advance and _close a
+    # second time, for Literal[int](1)
+    npts = np.int64(1)
     length = 0.0
     loop_tol = 0.75 * h
     closing = -1.0  # squared distance to the seed while closing a loop
@@ -453,7 +455,13 @@ def _sample_points(q, geom, pts, out):  # pragma: no cover - compiled
 @njit(cache=True)
 def _major_point(q, geom, px, py):  # pragma: no cover - compiled
     """n (its x and y) at one point, exactly as ``eigh3`` of the sampled tensor gives it:
-    one seed's start direction without two parallel-kernel launches for one tensor."""
+    one seed's start direction without two parallel-kernel launches for one tensor.
+
+    The solve is eigh3's own compiled column solver on a one-column work array, not
+    another inlined copy of the solver (that copy took 3-4 s of a cold start to
+    compile; the allocation is nothing next to a Python call per seed)."""
     c0, c1, c2, c3, c4 = _bilinear(q, px, py, geom[0], geom[1], geom[4], geom[5])
-    _l0, _l1, _l2, n0, n1, _n2, _m0, _m1, _m2 = _eig3_fast(c0, c1, c3, c2, c4, -c0 - c2)
-    return n0, n1
+    w = np.empty((15, 1))
+    w[0, 0], w[1, 0], w[2, 0], w[3, 0], w[4, 0], w[5, 0] = c0, c1, c3, c2, c4, -c0 - c2
+    _eig_lanes(w, w.shape[1])  # (a count typed int64, as eigh3 passes it)
+    return w[9, 0], w[10, 0]

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .._numba import njit
 
 # hash configuration slots (float array ``hc``)
@@ -92,7 +94,7 @@ def hash_near(head, si, sf, hc, x, y, radius, own, arc, lag):  # pragma: no cove
 
 @njit(cache=True)
 def _hash_free(head, si, sf, hc, x, y, radius):  # pragma: no cover - compiled
-    code, _ = hash_near(head, si, sf, hc, x, y, radius, -1, 0.0, 0.0)
+    code, _ = hash_near(head, si, sf, hc, x, y, radius, np.int64(-1), 0.0, 0.0)
     return code == 0
 
 
@@ -101,7 +103,7 @@ def _hash_first_free(head, si, sf, hc, pts, radius, start):  # pragma: no cover 
     """Index of the first of ``pts[start:]`` with no sample within ``radius`` (len(pts)
     when none is): a line's candidate seeds tested in one call."""
     for k in range(start, pts.shape[0]):
-        code, _ = hash_near(head, si, sf, hc, pts[k, 0], pts[k, 1], radius, -1, 0.0, 0.0)
+        code, _ = hash_near(head, si, sf, hc, pts[k, 0], pts[k, 1], radius, np.int64(-1), 0.0, 0.0)
         if code == 0:
             return k
     return pts.shape[0]
