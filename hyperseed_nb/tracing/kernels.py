@@ -102,6 +102,12 @@ def _major(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
 def _orient(xx, xy, yy, xz, yz, rx, ry, cl_stop):  # pragma: no cover - compiled
     """The in-plane major direction of Q, sign-aligned with (rx, ry); code 0 when fine."""
     gap, n0, n1, _n2 = _major(xx, xy, yy, xz, yz)
+    return _oriented(gap, n0, n1, rx, ry, cl_stop)
+
+
+@njit(cache=True, inline="always")
+def _oriented(gap, n0, n1, rx, ry, cl_stop):  # pragma: no cover - compiled
+    """:func:`_orient` from the major pair's gap and n's in-plane part."""
     if not (gap >= cl_stop):
         return DEGENERATE, 0.0, 0.0
     norm = math.sqrt(n0 * n0 + n1 * n1)

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from .._numba import njit, pjit, prange
-from ..field.eigen import IN_PLANE_MIN
+from ..field.eigen import IN_PLANE_MIN, _eig_lanes
 from .kernels import (
     BOUNDARY,
     CLOSED,
@@ -31,7 +31,7 @@ from .kernels import (
     _advance,
     _close,
     _inplane,
-    _orient,
+    _oriented,
 )
 from .lookup import _bilinear3, _bilinear5, _inside, _prefetch_cell
 
@@ -61,13 +61,15 @@ LANE_ROWS = 12
 
 
 @njit(cache=True)
-def _lanes_direction(q, geom, w, cl_stop):  # pragma: no cover - compiled
+def _lanes_direction(q, geom, w, ew, cl_stop):  # pragma: no cover - compiled
     """:func:`_direction` for every lane (column of ``w``) at once, with the same results.
 
     The eigen-solve runs across the lanes with selects instead of branches, on one
     array, so the compiler turns it into vector instructions; an in-plane tensor takes
     the 2x2 closed form of :func:`_eig_any`, one with out-of-plane parts (rare in 2-D
-    fields) the general solver afterwards.
+    fields) the general solver afterwards: eigh3's column solver on the work array
+    ``ew`` (15, lanes), the very function :func:`_eig_any` inlines, so this kernel
+    does not compile a copy of its own (4 s of a cold start).
     """
     x0, y0, idx, idy = geom[0], geom[1], geom[4], geom[5]
     lanes = w.shape[1]
@@ -94,13 +96,26 @@ def _lanes_direction(q, geom, w, cl_stop):  # pragma: no cover - compiled
         w[KX, ln] = 0.0 if bad else sgn * n0
         w[KY, ln] = 0.0 if bad else sgn * n1
         w[BAD, ln] = 1.0 if bad else 0.0
-    for ln in range(0 if in_plane else lanes):  # the in-plane field has none
+    if in_plane:  # the in-plane field has none
+        return
+    cnt = 0
+    for ln in range(lanes):
         if w[XZ, ln] != 0.0 or w[YZ, ln] != 0.0:
-            c, w[KX, ln], w[KY, ln] = _orient(
-                w[XX, ln], w[XY, ln], w[YY, ln], w[XZ, ln], w[YZ, ln], w[RX, ln], w[RY, ln],
-                cl_stop,
-            )  # fmt: skip
+            xx, yy = w[XX, ln], w[YY, ln]
+            ew[0, cnt], ew[1, cnt], ew[2, cnt] = xx, w[XY, ln], w[XZ, ln]
+            ew[3, cnt], ew[4, cnt], ew[5, cnt] = yy, w[YZ, ln], -xx - yy
+            cnt += 1
+    if cnt == 0:
+        return
+    _eig_lanes(ew, cnt)
+    j = 0
+    for ln in range(lanes):
+        if w[XZ, ln] != 0.0 or w[YZ, ln] != 0.0:
+            c, w[KX, ln], w[KY, ln] = _oriented(
+                ew[6, j] - ew[7, j], ew[9, j], ew[10, j], w[RX, ln], w[RY, ln], cl_stop
+            )
             w[BAD, ln] = 1.0 if c != 0 else 0.0
+            j += 1
 
 
 @njit(cache=True)
@@ -168,6 +183,7 @@ def _trace_block(
     lp = np.zeros((LANES, 4))  # x, y, seed x, seed y
     lv = np.zeros((LANES, 3))  # previous direction, length
     w = np.zeros((LANE_ROWS, LANES))
+    ew = np.empty((15, LANES))  # the general solver's columns (out-of-plane tensors)
     # new points are staged per lane and copied out in runs: stores straight into
     # the lanes' far-apart line buffers miss the cache and cost a third of the time
     sbuf = np.empty((LANES, STAGED, 2))
@@ -209,7 +225,7 @@ def _trace_block(
                     w[RX, ln], w[RY, ln] = lv[ln, 0], lv[ln, 1]
                 else:
                     w[RX, ln], w[RY, ln] = kk[ln, 0, 0], kk[ln, 0, 1]
-            _lanes_direction(q, geom, w, cl_stop)
+            _lanes_direction(q, geom, w, ew, cl_stop)
             for ln in range(LANES):
                 if state[ln] != _RUN:
                     continue
