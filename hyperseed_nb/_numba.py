@@ -42,6 +42,11 @@ def _code_cache_dir() -> str | None:
     return str(Path(root) / "numba" / h.hexdigest()[:12])
 
 
+def cache_root() -> str | None:
+    """Where numba keeps the package's compiled kernels (``NUMBA_CACHE_DIR`` when set)."""
+    return os.environ.get("NUMBA_CACHE_DIR") or _code_cache_dir()
+
+
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 # numba takes ~0.2 s to import, most of ``import hyperseed_nb``: the kernels are made

@@ -16,7 +16,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 import hyperseed_nb as hs
-from hyperseed_nb import cli_series
+from hyperseed_nb import cli_series, warmup
 from hyperseed_nb._validation import check_window_size
 from hyperseed_nb.errors import HyperseedError, ParameterError
 from hyperseed_nb.evaluate import report
@@ -68,6 +68,21 @@ def _demo(args: argparse.Namespace) -> int:
         print("(pyvista/matplotlib missing: metrics only; pip install 'hyperseed-nb[viz]')")
     out.mkdir(parents=True, exist_ok=True)
     print(f"hyperseed_nb {hs.__version__}: the paper's three cases -> {out}/")
+    # a first run compiles the kernels: the second core takes the stages needed last
+    late = tuple(p for p in warmup.LATE_2D if render or p != "tubes")
+    with warmup.background(late):
+        cases, rows = _demo_cases(args, out, render)
+    report.write_tables(rows, out)
+    page = report.write_html(cases, rows, out / "index.html")
+    print()
+    print(report.format_table(rows))
+    print(f"\nreport: {page}   tables: {out / 'metrics.csv'}, {out / 'metrics.json'}")
+    print(f"done in {time.perf_counter() - t_start:.0f} s")
+    return 0
+
+
+def _demo_cases(args: argparse.Namespace, out: Path, render: bool) -> tuple[list, list]:
+    """The demo's figures and report rows, case by case."""
     cases, rows = [], []
     for name in progress(CASES, total=len(CASES), desc="cases", enabled=not args.quiet):
         t0 = time.perf_counter()
@@ -91,13 +106,7 @@ def _demo(args: argparse.Namespace) -> int:
         rows += [{"case": name, **r} for r in report.compare_methods(ds)]
         cases.append({"name": name, "summary": summary, "figures": figures})
         print(f"- {name}: {summary} [{time.perf_counter() - t0:.1f} s]")
-    report.write_tables(rows, out)
-    page = report.write_html(cases, rows, out / "index.html")
-    print()
-    print(report.format_table(rows))
-    print(f"\nreport: {page}   tables: {out / 'metrics.csv'}, {out / 'metrics.json'}")
-    print(f"done in {time.perf_counter() - t_start:.0f} s")
-    return 0
+    return cases, rows
 
 
 def _charges(charges: Any) -> str:
@@ -329,7 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Run 'hyperseed-nb <command> --help' for the options of a command.",
     )
     parser.add_argument("--version", action="store_true", help="print the version and exit")
-    sub = parser.add_subparsers(dest="command", metavar="{demo,render,info}")
+    sub = parser.add_subparsers(dest="command", metavar="{demo,render,info,track,movie,warmup}")
 
     demo = sub.add_parser(
         "demo",
@@ -420,6 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
     file_options(info)
     info.add_argument("--json", action="store_true", help="print JSON")
     cli_series.add_commands(sub, file_options)
+    warmup.add_command(sub)
     cli_series.distributed_options(render)
     return parser
 
@@ -437,6 +447,7 @@ def main(argv: list[str] | None = None) -> int:
         "info": _info,
         "track": lambda a: cli_series.track_command(_open(a), a),
         "movie": lambda a: cli_series.movie_command(_open(a), a),
+        "warmup": warmup.run,
     }
     if args.command not in commands:
         parser.print_help()

@@ -19,14 +19,20 @@ def _ink(path):
     return float(np.mean(np.any(np.abs(img - 255) > 30, axis=-1)))
 
 
-@pytest.mark.parametrize("command", [[], ["demo"], ["render"], ["info"]])
+@pytest.mark.parametrize("command", [[], ["demo"], ["render"], ["info"], ["warmup"]])
 def test_help_for_every_command(command, capsys):
     with pytest.raises(SystemExit) as e:
         main([*command, "--help"])
     assert e.value.code == 0
     out = capsys.readouterr().out
     assert "usage: hyperseed-nb" in out
-    expected = {(): "render", ("demo",): "--out", ("render",): "--time", ("info",): "--json"}
+    expected = {
+        (): "render",
+        ("demo",): "--out",
+        ("render",): "--time",
+        ("info",): "--json",
+        ("warmup",): "--parts",
+    }
     assert expected[tuple(command)] in out
 
 

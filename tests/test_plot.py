@@ -147,6 +147,9 @@ def test_binder_apt_txt_lists_the_rendering_libraries_ci_installs():
     listed = {p for p in listed if not p.startswith("#")}
     assert {"libgl1", "libegl1", "libegl-mesa0", "libgl1-mesa-dri", "libosmesa6"} <= listed
     assert "$(grep -v '^#' apt.txt)" in (root / ".ci" / "run").read_text()
+    # and postBuild compiles the kernels into the image (an executable script)
+    post = root / "postBuild"
+    assert post.stat().st_mode & 0o111 and "hyperseed-nb warmup" in post.read_text()
 
 
 R1, R0 = 0.1, 0.25
