@@ -5,8 +5,8 @@
 (c) hyperseed_nb: orientation-aware tracer (both cores), and tracer + elliptic tubes
     (adaptive rings, the default; also timed with a ring at every traced point),
     and the public call ds.hyperseed.hyperstreamlines(seeds=...) on the same Dataset.
-(a) and (c) are timed in alternating rounds; the ratios are given as the range of
-the per-round ratios. Prints wall time, points/s, ratios, and segment reversals. Run by hand:
+(a) and (c) each run once untimed at full size first, then are timed in alternating
+rounds; the ratios are given as the range of the per-round ratios. Prints wall time, points/s, ratios, and segment reversals. Run by hand:
 
     python benchmarks/bench_tracing.py [--hyper-seeds 1000] [--rounds 5]
 """
@@ -143,8 +143,10 @@ def main() -> None:
     # (c) this tracer, paired round by round with (a); and the public call
     field = TraceField(Q, x, y)
     opts = dict(step=STEP, max_length=MAX_LEN, cl_stop=0.0)
-    elliptic_tubes(trace_arrays(field, seeds[:10], **opts), spacing=0.02, sides=12)  # compile
-    ds.hyperseed.hyperstreamlines(seeds=seeds[:10], stop_at_defects=False, **opts)
+    # one untimed full-size run of each, as (a) had above: compiled, and the result
+    # memory in use once (a process's first large call faults its pages in)
+    elliptic_tubes(trace_arrays(field, seeds, **opts), spacing=0.02, sides=12)
+    ds.hyperseed.hyperstreamlines(seeds=seeds, stop_at_defects=False, **opts)
     t_as, t_cs, t_cts, t_ps = [], [], [], []
     for _ in range(args.rounds):
         st.Modified()
