@@ -6,7 +6,8 @@
     (adaptive rings, the default; also timed with a ring at every traced point),
     and the public call ds.hyperseed.hyperstreamlines(seeds=...) on the same Dataset.
 (a) and (c) each run once untimed at full size first, then are timed in alternating
-rounds; the ratios are given as the range of the per-round ratios. Prints wall time, points/s, ratios, and segment reversals. Run by hand:
+rounds; the ratios are given as the range of the per-round ratios. Prints wall time,
+points/s, ratios, and segment reversals. Run by hand:
 
     python benchmarks/bench_tracing.py [--hyper-seeds 1000] [--rounds 5]
 """
