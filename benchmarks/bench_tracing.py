@@ -5,8 +5,8 @@
 (c) hyperseed_nb: orientation-aware tracer (both cores), and tracer + elliptic tubes
     (adaptive rings, the default; also timed with a ring at every traced point),
     and the public call ds.hyperseed.hyperstreamlines(seeds=...) on the same Dataset.
-(a) and (c) each run once untimed at full size first, then are timed in alternating
-rounds; the ratios are given as the range of the per-round ratios. Prints wall time,
+(a) and (c) are timed in alternating rounds, after an untimed warm-up round of both;
+the ratios are given as the range of the per-round ratios. Prints wall time,
 points/s, ratios, and segment reversals. Run by hand:
 
     python benchmarks/bench_tracing.py [--hyper-seeds 1000] [--rounds 5]
@@ -144,12 +144,11 @@ def main() -> None:
     # (c) this tracer, paired round by round with (a); and the public call
     field = TraceField(Q, x, y)
     opts = dict(step=STEP, max_length=MAX_LEN, cl_stop=0.0)
-    # one untimed full-size run of each, as (a) had above: compiled, and the result
-    # memory in use once (a process's first large call faults its pages in)
-    elliptic_tubes(trace_arrays(field, seeds, **opts), spacing=0.02, sides=12)
-    ds.hyperseed.hyperstreamlines(seeds=seeds, stop_at_defects=False, **opts)
+    # compiled; then round 0 is an untimed warm-up round of both (a process's first
+    # large calls fault their result memory in)
+    elliptic_tubes(trace_arrays(field, seeds[:10], **opts), spacing=0.02, sides=12)
     t_as, t_cs, t_cts, t_ps = [], [], [], []
-    for _ in range(args.rounds):
+    for _ in range(args.rounds + 1):
         st.Modified()
         t0 = time.perf_counter()
         st.Update()
@@ -164,7 +163,7 @@ def main() -> None:
         t_cs.append(t1 - t0)
         t_cts.append(t2 - t0)
         t_ps.append(t3 - t2)
-    t_as, t_cs, t_cts, t_ps = (np.array(v) for v in (t_as, t_cs, t_cts, t_ps))
+    t_as, t_cs, t_cts, t_ps = (np.array(v[1:]) for v in (t_as, t_cs, t_cts, t_ps))
     best_c, best_ct = float(np.median(t_cs)), float(np.median(t_cts))
     rev_c = reversals([L.line(k) for k in range(len(L))])
     # the same tubes with a ring at every traced point (what vtkHyperStreamline does)
