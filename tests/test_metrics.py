@@ -253,6 +253,16 @@ def test_resample_matches_per_line_interpolation(lengths, step, seed, repeat):
         np.testing.assert_allclose(s, np.vstack(want_s), atol=1e-12)
     np.testing.assert_array_equal(line, want_l)
     np.testing.assert_allclose(w, want_w)
+    # the compiled path and the numpy one (without numba) agree to the bit
+    import hyperseed_nb.evaluate.metrics as mod
+
+    had, mod.HAVE_NUMBA = mod.HAVE_NUMBA, False
+    try:
+        plain = resample(pts, off, step)
+    finally:
+        mod.HAVE_NUMBA = had
+    for a, b in zip(plain, (s, line, w)):
+        assert a.dtype == b.dtype and np.array_equal(a, b)
 
 
 def _kd_nearest_other(samples, line):

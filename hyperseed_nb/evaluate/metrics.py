@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from .._numba import HAVE_NUMBA
+from .._numba import HAVE_NUMBA, pjit, prange
 from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.eigen import eigh3
@@ -117,6 +117,16 @@ def resample(
     if k.size == 0:
         return empty
     n = np.maximum(np.ceil(total[k] / step).astype(np.int64), 1)
+    if HAVE_NUMBA:  # the same numbers, without six arrays of every sample's size
+        start = np.concatenate([[0], np.cumsum(n)])
+        samples = np.empty((int(start[-1]), pts.shape[1]))
+        lid = np.empty(int(start[-1]), np.int64)
+        per = np.empty(int(start[-1]))
+        _resample_lines(
+            np.ascontiguousarray(pts), arc, first[k], last[k], total[k], n, start,
+            k.astype(np.int64), samples, lid, per,
+        )  # fmt: skip
+        return samples, lid, per
     lid = np.repeat(k, n)
     i = np.arange(lid.size) - np.repeat(np.cumsum(n) - n, n)
     per = np.repeat(total[k] / n, n)
@@ -126,6 +136,31 @@ def resample(
     frac = np.divide(u - arc[j], ds, out=np.zeros_like(u), where=ds > 0)
     samples = pts[j] + frac[:, None] * (pts[j + 1] - pts[j])
     return samples, lid, per
+
+
+@pjit(cache=True)
+def _resample_lines(
+    pts, arc, first, last, total, n, start, lines, samples, lid, per
+):  # pragma: no cover - compiled
+    """:func:`resample`'s samples line by line: the sample centres walk the arc length
+    forward, so each finds its segment where the last one stopped (the numpy path's
+    searchsorted gives the same segment, and the same arithmetic the same numbers)."""
+    d = pts.shape[1]
+    for q in prange(n.size):
+        a, b, m = first[q], last[q], n[q]
+        w = total[q] / m
+        j = a
+        for i in range(m):
+            r = start[q] + i
+            u = arc[a] + (i + 0.5) * w
+            while j < b - 1 and arc[j + 1] <= u:
+                j += 1
+            ds = arc[j + 1] - arc[j]
+            frac = (u - arc[j]) / ds if ds > 0 else 0.0
+            for c in range(d):
+                samples[r, c] = pts[j, c] + frac * (pts[j + 1, c] - pts[j, c])
+            lid[r] = lines[q]
+            per[r] = w
 
 
 def nearest_other_line(samples: np.ndarray, line: np.ndarray, tree: Any = None) -> np.ndarray:
