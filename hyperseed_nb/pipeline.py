@@ -45,6 +45,17 @@ T = TypeVar("T")
 FRAMES_KEPT = 6
 """Frames a pipeline keeps for reuse (:meth:`Pipeline.frame`): the demo's five methods
 of one field, or an explorer's recent settings."""
+FRAMES_KEPT_BYTES = 256 * 2**20
+"""At most this much line and seed data kept (a 1 M-point placement is 120 MB): the
+oldest frames go first, and a larger frame is not kept."""
+
+
+def _frame_bytes(frame: Frame) -> int:
+    arrays = []
+    for part in (frame.lines, frame.seeds):
+        if part is not None:
+            arrays += [v for v in vars(part).values() if isinstance(v, np.ndarray)]
+    return sum(a.nbytes for a in arrays)
 
 
 @dataclass
@@ -52,7 +63,9 @@ class Frame:
     """Everything computed for one snapshot and one set of options.
 
     ``glyph_points`` holds the positions of tensor glyphs when the view shows
-    glyphs instead of lines.
+    glyphs instead of lines. ``timings``: seconds per stage of this call (zeros for
+    a ``reused`` frame, which the pipeline kept from an earlier call); ``cost``: the
+    seconds its stages took when they ran.
     """
 
     defects: Defects
@@ -62,6 +75,8 @@ class Frame:
     index: int = 0
     glyph_points: np.ndarray | None = None
     timings: dict = field(default_factory=dict)
+    reused: bool = False
+    cost: float = 0.0
 
 
 class Pipeline(Stages3D):
@@ -336,10 +351,10 @@ class Pipeline(Stages3D):
         """Defects, template, seeds and lines of snapshot k, with the time per stage.
 
         The last :data:`FRAMES_KEPT` frames whose seeding is reproducible (``rng`` an
-        integer) are kept: a figure and a table of the same placement, or an explorer
-        going back to a spacing, trace once. A kept frame comes back with its own copy
-        of the timings it was computed in; its arrays are shared, so treat them as
-        read-only.
+        integer) are kept, up to :data:`FRAMES_KEPT_BYTES` of data: a figure and a
+        table of the same placement, or an explorer going back to a spacing, trace
+        once. A kept frame comes back ``reused``, its stage timings zero (its
+        ``cost`` says what it took); its arrays are shared, so treat them as read-only.
         """
         k = self.index_of(k)
         s = settings.resolved(self.ctx)
@@ -349,12 +364,18 @@ class Pipeline(Stages3D):
         kept = self.__dict__.setdefault("_frames", {})
         if key in kept:
             kept[key] = kept.pop(key)  # most recently used last
-            return replace(kept[key], timings=dict(kept[key].timings))
+            hit = kept[key]
+            return replace(hit, timings=dict.fromkeys(hit.timings, 0.0), reused=True)
         frame = self._frame(k, method, s, fill)
-        if key is not None:
+        size = _frame_bytes(frame) if key is not None else 0
+        if key is not None and size <= FRAMES_KEPT_BYTES:
             kept[key] = frame
-            while len(kept) > FRAMES_KEPT:
-                kept.pop(next(iter(kept)))
+            sizes = self.__dict__.setdefault("_frame_sizes", {})
+            sizes[key] = size
+            while len(kept) > FRAMES_KEPT or sum(sizes.values()) > FRAMES_KEPT_BYTES:
+                old = next(iter(kept))
+                kept.pop(old)
+                sizes.pop(old)
             return replace(frame, timings=dict(frame.timings))
         return frame
 
@@ -376,7 +397,7 @@ class Pipeline(Stages3D):
             t0 = _time.perf_counter()
             lines = self.trace_seeds(k, seeds)
         t["lines"] = _time.perf_counter() - t0
-        return Frame(d, tpl, seeds, lines, k, None, t)
+        return Frame(d, tpl, seeds, lines, k, None, t, cost=sum(t.values()))
 
 
 def shared_pipeline(ds: xr.Dataset, what: str, *, allow_3d: bool = False) -> Pipeline:

@@ -376,7 +376,8 @@ def test_kept_frames_are_reused_for_reproducible_seeding_only():
     a.timings["meshes"] = 1.0  # (a caller's own timings do not reach the kept frame)
     b = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
     assert b.lines is a.lines and "meshes" not in b.timings
-    assert set(b.timings) == {"defects+template", "seeds", "lines"}
+    assert b.timings == dict.fromkeys(("defects+template", "seeds", "lines"), 0.0)
+    assert b.reused and not a.reused and b.cost == a.cost > 0
     # a fresh draw every call: nothing kept
     r1 = pipe.frame(0, "random", SeedSettings(0.05, rng=None))
     r2 = pipe.frame(0, "random", SeedSettings(0.05, rng=None))
@@ -389,3 +390,28 @@ def test_kept_frames_are_reused_for_reproducible_seeding_only():
     for k in range(FRAMES_KEPT):  # the oldest frames go first
         pipe.frame(0, "uniform", SeedSettings(0.06 + 0.001 * k, rng=0))
     assert pipe.frame(0, "uniform", SeedSettings(0.05, rng=0)).lines is not a.lines
+
+
+def test_kept_frames_hold_a_bounded_amount_of_data(monkeypatch):
+    import hyperseed_nb.pipeline as pmod
+    from hyperseed_nb.seeding import SeedSettings
+
+    pipe = pmod.Pipeline(datasets.two_defect_disk().isel(t=-1))
+    first = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
+    size = pmod._frame_bytes(first)
+    assert size >= first.lines.points.nbytes + first.seeds.points.nbytes > 0
+    # room for two such frames: a third pushes the oldest out
+    monkeypatch.setattr(pmod, "FRAMES_KEPT_BYTES", int(2.5 * size))
+    pipe = pmod.Pipeline(datasets.two_defect_disk().isel(t=-1))
+    f = [pipe.frame(0, "uniform", SeedSettings(0.05, rng=0, edge_ratio=r)) for r in (1, 2, 3)]
+    assert sum(pipe._frame_sizes.values()) <= 2.5 * size and len(pipe._frames) == 2
+    assert pipe.frame(0, "uniform", SeedSettings(0.05, rng=0, edge_ratio=3)).lines is f[2].lines
+    assert pipe.frame(0, "uniform", SeedSettings(0.05, rng=0, edge_ratio=1)).lines is not f[0].lines
+    # a frame larger than the budget is not kept at all
+    monkeypatch.setattr(pmod, "FRAMES_KEPT_BYTES", size // 2)
+    pipe = pmod.Pipeline(datasets.two_defect_disk().isel(t=-1))
+    g = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
+    assert (
+        not pipe._frames
+        and pipe.frame(0, "uniform", SeedSettings(0.05, rng=0)).lines is not g.lines
+    )

@@ -158,7 +158,9 @@ def compute_frame(pipeline: Pipeline, k: int, opts: ViewOptions) -> Frame:
     count = int(np.clip(area / (1.5 * opts.spacing) ** 2, 4, 20000))
     glyphs = random_points(pipeline.domain, count, opts.rng)
     timings = {"defects+template": t1 - t0, "seeds": _time.perf_counter() - t1}
-    return Frame(d, tpl, None, None, pipeline.index_of(k), glyphs, timings)
+    return Frame(
+        d, tpl, None, None, pipeline.index_of(k), glyphs, timings, cost=sum(timings.values())
+    )
 
 
 def _styled(mesh: Any, label: str, values: np.ndarray, **extra: Any) -> tuple[Any, dict]:
