@@ -4,7 +4,9 @@
 trame server does it: ``set()`` computes the stages, updates the meshes and renders the
 new picture once (what the browser view shows); the screenshot that reads the pixels
 back afterwards is not timed. Prints the time per stage for a few spacing changes, over
-three rounds. Target (issue 17): under 0.15 s per change.
+three rounds, each to a spacing not seen before (the pipeline keeps its recent frames:
+going back to one is timed apart, at the end). Target (issue 17): under 0.15 s per
+change.
 Run: python benchmarks/bench_explorer.py
 """
 
@@ -24,14 +26,21 @@ def main() -> None:
     ex.screenshot()  # GL context, compilation
     ex.set(spacing=0.018)
     rows = []
-    for _ in range(3):
-        for sp in (0.02, 0.024, 0.016, 0.012, 0.02):
+    for r in range(3):
+        for sp in (0.02, 0.024, 0.016, 0.012, 0.022):
+            sp *= 1 + 0.01 * (r + 1)  # new each round (0.016 = 2 l_n is the first view)
             t0 = time.perf_counter()
             stages = ex.set(spacing=sp)
             total = time.perf_counter() - t0
             image = ex.screenshot()  # (the picture, checked below, not timed)
-            assert image.std() > 0
+            assert image.std() > 0 and not ex.frames[0].reused
             rows.append((sp, total, stages, len(ex.frames[0].lines)))
+    back = []
+    for sp in (f * (1 + 0.01 * 3) for f in (0.02, 0.016, 0.012)):  # the last round's
+        t0 = time.perf_counter()
+        ex.set(spacing=sp)
+        back.append(time.perf_counter() - t0)
+        assert ex.frames[0].reused
     keys = ["seeds", "lines", "meshes", "render"]
     print("spacing change on a 256x256 field (20 defects), window 700x700, server-side render")
     print(f"{'l_s':>6} {'lines':>6} " + " ".join(f"{k:>8}" for k in keys) + f" {'total s':>8}")
@@ -46,6 +55,7 @@ def main() -> None:
         f"median {np.median(totals):.3f} s, range {min(totals):.3f}-{max(totals):.3f} s "
         "(target < 0.15 s)"
     )
+    print("back to a recent spacing (a kept frame): " + " ".join(f"{t:.3f}" for t in back) + " s")
     ex.close()
 
 
