@@ -42,6 +42,37 @@ def _code_cache_dir() -> str | None:
     return str(Path(root) / "numba" / h.hexdigest()[:12])
 
 
+KEEP_OTHER_VERSIONS = 4
+"""Kernel folders of other package versions kept beside the current one (each is
+10-30 MB; an editable install makes one per source change)."""
+
+
+def _prune(current: str) -> None:
+    """Mark ``current`` used, and remove all but the :data:`KEEP_OTHER_VERSIONS` most
+    recently used other version folders beside it. Only on a version's first use:
+    later runs pay nothing. A folder another process still uses only costs it a
+    recompile."""
+    import shutil
+
+    here = Path(current)
+    if here.is_dir():
+        with contextlib.suppress(OSError):
+            os.utime(here)
+        return
+    parent = here.parent
+
+    def version(p: Path) -> bool:  # (a digest folder: twelve hex digits)
+        return len(p.name) == 12 and all(c in "0123456789abcdef" for c in p.name)
+
+    try:
+        others = [p for p in parent.iterdir() if p.name != here.name and version(p)]
+        others.sort(key=lambda p: p.stat().st_mtime, reverse=True)
+    except OSError:  # (no cache folder yet, or an unreadable one: nothing to do)
+        return
+    for old in others[KEEP_OTHER_VERSIONS:]:
+        shutil.rmtree(old, ignore_errors=True)
+
+
 def cache_root() -> str | None:
     """Where numba keeps the package's compiled kernels (``NUMBA_CACHE_DIR`` when set)."""
     return os.environ.get("NUMBA_CACHE_DIR") or _code_cache_dir()
@@ -107,6 +138,7 @@ def _load() -> dict:
         if not _READY:
             cache = _code_cache_dir()
             if cache is not None:  # read by numba when each dispatcher is made
+                _prune(cache)
                 numba.config.CACHE_DIR = cache
         for lazy in _PENDING:
             made[id(lazy)] = lazy.make(numba)

@@ -61,3 +61,27 @@ def test_the_background_helper_compiles_and_is_stopped_with_its_job(tmp_path, mo
                 assert helper is None
     finally:
         ro.chmod(0o700)
+
+
+def test_old_kernel_folders_are_pruned_on_a_versions_first_use(tmp_path):
+    import os
+
+    from hyperseed_nb import _numba
+
+    root = tmp_path / "numba"
+    names = [f"{k:012x}" for k in range(7)]
+    for age, name in enumerate(names):  # names[0] the most recently used
+        (root / name).mkdir(parents=True)
+        (root / name / "kernel.nbi").write_text("x")
+        os.utime(root / name, (1e9 - age * 1000, 1e9 - age * 1000))
+    (root / "notes").mkdir()  # not a version folder: never removed
+    current = root / "abcdefabcdef"
+    _numba._prune(str(current))
+    kept = sorted(p.name for p in root.iterdir())
+    assert kept == sorted(names[: _numba.KEEP_OTHER_VERSIONS] + ["notes"])
+    # a version already in use is only marked used: nothing else goes
+    current.mkdir()
+    (root / "0000000000ff").mkdir()
+    os.utime(root / "0000000000ff", (1.0, 1.0))
+    _numba._prune(str(current))
+    assert (root / "0000000000ff").is_dir() and current.stat().st_mtime > 1e9
