@@ -28,18 +28,25 @@ from pathlib import Path
 import numpy as np
 
 
-def _code_cache_dir() -> str | None:
-    """``<cache root>/numba/<digest of every .py file of the package>``, or None when the
-    user chose a numba cache directory."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return None
+@functools.cache
+def _source_digest() -> str:
+    """A digest of every .py file of the package (read once per process: numba's cache
+    folder is chosen once, at the first kernel call)."""
     pkg = Path(__file__).parent
     h = hashlib.sha256()
     for f in sorted(pkg.rglob("*.py")):
         h.update(str(f.relative_to(pkg)).encode())
         h.update(f.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _code_cache_dir() -> str | None:
+    """``<cache root>/numba/<digest of every .py file of the package>``, or None when the
+    user chose a numba cache directory."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
     root = os.environ.get("HYPERSEED_NB_CACHE") or Path.home() / ".cache" / "hyperseed_nb"
-    return str(Path(root) / "numba" / h.hexdigest()[:12])
+    return str(Path(root) / "numba" / _source_digest())
 
 
 KEEP_OTHER_VERSIONS = 4

@@ -115,6 +115,7 @@ class Pipeline(Stages3D):
         self._interp: dict[int, TensorInterpolator] = {}
         self._defects: dict[int, Defects] = {}
         self._template: dict[tuple, Template] = {}
+        self._kept: dict[tuple, tuple[Frame, int]] = {}  # key -> (frame, bytes), oldest first
 
     # ------------------------------------------------------------ snapshots
     @property
@@ -361,23 +362,20 @@ class Pipeline(Stages3D):
         m = get_method(method)
         # a Generator or None draws new seeds on every call: nothing to reuse
         key = (k, m, s, fill) if isinstance(s.rng, (int, np.integer)) else None
-        kept = self.__dict__.setdefault("_frames", {})
+        kept = self._kept
         if key in kept:
             kept[key] = kept.pop(key)  # most recently used last
-            hit = kept[key]
+            hit = kept[key][0]
             return replace(hit, timings=dict.fromkeys(hit.timings, 0.0), reused=True)
         frame = self._frame(k, method, s, fill)
         size = _frame_bytes(frame) if key is not None else 0
-        if key is not None and size <= FRAMES_KEPT_BYTES:
-            kept[key] = frame
-            sizes = self.__dict__.setdefault("_frame_sizes", {})
-            sizes[key] = size
-            while len(kept) > FRAMES_KEPT or sum(sizes.values()) > FRAMES_KEPT_BYTES:
-                old = next(iter(kept))
-                kept.pop(old)
-                sizes.pop(old)
-            return replace(frame, timings=dict(frame.timings))
-        return frame
+        if key is None or size > FRAMES_KEPT_BYTES:
+            return frame
+        kept[key] = (frame, size)
+        while len(kept) > FRAMES_KEPT or sum(b for _, b in kept.values()) > FRAMES_KEPT_BYTES:
+            kept.pop(next(iter(kept)))
+        # (the caller's own timings: a figure adds its meshes' time to them)
+        return replace(frame, timings=dict(frame.timings))
 
     def _frame(self, k: int, method: str, s: SeedSettings, fill: bool) -> Frame:
         t: dict[str, float] = {}

@@ -106,7 +106,7 @@ _SENTINELS = {
     "fill": "fill._side_kernel",
     "tubes": "geometry._tube_kernel",
     "metrics": "nearest._search",
-    "3d": "placement3d.",
+    "3d": "placement3d._place",
 }
 
 

@@ -404,7 +404,7 @@ def test_kept_frames_hold_a_bounded_amount_of_data(monkeypatch):
     monkeypatch.setattr(pmod, "FRAMES_KEPT_BYTES", int(2.5 * size))
     pipe = pmod.Pipeline(datasets.two_defect_disk().isel(t=-1))
     f = [pipe.frame(0, "uniform", SeedSettings(0.05, rng=0, edge_ratio=r)) for r in (1, 2, 3)]
-    assert sum(pipe._frame_sizes.values()) <= 2.5 * size and len(pipe._frames) == 2
+    assert sum(b for _, b in pipe._kept.values()) <= 2.5 * size and len(pipe._kept) == 2
     assert pipe.frame(0, "uniform", SeedSettings(0.05, rng=0, edge_ratio=3)).lines is f[2].lines
     assert pipe.frame(0, "uniform", SeedSettings(0.05, rng=0, edge_ratio=1)).lines is not f[0].lines
     # a frame larger than the budget is not kept at all
@@ -412,6 +412,5 @@ def test_kept_frames_hold_a_bounded_amount_of_data(monkeypatch):
     pipe = pmod.Pipeline(datasets.two_defect_disk().isel(t=-1))
     g = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
     assert (
-        not pipe._frames
-        and pipe.frame(0, "uniform", SeedSettings(0.05, rng=0)).lines is not g.lines
+        not pipe._kept and pipe.frame(0, "uniform", SeedSettings(0.05, rng=0)).lines is not g.lines
     )

@@ -51,16 +51,11 @@ def test_the_background_helper_compiles_and_is_stopped_with_its_job(tmp_path, mo
         assert helper is not None and helper.poll() is None
     assert helper.returncode is not None
     # nowhere to keep the kernels: no helper
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(ro / "cache"))
-    try:
-        if not warmup._writable(str(ro / "cache")):  # (root may write anywhere)
-            with warmup.background(("metrics",)) as helper:
-                assert helper is None
-    finally:
-        ro.chmod(0o700)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "c"))
+    monkeypatch.setattr(warmup.os, "access", lambda path, mode: False)
+    assert not warmup._writable(str(tmp_path / "c" / "sub"))
+    with warmup.background(("metrics",)) as helper:
+        assert helper is None
 
 
 def test_old_kernel_folders_are_pruned_on_a_versions_first_use(tmp_path):

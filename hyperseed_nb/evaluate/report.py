@@ -89,10 +89,9 @@ def compare_methods(
     for m in methods:
         method, fill = VARIANTS.get(m, (m, default_fill(m)))
         frame = pipe.frame(k, method, settings, fill=fill)
-        elapsed = frame.cost
         row = measure(frame.lines, pipe, k, settings.spacing)
         row["mean_spacing"] = row["mean_spacing"] / settings.spacing
-        rows.append({"method": m, "spacing": settings.spacing, "seconds": elapsed, **row})
+        rows.append({"method": m, "spacing": settings.spacing, "seconds": frame.cost, **row})
     return rows
 
 
