@@ -80,3 +80,67 @@ def test_old_kernel_folders_are_pruned_on_a_versions_first_use(tmp_path):
     os.utime(root / "0000000000ff", (1.0, 1.0))
     _numba._prune(str(current))
     assert (root / "0000000000ff").is_dir() and current.stat().st_mtime > 1e9
+
+
+# compiles every warm-up part in a fresh cache, watching numba's compile events; prints
+# each package kernel's signatures that differ from another of its signatures only by
+# literal arguments against their plain types (a literal 0 where int64 came before):
+# such a second compile of the same kernel is wasted time on every cold start
+_LITERAL_TWINS = r"""
+import json, sys
+from numba.core import event, types
+from hyperseed_nb import warmup
+
+seen = {}
+
+class Listener(event.Listener):
+    def on_start(self, e):
+        pass
+
+    def on_end(self, e):
+        d = e.data["dispatcher"]
+        name = d.py_func.__module__ + "." + d.py_func.__qualname__
+        if name.startswith("hyperseed_nb."):
+            seen.setdefault(name, []).append(tuple(e.data["args"]))
+
+event.register("numba:compile", Listener())
+warmup.warm(list(warmup.PARTS))
+
+def twins(a, b):
+    if len(a) != len(b) or a == b:
+        return False
+    if any(types.unliteral(x) != types.unliteral(y) for x, y in zip(a, b)):
+        return False  # other types: a compile of its own
+    # the same plain types: a twin when one side has a literal the other has not
+    return any(
+        isinstance(x, types.Literal) != isinstance(y, types.Literal) for x, y in zip(a, b)
+    )
+
+out = [
+    [name, str(a), str(b)]
+    for name, sigs in seen.items()
+    for i, a in enumerate(sigs)
+    for b in sigs[i + 1 :]
+    if twins(a, b)
+]
+print(json.dumps({"kernels": len(seen), "twins": out}))
+"""
+
+
+@needs_numba
+@pytest.mark.slow
+def test_no_kernel_compiles_twice_for_a_literal_argument(tmp_path):
+    """A literal 0 passed where the kernel was compiled for int64 compiles it again (the
+    eigen column solver and the 3-D line tracer did: 3.5 s and 3 x 3 s of a cold start)."""
+    import json
+    import os
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    r = subprocess.run(
+        [sys.executable, "-c", _LITERAL_TWINS], capture_output=True, text=True, env=env,
+        timeout=900,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    assert got["kernels"] >= 30  # every part compiled here, in a fresh cache
+    assert got["twins"] == []

@@ -354,6 +354,7 @@ def _trace_batch(
         np.zeros(1),
     )
     cap = out.shape[1]
+    zero = np.int64(0)  # (the placement kernel's argument types: one compile for both)
     for si in prange(seeds.shape[0]):
         s = order[si]
         if _allowed(seeds[s, 0], seeds[s, 1], seeds[s, 2], geo, valid, core, cfg) != 0:
@@ -362,7 +363,7 @@ def _trace_batch(
             continue
         p0, p1, p2 = seeds[s, 0], seeds[s, 1], seeds[s, 2]
         k, code, _h = _trace_dir(
-            q, valid, core, geo, cfg, p0, p1, p2, signs[s], s, out[s], 0, cap, False, hs, 0
+            q, valid, core, geo, cfg, p0, p1, p2, signs[s], s, out[s], zero, cap, False, hs, zero
         )
         counts[s] = k
         codes[s] = code

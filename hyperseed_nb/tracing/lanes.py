@@ -98,7 +98,7 @@ def _lanes_direction(q, geom, w, ew, cl_stop):  # pragma: no cover - compiled
         w[BAD, ln] = 1.0 if bad else 0.0
     if in_plane:  # the in-plane field has none
         return
-    cnt = 0
+    cnt = np.int64(0)  # (a literal 0 compiles _eig_lanes a second time: 3.5 s cold)
     for ln in range(lanes):
         if w[XZ, ln] != 0.0 or w[YZ, ln] != 0.0:
             xx, yy = w[XX, ln], w[YY, ln]

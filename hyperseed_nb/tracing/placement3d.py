@@ -6,6 +6,8 @@ d_test of the lines before it (the voxel hash of :mod:`.hash3d`).
 
 from __future__ import annotations
 
+import numpy as np
+
 from .._numba import njit
 from .hash3d import _near, _pop_line
 from .kernels3d import CLOSED, DSEP, DTEST, FILL, MINLEN, SEED, STEP, STRIDE, _allowed, _trace_dir
@@ -60,11 +62,14 @@ def _place(
     minimum length are dropped. ``hs`` is the (empty) voxel hash of samples. Returns
     (lines, points, samples, overflow)."""
     half = tmp.shape[0] // 2
-    nl = 0
-    npt = 0
-    h = 0
-    qhead = 0
-    qtail = 0
+    # counters start as int64, not literal 0s: a literal argument compiles a callee
+    # (_trace_dir, 3 s each) once more for that literal type
+    zero = np.int64(0)
+    nl = zero
+    npt = zero
+    h = zero
+    qhead = zero
+    qtail = zero
     next_seed = 0
     next_extra = 0
     overflow = False
@@ -101,8 +106,8 @@ def _place(
         if _near(s0, s1, s2, radius, -1, 0.0, 0.0, hs):
             continue
         kf, cf, h = _trace_dir(
-            q, valid, core, geo, cfg, s0, s1, s2, 1 if sgn >= 0 else -1, idx, tmp, 0, half,
-            True, hs, h,
+            q, valid, core, geo, cfg, s0, s1, s2, np.int64(1 if sgn >= 0 else -1), idx, tmp,
+            zero, half, True, hs, h,
         )  # fmt: skip
         if h < 0:
             overflow = True
@@ -110,8 +115,8 @@ def _place(
         kb, cb = 0, SEED
         if sgn == 0 and cf != CLOSED:
             kb, cb, h = _trace_dir(
-                q, valid, core, geo, cfg, s0, s1, s2, -1, idx, tmp, half, 2 * half, True,
-                hs, h,
+                q, valid, core, geo, cfg, s0, s1, s2, np.int64(-1), idx, tmp, half, 2 * half,
+                True, hs, h,
             )  # fmt: skip
             if h < 0:
                 overflow = True
