@@ -46,12 +46,14 @@ def check_keywords(options: dict, valid: tuple[str, ...] | list[str], where: str
 
 
 def _seed_input(seeds: Any) -> Any:
-    """Seeds as given: a list of (x, y) pairs is one array of points, not one entry per
-    snapshot (those are lists of Seeds or of (N, 2) arrays)."""
+    """Seeds as given: a list of (x, y) pairs or (x, y, z) triples is one array of points,
+    not one entry per snapshot (those are lists of Seeds or of (N, 2) or (N, 3) arrays)."""
     if (
         isinstance(seeds, (list, tuple))
         and seeds
-        and all(not isinstance(s, Seeds) and np.ndim(s) == 1 and np.size(s) == 2 for s in seeds)
+        and all(not isinstance(s, Seeds) and np.ndim(s) == 1 for s in seeds)
+        and len({np.size(s) for s in seeds}) == 1
+        and np.size(seeds[0]) in (2, 3)
     ):
         return np.asarray(seeds, dtype=float)
     if isinstance(seeds, tuple):
@@ -228,6 +230,7 @@ class HyperseedAccessor:
         ----------
         seeds : Seeds, (N, 2) array, or a list of them (one per snapshot), optional
             Trace from these; or give ``spacing`` and the lines are placed by ``method``.
+            A 3-D field takes (N, 3) points (x, y, z): independent lines through each.
         spacing : float, optional
             l_s for the placement.
         method : str
@@ -250,21 +253,43 @@ class HyperseedAccessor:
             (vertex_radius, edge_ratio, rng, include_boundary) and the detector's options.
         """
         if self._is_3d():
-            return self._lines3d(seeds, spacing, method, fill, options)[1]
+            return self._lines3d(
+                seeds, spacing, method, fill, options, stop_at_defects, on_outside
+            )[1]
         return self._lines(
             seeds, spacing, method, fill, stop_at_defects, on_outside, defects, options
         )[1]
 
-    def _lines3d(self, seeds, spacing, method, fill, options):
-        """(pipeline, lines) of a 3-D field: the 3-D template and fill in a region."""
+    def _lines3d(
+        self, seeds, spacing, method, fill, options, stop_at_defects=True, on_outside="warn"
+    ):
+        """(pipeline, lines) of a 3-D field: the 3-D template and fill in a region, or
+        independent lines through the seeds given."""
+        if on_outside not in ("warn", "raise"):
+            raise ParameterError(f"on_outside must be 'warn' or 'raise'; got {on_outside!r}.")
         trace_kw = {k: options.pop(k) for k in TraceSettings.fields() if k in options}
+        placed = {k: options[k] for k in _3D_OPTIONS if options.get(k) is not None}
         seed_kw = {k: options.pop(k) for k in ("vertex_radius", "edge_ratio") if k in options}
         region = Region.of(options.pop("region", None), distance=options.pop("near", None))
         check_keywords(options, (*TraceSettings.fields(), *_3D_OPTIONS), "hyperstreamlines()")
         if seeds is not None:
-            raise ParameterError(
-                "3-D fields place their lines from the disclination lines' template "
-                "(spacing=...); tracing explicit seeds is hs.tracing.trace3d(...)."
+            if fill:
+                raise ParameterError(
+                    "fill=True places lines from the template (spacing=...); explicit seeds "
+                    "are traced as they are."
+                )
+            if placed:
+                raise TypeError(
+                    f"{sorted(placed)} only apply when the lines are placed (spacing=...); "
+                    "explicit seeds were given."
+                )
+            trace = TraceSettings(**trace_kw)
+            p = Pipeline(self.validate(), what="hyperstreamlines()", allow_3d=True)
+            get = p.per_snapshot(_seed_input(seeds), "seeds")
+            return p, p.each(
+                lambda k: p.trace_seeds3d(
+                    k, get(k), trace, stop_at_defects=stop_at_defects, on_outside=on_outside
+                )
             )
         if method != "topological":
             raise ParameterError(f"3-D fields use method 'topological'; got {method!r}.")

@@ -10,7 +10,6 @@ the chain through it; nothing else chains the stages.
 from __future__ import annotations
 
 import time as _time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
@@ -18,8 +17,8 @@ from typing import Any, TypeVar
 import numpy as np
 import xarray as xr
 
-from .errors import FieldError, HyperseedWarning, ParameterError
-from .field.context import FieldContext, snapshot
+from .errors import FieldError, ParameterError
+from .field.context import FieldContext, seeds_inside, snapshot
 from .field.interpolate import TensorInterpolator
 from .field.validation import validate_field
 from .pipeline3d import Stages3D
@@ -308,17 +307,7 @@ class Pipeline(Stages3D):
                     f"seeds must be a Seeds result or an (N, 2) array; got shape {pts.shape}."
                 )
             starts = dirs = None
-        ok = f.inside_points(pts)
-        if not ok.all():
-            bad = np.nonzero(~ok)[0]
-            msg = (
-                f"{bad.size} of {len(pts)} seeds lie outside the domain (indices "
-                f"{bad[:10].tolist()}{'...' if bad.size > 10 else ''}); "
-            )
-            if on_outside == "raise":
-                raise ParameterError(msg + "move them inside or pass on_outside='warn'.")
-            warnings.warn(msg + "they are skipped.", HyperseedWarning, stacklevel=3)
-        idx = np.nonzero(ok)[0]
+        idx = seeds_inside(f.inside_points(pts), on_outside)
         lines = trace_arrays(
             f,
             pts[idx],
@@ -328,21 +317,7 @@ class Pipeline(Stages3D):
             cores=self.cores(k) if stop_at_defects else None,
             time=self.times[k],
         )
-        if idx.size == len(pts):
-            return lines
-        return Hyperstreamlines(
-            lines.points,
-            lines.offsets,
-            lines.eigenvalues,
-            lines.n,
-            lines.m,
-            lines.l,
-            idx[lines.seed],
-            lines.stop_start,
-            lines.stop_end,
-            lines.step,
-            lines.time,
-        )
+        return lines if idx.size == len(pts) else lines.renumbered(idx)
 
     def _with_boundary(self, s: SeedSettings) -> SeedSettings:
         """The fill also seeds from the domain boundary (a periodic field has none)."""

@@ -9,14 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from .field.context import snapshot
+from .errors import ParameterError
+from .field.context import seeds_inside, snapshot
 from .field.slicing import _FRAMES, plane
 from .seeding import SeedSettings
 from .seeding.region3d import Region
 from .seeding.template3d import Template3D, build_template3d
 from .topology.distance import distance_to_lines
 from .tracing import Hyperstreamlines, TraceSettings
-from .tracing.tracer3d import TraceField3D, place3d
+from .tracing.tracer3d import TraceField3D, place3d, trace3d
 
 
 class Stages3D:
@@ -119,6 +120,38 @@ class Stages3D:
             time=self.times[k],
         )
         return tpl, lines
+
+    def trace_seeds3d(
+        self,
+        k: int,
+        seeds: np.ndarray,
+        trace: TraceSettings | None = None,
+        *,
+        stop_at_defects: bool = True,
+        on_outside: str = "warn",
+    ) -> Hyperstreamlines:
+        """Independent lines (no separation) through the points ``seeds`` (N, 3) of
+        snapshot k, both ways; they stop near the disclination lines unless
+        ``stop_at_defects`` is False. Seeds outside the domain are skipped with a warning
+        naming them (``on_outside="raise"``: an error); line ``seed`` indices refer to
+        the seeds given."""
+        k = self.index_of(k)
+        pts = np.asarray(seeds, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ParameterError(
+                "seeds of a 3-D field are an (N, 3) array of (x, y, z) points (or a list "
+                f"of them, one per snapshot); got shape {pts.shape}."
+            )
+        f = self.trace_field3d(k)
+        idx = seeds_inside(f.inside_points(pts), on_outside)
+        lines = trace3d(
+            f,
+            pts[idx],
+            trace or TraceSettings(),
+            r_core=self.r_core() if stop_at_defects else 0.0,
+            time=self.times[k],
+        )
+        return lines if idx.size == len(pts) else lines.renumbered(idx)
 
     def _plane_lines(self, k, region: Region, s: SeedSettings, trace, fill) -> Hyperstreamlines:
         snap = self.ds.isel(t=k) if self.ctx.has_time else self.ds

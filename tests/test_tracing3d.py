@@ -12,7 +12,7 @@ from hyperseed_nb.seeding import SeedSettings
 from hyperseed_nb.seeding.region3d import Region
 from hyperseed_nb.sources.lines3d import _rebuild
 from hyperseed_nb.topology.distance import _dense as _dense_truth
-from hyperseed_nb.tracing.tracer3d import place3d, trace3d
+from hyperseed_nb.tracing.tracer3d import TraceField3D, place3d, trace3d
 
 ANALYTIC = {
     "wedge": lambda: datasets.wedge_line(n=40),
@@ -158,3 +158,65 @@ def test_independent_tracing_of_explicit_seeds_and_bad_input():
         place3d(f, seeds, np.zeros(3), 0.08)
     with pytest.raises(hs.ParameterError, match="spacing"):
         place3d(f, seeds, None, 1e-4)
+
+
+def test_explicit_seeds_of_a_3d_field_trace_the_analytic_director():
+    # a +1/2 wedge line along z: n = (cos(phi/2), sin(phi/2), 0) about (0.52, 0.49), so
+    # every line stays in its seed's z-plane and runs along that n
+    ds = datasets.wedge_line(n=40)
+    seeds = np.random.default_rng(1).uniform(0.15, 0.85, (30, 3))
+    far = np.hypot(seeds[:, 0] - 0.52, seeds[:, 1] - 0.49) > 0.12
+    lines = ds.hyperseed.hyperstreamlines(seeds=seeds)
+    assert set(np.flatnonzero(far)) <= set(lines.seed) and _reversals(lines) == 0
+    for r, s in enumerate(lines.seed):
+        pts = lines.line(r)
+        assert np.abs(pts[:, 2] - seeds[s, 2]).max() < 1e-6
+        assert np.min(np.linalg.norm(pts - seeds[s], axis=1)) < 1e-9  # through its seed
+        phi = np.arctan2(pts[:, 1] - 0.49, pts[:, 0] - 0.52)
+        exact = np.column_stack([np.cos(phi / 2), np.sin(phi / 2)])
+        n = lines.n[lines.offsets[r] : lines.offsets[r + 1], :2]
+        r_line = np.hypot(pts[:, 0] - 0.52, pts[:, 1] - 0.49)
+        away = r_line > 0.1
+        assert np.all(np.abs(np.sum(n[away] * exact[away], axis=1)) > 0.995)
+
+    # the lines stop outside the core (l_n) unless told not to
+    def closest(ls):
+        return np.hypot(ls.points[:, 0] - 0.52, ls.points[:, 1] - 0.49).min()
+
+    free = ds.hyperseed.hyperstreamlines(seeds=seeds, stop_at_defects=False)
+    assert closest(lines) > ds.attrs["l_n"] > closest(free)
+    assert free.lengths().sum() > lines.lengths().sum()
+
+
+def test_explicit_3d_seeds_outside_are_named_and_bad_seeds_refused():
+    ds = datasets.wedge_line(n=24)
+    seeds = np.array([[0.3, 0.3, 0.5], [1.5, 0.5, 0.5], [0.7, 0.2, 0.4], [np.nan, 0.5, 0.5]])
+    with pytest.warns(hs.HyperseedWarning, match=r"2 of 4 seeds .*indices \[1, 3\]"):
+        lines = ds.hyperseed.hyperstreamlines(seeds=seeds)
+    assert sorted(lines.seed) == [0, 2]  # numbered as the seeds given
+    with pytest.raises(hs.ParameterError, match=r"indices \[1, 3\].*on_outside='warn'"):
+        ds.hyperseed.hyperstreamlines(seeds=seeds, on_outside="raise")
+    as_list = ds.hyperseed.hyperstreamlines(seeds=[(0.3, 0.3, 0.5), (0.7, 0.2, 0.4)])
+    assert len(as_list) == 2 and np.array_equal(as_list.points, lines.points)
+    with pytest.raises(hs.ParameterError, match=r"\(N, 3\).*got shape \(4, 2\)"):
+        ds.hyperseed.hyperstreamlines(seeds=seeds[:, :2])
+    with pytest.raises(hs.ParameterError, match="fill=True"):
+        ds.hyperseed.hyperstreamlines(seeds=seeds[:1], fill=True)
+    with pytest.raises(TypeError, match=r"\['near'\] only apply"):
+        ds.hyperseed.hyperstreamlines(seeds=seeds[:1], near=0.2)
+    assert len(ds.hyperseed.hyperstreamlines(seeds=np.zeros((0, 3)))) == 0
+
+
+def test_the_3d_inside_test_is_the_kernels_rule_and_wraps_a_periodic_box():
+    Q = np.zeros((6, 6, 6, 3, 3))
+    Q[..., 0, 0], Q[..., 1, 1], Q[..., 2, 2] = 0.4, -0.2, -0.2
+    x = np.linspace(0, 1, 6)
+    valid = np.ones((6, 6, 6), bool)
+    valid[:, :, 0] = False  # x = 0 plane
+    pts = np.array([[0.05, 0.5, 0.5], [0.15, 0.5, 0.5], [1.0, 1.0, 1.0], [1.05, 0.5, 0.5]])
+    box = TraceField3D.from_arrays(Q, x, x, x, valid=valid, periodic=False)
+    assert box.inside_points(pts).tolist() == [False, True, True, False]
+    # periodic: nodes 0.2 apart wrap with period 1.2; 1.05 is nearest node 5, 1.15 node 0
+    ring = TraceField3D.from_arrays(Q, x, x, x, valid=valid, periodic=True)
+    wrapped = np.array([[1.05, 0.5, 0.5], [1.15, 0.5, 0.5], [-0.15, 0.5, 0.5]])
+    assert ring.inside_points(wrapped).tolist() == [True, False, True]

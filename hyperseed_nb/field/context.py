@@ -8,13 +8,14 @@ in :func:`FieldContext.from_dataset` and nowhere else.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
 
 from .._validation import check_positive
-from ..errors import FieldError
+from ..errors import FieldError, HyperseedWarning, ParameterError
 
 L_N_DEFAULT_CELLS = 2.0
 """Without an ``l_n`` attribute, l_n is this many grid cells: the smallest core a grid resolves."""
@@ -242,6 +243,21 @@ def inside_points(
         sub[ok] = mask[i, j]
         ok = sub
     return ok
+
+
+def seeds_inside(ok: np.ndarray, on_outside: str) -> np.ndarray:
+    """Indices of the seeds ``ok`` marks inside; the others are skipped with a warning
+    naming them, or (``on_outside="raise"``) refused."""
+    if not ok.all():
+        bad = np.nonzero(~ok)[0]
+        msg = (
+            f"{bad.size} of {ok.size} seeds lie outside the domain (indices "
+            f"{bad[:10].tolist()}{'...' if bad.size > 10 else ''}); "
+        )
+        if on_outside == "raise":
+            raise ParameterError(msg + "move them inside or pass on_outside='warn'.")
+        warnings.warn(msg + "they are skipped.", HyperseedWarning, stacklevel=4)
+    return np.nonzero(ok)[0]
 
 
 def snapshot(ds: xr.Dataset, k: int) -> np.ndarray:

@@ -65,6 +65,14 @@ class Hyperstreamlines:
         cs = np.concatenate([[0.0], np.cumsum(seg)])
         return cs[self.offsets[1:] - 1] - cs[self.offsets[:-1]]
 
+    def renumbered(self, index: np.ndarray) -> Hyperstreamlines:
+        """The same lines with seed ``s`` called ``index[s]`` (the lines of a subset of the
+        seeds given, numbered as the seeds given)."""
+        return Hyperstreamlines(
+            self.points, self.offsets, self.eigenvalues, self.n, self.m, self.l,
+            np.asarray(index)[self.seed], self.stop_start, self.stop_end, self.step, self.time,
+        )  # fmt: skip
+
     def _kept_rows(
         self, keep: np.ndarray, new_counts: np.ndarray, arrays: list[np.ndarray]
     ) -> tuple[np.ndarray, list[np.ndarray]]:

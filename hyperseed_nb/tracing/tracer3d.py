@@ -77,6 +77,23 @@ class TraceField3D:
         )
         return cls(q, np.ascontiguousarray(valid), core, geo, min(d), cl_bulk, math.hypot(*period))
 
+    def inside_points(self, points: np.ndarray) -> np.ndarray:
+        """Boolean (N,): the nearest node of each point (x, y, z) is a valid node (the
+        kernels' rule: outside a bounded box is outside; a periodic box wraps)."""
+        p = np.asarray(points, dtype=float).reshape(-1, 3)
+        geo = self.geo
+        n = geo[9:12]
+        ok = np.isfinite(p).all(axis=1)
+        u = np.where(ok[:, None], (p - geo[0:3]) * geo[3:6], 0.0)
+        if geo[12] > 0:
+            node = np.mod(np.floor(u + 0.5), n)
+        else:
+            ok &= ((u >= -1e-9) & (u <= n - 1 + 1e-9)).all(axis=1)
+            node = np.clip(np.floor(u + 0.5), 0, n - 1)
+        i, j, k = node[ok].astype(np.int64).T
+        ok[ok] = self.valid[k, j, i]
+        return ok
+
     def restricted(self, region: np.ndarray) -> TraceField3D:
         """The same field with lines confined to ``region`` (nz, ny, nx bool)."""
         return TraceField3D(
@@ -203,6 +220,8 @@ def trace3d(
     """
     settings = settings or TraceSettings()
     seeds = np.ascontiguousarray(np.asarray(seeds, float).reshape(-1, 3))
+    if len(seeds) == 0:
+        return _result(np.zeros((0, 12)), [0], [], np.zeros((0, 2)), settings.step, time)
     cfg = _cfg(field, settings, r_core, 1.0, False)
     cap = int(cfg[1]) + 2
     per_seed = 2 * cap * 12 * 8
