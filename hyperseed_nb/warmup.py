@@ -84,6 +84,7 @@ def _lines3d() -> None:
     ds = twist_loop(n=16, l_n=0.08)
     ds.hyperseed.defects()
     ds.hyperseed.hyperstreamlines(spacing=0.15)
+    ds.hyperseed.hyperstreamlines(seeds=[(0.3, 0.3, 0.5), (0.6, 0.4, 0.7)])
 
 
 PARTS: dict[str, tuple[Callable[[], None], str]] = {
@@ -91,7 +92,7 @@ PARTS: dict[str, tuple[Callable[[], None], str]] = {
     "fill": (_fill, "the gap fill and evenly-spaced lines"),
     "tubes": (_tubes, "elliptic tubes (needs pyvista)"),
     "metrics": (_metrics, "the placement measures"),
-    "3d": (_lines3d, "3-D disclination lines and hyperstreamlines"),
+    "3d": (_lines3d, "3-D disclination lines, placed hyperstreamlines and seeded ones"),
 }
 """Each part: (what compiles its kernels, what it covers), in pipeline order."""
 
