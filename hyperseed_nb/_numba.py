@@ -1,10 +1,11 @@
-"""Optional numba: ``njit``/``prange`` that fall back to plain Python without it, and
-``pjit`` for parallel kernels that stay safe when called from several Python threads.
+"""Optional numba: ``njit`` that falls back to plain Python without it, and
+:func:`parallel_for`, which runs a compiled kernel over ranges of rows on a few threads.
 
-numba's ``workqueue`` threading layer (its fallback where neither OpenMP nor TBB is
-available) aborts the whole process when two Python threads enter parallel regions at
-once. Under that layer ``pjit`` kernels take one lock; under OpenMP or TBB they run
-freely.
+The package uses no numba parallel region (``prange``): their compile cost seconds on
+every cold start, and numba's ``workqueue`` threading layer (its fallback where neither
+OpenMP nor TBB is available) aborts the whole process when two Python threads enter
+parallel regions at once. Compiled kernels release the GIL, so :func:`parallel_for`'s
+threads run them side by side, under any layer.
 
 numba's on-disk cache (``cache=True``) is keyed by each function's own file: a kernel
 that inlines a helper from another module keeps its old machine code when only that
@@ -23,6 +24,7 @@ import math
 import os
 import sys
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -88,37 +90,26 @@ def cache_root() -> str | None:
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 # numba takes ~0.2 s to import, most of ``import hyperseed_nb``: the kernels are made
-# lazily. Until the first kernel call, ``njit``/``pjit`` return ``_Lazy`` stand-ins and
-# ``prange`` is a placeholder; that first call imports numba, makes every dispatcher and
-# rebinds the stand-ins (and ``prange``) in the package's modules to the real objects, so
-# a kernel that calls another resolves a numba dispatcher when it compiles.
+# lazily. Until the first kernel call, ``njit`` returns ``_Lazy`` stand-ins; that first
+# call imports numba, makes every dispatcher and rebinds the stand-ins in the package's
+# modules to the real objects, so a kernel that calls another resolves a numba
+# dispatcher when it compiles.
 _LOCK = threading.RLock()
 _PENDING: list[_Lazy] = []
 _READY = False
 
 
-class _Prange:
-    """Stands in for ``numba.prange`` until numba is loaded (plain ``range`` without it)."""
-
-    def __call__(self, *args):
-        return range(*args)
-
-
-prange = _Prange() if HAVE_NUMBA else range
-
-
 class _Lazy:
     """A kernel whose numba dispatcher is made on first use."""
 
-    def __init__(self, fn, options: dict, parallel: bool) -> None:
-        self.fn, self.options, self.parallel = fn, options, parallel
+    def __init__(self, fn, options: dict) -> None:
+        self.fn, self.options = fn, options
         self.real = None
         functools.update_wrapper(self, fn)
 
     def make(self, numba):
         if self.real is None:
-            disp = numba.njit(**self.options)(self.fn)
-            self.real = _Serialised(disp) if self.parallel else disp
+            self.real = numba.njit(**self.options)(self.fn)
         return self.real
 
     def __call__(self, *args):
@@ -127,7 +118,7 @@ class _Lazy:
         return self.real(*args)
 
     def __getattr__(self, name):
-        if name in ("fn", "options", "parallel", "real"):
+        if name in ("fn", "options", "real"):
             raise AttributeError(name)
         _load()
         return getattr(self.real, name)
@@ -157,13 +148,11 @@ def _load() -> dict:
             for key, value in list(env.items()):
                 if isinstance(value, _Lazy) and value.real is not None:
                     env[key] = value.real
-                elif isinstance(value, _Prange):
-                    env[key] = numba.prange
         _READY = True
         return made
 
 
-def _make(fn, options: dict, parallel: bool):
+def _make(fn, options: dict):
     options.setdefault("nogil", True)
     # numpy's error model: a float division is one instruction, not a zero test and a
     # branch to raise ZeroDivisionError, so loops over lanes become vector code (the
@@ -171,7 +160,7 @@ def _make(fn, options: dict, parallel: bool):
     options.setdefault("error_model", "numpy")
     if not HAVE_NUMBA:  # pragma: no cover
         return fn
-    lazy = _Lazy(fn, options, parallel)
+    lazy = _Lazy(fn, options)
     with _LOCK:
         _PENDING.append(lazy)
         if _READY:  # a module imported after the first kernel call
@@ -184,8 +173,8 @@ def njit(*args, **kwargs):
     threaded workers and any caller's threads run them side by side), made lazily; the
     function itself when numba is missing."""
     if len(args) == 1 and callable(args[0]) and not kwargs:
-        return _make(args[0], {}, parallel=False)
-    return lambda fn: _make(fn, dict(kwargs), parallel=False)
+        return _make(args[0], {})
+    return lambda fn: _make(fn, dict(kwargs))
 
 
 class _LazyIntrinsic(_Lazy):
@@ -244,45 +233,88 @@ def _no_prefetch(arr, index) -> None:
 
 
 if HAVE_NUMBA:
-    prefetch = _LazyIntrinsic(_make_prefetch, {}, parallel=False)
+    prefetch = _LazyIntrinsic(_make_prefetch, {})
     _PENDING.append(prefetch)
 else:  # pragma: no cover
     prefetch = _no_prefetch
 
 
-_SERIAL: bool | None = None  # decided once a parallel region has run
+def threads() -> int:
+    """Threads a parallel call may use: numba's count (``NUMBA_NUM_THREADS``, or what
+    ``numba.set_num_threads`` set in the calling thread); 1 without numba."""
+    if not HAVE_NUMBA:  # (plain Python kernels hold the GIL: threads would not help)
+        return 1
+    import numba
+
+    return int(numba.get_num_threads())
 
 
-def _must_serialise() -> bool:
-    global _SERIAL
-    if _SERIAL is None:
-        import numba
-
-        try:
-            _SERIAL = numba.threading_layer() == "workqueue"
-        except ValueError:  # no parallel region has run yet: run this one under the lock
-            return True
-    return _SERIAL
+_THREADS: list = [None, 0]  # the executor and its number of workers
+_THREADS_LOCK = threading.Lock()
+PIECES_PER_THREAD = 4
+"""A parallel call is cut into this many ranges per thread, taken in turn as threads
+finish: rows of uneven cost (lines of different lengths) still end together."""
 
 
-class _Serialised:
-    """A parallel numba kernel that holds a process-wide lock under ``workqueue``."""
+def _workers(n: int):
+    with _THREADS_LOCK:
+        if _THREADS[0] is None or _THREADS[1] < n:
+            from concurrent.futures import ThreadPoolExecutor
 
-    def __init__(self, dispatcher) -> None:
-        self.dispatcher = dispatcher
-        functools.update_wrapper(self, dispatcher.py_func)
-
-    def __call__(self, *args):
-        if _must_serialise():
-            with _LOCK:
-                return self.dispatcher(*args)
-        return self.dispatcher(*args)
+            if _THREADS[0] is not None:
+                _THREADS[0].shutdown(wait=False)
+            _THREADS[0] = ThreadPoolExecutor(max_workers=n, thread_name_prefix="hyperseed_nb")
+            _THREADS[1] = n
+        return _THREADS[0]
 
 
-def pjit(**options):
-    """``numba.njit(parallel=True, **options)``, safe to call from several threads."""
+def _forget_pool() -> None:  # a forked child has the executor but not its threads
+    _THREADS[0], _THREADS[1] = None, 0
 
-    return lambda fn: _make(fn, dict(options, parallel=True), parallel=True)
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
+
+
+def parallel_for(kernel: Callable, n: int, *args) -> None:
+    """``kernel(*args, a, b)`` for ranges [a, b) that cover ``range(n)``, on
+    :func:`threads` threads (the caller's among them).
+
+    Instead of numba's ``prange``: a compiled kernel (``nogil``) run from a few Python
+    threads is as fast, and its compile is not: numba's parallel lowering of a loop
+    took 0.7 s for a trivial body and 2.3 s around the batch tracer's call, on every
+    cold start. No numba threading layer is involved, so threads of the caller's may
+    run these at once under any layer (``workqueue`` aborts on concurrent parallel
+    regions). The kernel must write disjoint outputs for disjoint ranges.
+    """
+    if n <= 0:
+        return
+    t = threads()
+    pieces = min(n, PIECES_PER_THREAD * t)
+    if t <= 1 or pieces <= 1:
+        kernel(*args, 0, n)
+        return
+    ranges = iter([(n * i // pieces, n * (i + 1) // pieces) for i in range(pieces)])
+    lock = threading.Lock()
+
+    def work() -> None:
+        while True:
+            with lock:
+                r = next(ranges, None)
+            if r is None:
+                return
+            kernel(*args, r[0], r[1])
+
+    pool = _workers(t - 1)
+    helpers = [pool.submit(work) for _ in range(t - 1)]
+    try:
+        work()  # (the caller works too: the call ends even when the pool is busy)
+    finally:
+        for f in helpers:
+            # one not started yet (the pool busy with other callers' work) has nothing
+            # left to do; a started one is waited for, and re-raises its error
+            if not f.cancel():
+                f.result()
 
 
 @njit(cache=True)

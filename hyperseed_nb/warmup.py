@@ -102,11 +102,11 @@ job itself compiles the eigen-analysis and the tracer first."""
 
 # a kernel per part, whose index file on disk says the part was compiled before
 _SENTINELS = {
-    "eigen": "eigen._eig_batch",
-    "tracing": "lanes._trace_batch",
+    "eigen": "eigen._eig_blocks",
+    "tracing": "lanes._trace_blocks",
     "fill": "fill._side_kernel",
-    "tubes": "geometry._tube_kernel",
-    "metrics": "nearest._search",
+    "tubes": "geometry._tube_kernel_rows",
+    "metrics": "nearest._search_rows",
     "3d": "placement3d._place",
 }
 

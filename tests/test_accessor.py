@@ -31,15 +31,15 @@ def test_import_leaves_numba_and_scipy_submodules_for_first_use():
         "import importlib, numpy as np; E = importlib.import_module('hyperseed_nb.field.eigen');"
         "lam, V = E.eigh3(np.diag([0.2, -0.05, -0.15])[None]);"
         "import numba;"
-        "print(json.dumps([before, lam.round(6).tolist(), type(E._eig_batch).__name__,"
+        "print(json.dumps([before, lam.round(6).tolist(), type(E._eig_blocks).__name__,"
         " type(E._eig3_fast).__name__, numba.config.CACHE_DIR != '']))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     before, lam, batch, helper, cached = json.loads(out.stdout.strip().splitlines()[-1])
     assert before == []
     assert lam == [[0.2, -0.05, -0.15]]
-    # the stand-ins were rebound to numba's dispatchers (the parallel one behind its lock)
-    assert batch == "_Serialised" and helper == "CPUDispatcher" and cached
+    # the stand-ins were rebound to numba's dispatchers
+    assert batch == helper == "CPUDispatcher" and cached
 
 
 def test_accessor_delegates_and_validates():

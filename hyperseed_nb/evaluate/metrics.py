@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from .._numba import HAVE_NUMBA, pjit, prange
+from .._numba import HAVE_NUMBA, njit, parallel_for
 from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.eigen import eigh3
@@ -138,15 +138,23 @@ def resample(
     return samples, lid, per
 
 
-@pjit(cache=True)
-def _resample_lines(
-    pts, arc, first, last, total, n, start, lines, samples, lid, per
+def _resample_lines(pts, arc, first, last, total, n, start, lines, samples, lid, per) -> None:
+    """:func:`_resample_lines_rows` over ``range(n.size)``, in parallel."""
+    parallel_for(
+        _resample_lines_rows, n.size, pts, arc, first, last, total, n, start, lines,
+        samples, lid, per,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _resample_lines_rows(
+    pts, arc, first, last, total, n, start, lines, samples, lid, per, i0, i1
 ):  # pragma: no cover - compiled
     """:func:`resample`'s samples line by line: the sample centres walk the arc length
     forward, so each finds its segment where the last one stopped (the numpy path's
     searchsorted gives the same segment, and the same arithmetic the same numbers)."""
     d = pts.shape[1]
-    for q in prange(n.size):
+    for q in range(i0, i1):
         a, b, m = first[q], last[q], n[q]
         w = total[q] / m
         j = a

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .._numba import HAVE_NUMBA, njit, pjit, prange
+from .._numba import HAVE_NUMBA, njit, parallel_for
 
 
 def nearest_other_2d(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
@@ -55,12 +55,15 @@ def nearest_other_2d(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
     return out
 
 
-@pjit(cache=True)
-def _search(pts, line, cx, cy, order, start, ncx, ncy, cell, out):  # pragma: no cover
-    for i in prange(pts.shape[0]):
-        # (i as int64: the parallel loop's index is unsigned in one of numba's two
-        # lowerings, which compiled _one twice)
-        out[i] = _one(pts, line, cx[i], cy[i], np.int64(i), order, start, ncx, ncy, cell)
+def _search(pts, line, cx, cy, order, start, ncx, ncy, cell, out) -> None:
+    """:func:`_search_rows` over ``range(pts.shape[0])``, in parallel."""
+    parallel_for(_search_rows, pts.shape[0], pts, line, cx, cy, order, start, ncx, ncy, cell, out)
+
+
+@njit(cache=True)
+def _search_rows(pts, line, cx, cy, order, start, ncx, ncy, cell, out, i0, i1):  # pragma: no cover
+    for i in range(i0, i1):
+        out[i] = _one(pts, line, cx[i], cy[i], i, order, start, ncx, ncy, cell)
 
 
 @njit(cache=True)
@@ -126,9 +129,14 @@ def covered_fraction_2d(samples: np.ndarray, points: np.ndarray, radius: float) 
     return float(np.mean(hit))
 
 
-@pjit(cache=True)
-def _within(s, order, start, lo, cell, ncx, ncy, r2, pts, hit):  # pragma: no cover
-    for i in prange(pts.shape[0]):
+def _within(s, order, start, lo, cell, ncx, ncy, r2, pts, hit) -> None:
+    """:func:`_within_rows` over ``range(pts.shape[0])``, in parallel."""
+    parallel_for(_within_rows, pts.shape[0], s, order, start, lo, cell, ncx, ncy, r2, pts, hit)
+
+
+@njit(cache=True)
+def _within_rows(s, order, start, lo, cell, ncx, ncy, r2, pts, hit, i0, i1):  # pragma: no cover
+    for i in range(i0, i1):
         px, py = pts[i, 0], pts[i, 1]
         fx = (px - lo[0]) / cell
         fy = (py - lo[1]) / cell

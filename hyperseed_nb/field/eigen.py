@@ -15,7 +15,7 @@ import math
 import numpy as np
 import xarray as xr
 
-from .._numba import HAVE_NUMBA, njit, pjit, prange
+from .._numba import HAVE_NUMBA, njit, parallel_for
 
 IN_PLANE_MIN = 0.1
 """Below this length of its in-plane part (n within about 6 degrees of z) the director has
@@ -260,14 +260,18 @@ def _eig3_fast(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
 EIG_BLOCK = 64  # tensors per block of the closed-form batch
 
 
-@pjit(cache=True)
-def _eig_batch(A, lam, V, fast):  # pragma: no cover - compiled
+@njit(cache=True)
+def _eig_blocks(A, lam, V, b0, b1):  # pragma: no cover - compiled
+    """Blocks b0 to b1 (EIG_BLOCK tensors each) through :func:`_eig_block`."""
     N = A.shape[0]
-    if fast:
-        for b in prange((N + EIG_BLOCK - 1) // EIG_BLOCK):
-            _eig_block(A, lam, V, b * EIG_BLOCK, min(N, (b + 1) * EIG_BLOCK))
-        return
-    for k in prange(N):
+    for b in range(b0, b1):
+        _eig_block(A, lam, V, b * EIG_BLOCK, min(N, (b + 1) * EIG_BLOCK))
+
+
+@njit(cache=True)
+def _jacobi_range(A, lam, V, k0, k1):  # pragma: no cover - compiled
+    """Tensors k0 to k1 through the cyclic Jacobi solver :func:`_eig3`."""
+    for k in range(k0, k1):
         l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig3(
             A[k, 0, 0], _sym(A, k, 0, 1), _sym(A, k, 0, 2), A[k, 1, 1], _sym(A, k, 1, 2),
             A[k, 2, 2],
@@ -373,7 +377,10 @@ def eigh3(A: np.ndarray, *, backend: str = "auto") -> tuple[np.ndarray, np.ndarr
     flat = np.ascontiguousarray(A.reshape(-1, 3, 3))
     lam = np.empty((flat.shape[0], 3))
     V = np.empty_like(flat)
-    _eig_batch(flat, lam, V, backend == "closed")
+    if backend == "closed":
+        parallel_for(_eig_blocks, (len(flat) + EIG_BLOCK - 1) // EIG_BLOCK, flat, lam, V)
+    else:
+        parallel_for(_jacobi_range, len(flat), flat, lam, V)
     return lam.reshape(lead + (3,)), V.reshape(lead + (3, 3))
 
 

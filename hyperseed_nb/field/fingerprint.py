@@ -15,28 +15,37 @@ import hashlib
 import numpy as np
 import xarray as xr
 
-from .._numba import HAVE_NUMBA, pjit, prange
+from .._numba import HAVE_NUMBA, njit, parallel_for
 
 # fields kept: one 2-D snapshot in memory (a time series or a 3-D volume would hold
 # every snapshot's prepared arrays, often more than the field itself, after the call)
 MAX_CACHED_BYTES = 2**30
 
 
-@pjit(cache=True)
-def _checksum(words):  # pragma: no cover - compiled
-    """A position-dependent 64-bit checksum of ``words`` (uint64), in 64 parallel parts."""
+PARTS = 64  # the words are summed in this many parts (any thread count: the same sum)
+_FNV = 1099511628211
+
+
+@njit(cache=True)
+def _checksum_parts(words, acc, p0, p1):  # pragma: no cover - compiled
+    """Parts p0 to p1 of :func:`_checksum` into ``acc``: an FNV-style position-dependent
+    64-bit sum of each part's words."""
     n = words.shape[0]
-    parts = 64
-    size = (n + parts - 1) // parts
-    acc = np.zeros(parts, np.uint64)
-    for p in prange(parts):
+    size = (n + PARTS - 1) // PARTS
+    for p in range(p0, p1):
         h = np.uint64(1469598103934665603 + p)
         for i in range(p * size, min(n, (p + 1) * size)):
-            h = (h ^ words[i]) * np.uint64(1099511628211)
+            h = (h ^ words[i]) * np.uint64(_FNV)
         acc[p] = h
-    total = np.uint64(0)
-    for p in range(parts):
-        total = (total ^ acc[p]) * np.uint64(1099511628211)
+
+
+def _checksum(words: np.ndarray) -> int:
+    """A position-dependent 64-bit checksum of ``words`` (uint64), in parallel parts."""
+    acc = np.zeros(PARTS, np.uint64)
+    parallel_for(_checksum_parts, PARTS, words, acc)
+    total = 0
+    for h in acc.tolist():
+        total = ((total ^ h) * _FNV) & 0xFFFFFFFFFFFFFFFF
     return total
 
 
@@ -52,7 +61,7 @@ def _content(values: np.ndarray) -> int | str:
     # always read-only (an index coordinate's values are, a variable's are not): one
     # compiled signature instead of two
     words.flags.writeable = False
-    return int(_checksum(words))
+    return _checksum(words)
 
 
 def fingerprint(ds: xr.Dataset) -> tuple | None:

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .._numba import njit, pjit, prange
+from .._numba import njit, parallel_for
 from .eigen import eigh3
 
 _PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2))
@@ -90,12 +90,17 @@ def sample_q3d(Q: np.ndarray, ctx, points: np.ndarray) -> np.ndarray:
     return out
 
 
-@pjit(cache=True)
-def _trilinear_q(Q, geo, periodic, pts, out):  # pragma: no cover - compiled
+def _trilinear_q(Q, geo, periodic, pts, out) -> None:
+    """:func:`_trilinear_q_rows` over ``range(pts.shape[0])``, in parallel."""
+    parallel_for(_trilinear_q_rows, pts.shape[0], Q, geo, periodic, pts, out)
+
+
+@njit(cache=True)
+def _trilinear_q_rows(Q, geo, periodic, pts, out, i0, i1):  # pragma: no cover - compiled
     """One node's nine components side by side: the eight corners read eight short runs
     (map_coordinates on each strided component took 0.1 s per 100k points)."""
     nz, ny, nx = Q.shape[0], Q.shape[1], Q.shape[2]
-    for k in prange(pts.shape[0]):
+    for k in range(i0, i1):
         u = (pts[k, 0] - geo[0]) * geo[3]
         v = (pts[k, 1] - geo[1]) * geo[4]
         w = (pts[k, 2] - geo[2]) * geo[5]

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .._numba import pjit, prange
+from .._numba import njit, parallel_for
 from .._validation import check_positive, require
 from ..field.eigen import eigh3, westin_from_eigenvalues
 from ..tracing import Hyperstreamlines
@@ -39,11 +39,20 @@ def _scale_for(lam_max: float, spacing: float, fill: float = 0.8) -> float:
     return 0.5 * fill * spacing / max(lam_max, 1e-12)
 
 
-@pjit(cache=True)
-def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals):  # pragma: no cover
+def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals) -> None:
+    """:func:`_tube_kernel_rows` over ``range(offsets.size - 1)``, in parallel."""
+    parallel_for(
+        _tube_kernel_rows, offsets.size - 1, pts, offsets, lam, mvec, scale, sides, verts, normals
+    )
+
+
+@njit(cache=True)
+def _tube_kernel_rows(
+    pts, offsets, lam, mvec, scale, sides, verts, normals, i0, i1
+):  # pragma: no cover
     cos_t = np.cos(2.0 * np.pi * np.arange(sides) / sides)
     sin_t = np.sin(2.0 * np.pi * np.arange(sides) / sides)
-    for li in prange(offsets.size - 1):
+    for li in range(i0, i1):
         a, b = offsets[li], offsets[li + 1]
         for k in range(a, b):
             # tangent: central difference inside the line, one-sided at its ends
@@ -94,10 +103,15 @@ def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals):  # prag
                 normals[v, 2] = bc * a2 + as_ * b2
 
 
-@pjit(cache=True)
-def _strip_kernel(offsets, sides, conn, strip_off):  # pragma: no cover - compiled
+def _strip_kernel(offsets, sides, conn, strip_off) -> None:
+    """:func:`_strip_kernel_rows` over ``range(offsets.size - 1)``, in parallel."""
+    parallel_for(_strip_kernel_rows, offsets.size - 1, offsets, sides, conn, strip_off)
+
+
+@njit(cache=True)
+def _strip_kernel_rows(offsets, sides, conn, strip_off, i0, i1):  # pragma: no cover - compiled
     """One triangle strip per line and side: ring k vertex j, j+1 alternating."""
-    for li in prange(offsets.size - 1):
+    for li in range(i0, i1):
         a, b = offsets[li], offsets[li + 1]
         n = b - a
         for j in range(sides):

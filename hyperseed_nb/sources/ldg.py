@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._numba import njit, pjit, prange
+from .._numba import njit, parallel_for
 from ..errors import ParameterError
 
 
@@ -138,12 +138,17 @@ def _force(xx, xy, yy, xz, yz, a, b, c):  # pragma: no cover - compiled
     )
 
 
-@pjit(cache=True, fastmath=True)
-def _react(q, dt, nsub, a, b, c, G):  # pragma: no cover - compiled
+def _react(q, dt, nsub, a, b, c, G) -> None:
+    """:func:`_react_rows` over ``range(q.shape[1])``, in parallel."""
+    parallel_for(_react_rows, q.shape[1], q, dt, nsub, a, b, c, G)
+
+
+@njit(cache=True, fastmath=True)
+def _react_rows(q, dt, nsub, a, b, c, G, i0, i1):  # pragma: no cover - compiled
     """In place: integrate dq/dt = -G force(q) pointwise over dt with nsub RK4 steps."""
-    ny, nx = q.shape[1], q.shape[2]
+    nx = q.shape[2]
     hs = dt / nsub
-    for i in prange(ny):
+    for i in range(i0, i1):
         for j in range(nx):
             u0 = q[0, i, j]
             u1 = q[1, i, j]

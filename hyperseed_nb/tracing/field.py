@@ -10,7 +10,7 @@ from ..errors import FieldError
 from ..field.context import FieldContext, inside_points
 from ..field.eigen import IN_PLANE_MIN, eigh3
 from ..field.interpolate import fill_outside
-from .kernels import _major_point, _sample_points
+from .kernels import _major_point, sample_points
 
 
 class TraceField:
@@ -72,7 +72,7 @@ class TraceField:
         """Bilinearly interpolated Q (N, 3, 3) at points (N, 2)."""
         p = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 2))
         out = np.empty((p.shape[0], 3, 3))
-        _sample_points(self.q, self.geom, p, out)
+        sample_points(self.q, self.geom, p, out)
         return out
 
     def major(self, points: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .._numba import njit, pjit, prange
+from .._numba import njit, parallel_for
 from ..field.eigen import EIG_BLOCK, IN_PLANE_MIN, _eig3_fast, _eig_lanes
 from .lookup import _bilinear, _bilinear3, _bilinear5, _inside, _prefetch_cell
 from .samples import (
@@ -278,8 +278,13 @@ def _eig2_lanes(w, cnt):  # pragma: no cover - compiled
         ) = _inplane_sorted(w[0, j], w[1, j], w[3, j])  # fmt: skip
 
 
-@pjit(cache=True)
-def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - compiled
+def frames_kernel(q, geom, pts, offsets, lam, n, m, l) -> None:
+    """:func:`_frames_lines` over every line, in parallel."""
+    parallel_for(_frames_lines, offsets.size - 1, q, geom, pts, offsets, lam, n, m, l)
+
+
+@njit(cache=True)
+def _frames_lines(q, geom, pts, offsets, lam, n, m, l, i0, i1):  # pragma: no cover
     """Eigen-data along each line: n along the travel direction, m continuous, l = n x m.
 
     A line's points go through in blocks of EIG_BLOCK: interpolated into one work array,
@@ -288,7 +293,7 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
     then signed in order along the line."""
     in_plane = q.shape[2] == 3
     g = (geom[0], geom[1], geom[4], geom[5])
-    for li in prange(offsets.size - 1):
+    for li in range(i0, i1):
         a, b = offsets[li], offsets[li + 1]
         w = np.empty((24, EIG_BLOCK))
         pm0, pm1, pm2 = 0.0, 0.0, 0.0
@@ -344,92 +349,15 @@ def _frames_kernel(q, geom, pts, offsets, lam, n, m, l):  # pragma: no cover - c
                 l[k, 2] = n0 * m1 - n1 * m0
 
 
-@pjit(cache=True)
-def _simplify_kernel(
-    pts, offsets, lam, mvec, tol, lam_tol, cos_ang, max_gap, keep, counts
-):  # pragma: no cover - compiled
-    """Greedy ring selection in one pass per line.
-
-    From the last kept point, points are dropped while the stretch up to the
-    candidate has arc length S and total turning T with S * T / 4 <= tol (a bound
-    on the distance of every dropped point from the chord), T below the angle,
-    lambda_m and lambda_l varying by at most ``lam_tol`` and m turning by less
-    than the angle (``cos_ang``) from the last kept point.
-    """
-    ang = math.acos(cos_ang)
-    for li in prange(offsets.size - 1):
-        a, b = offsets[li], offsets[li + 1]
-        if b - a <= 2:
-            for k in range(a, b):
-                keep[k] = True
-            counts[li] = b - a
-            continue
-        keep[a] = True
-        n_keep = 1
-        last = a
-        S = 0.0
-        T = 0.0
-        lo1, hi1, lo2, hi2 = lam[a, 1], lam[a, 1], lam[a, 2], lam[a, 2]
-        p0, p1, p2 = 0.0, 0.0, 0.0  # previous segment direction
-        k = a + 1
-        while k < b:
-            d0 = pts[k, 0] - pts[k - 1, 0]
-            d1 = pts[k, 1] - pts[k - 1, 1]
-            d2 = pts[k, 2] - pts[k - 1, 2]
-            dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            if dn > 0.0:
-                d0, d1, d2 = d0 / dn, d1 / dn, d2 / dn
-            turn = 0.0
-            if k - 1 > last:  # the turn at k - 1 lies inside the stretch
-                e0, e1, e2 = d0 - p0, d1 - p1, d2 - p2
-                c = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)  # 2 sin(angle / 2)
-                turn = c * (1.0 + c * c / 16.0)  # >= the angle for angles below 1 rad
-            S2 = S + dn
-            T2 = T + turn
-            lo1, hi1 = min(lo1, lam[k, 1]), max(hi1, lam[k, 1])
-            lo2, hi2 = min(lo2, lam[k, 2]), max(hi2, lam[k, 2])
-            mm = mvec[k, 0] * mvec[last, 0] + mvec[k, 1] * mvec[last, 1]
-            mm += mvec[k, 2] * mvec[last, 2]
-            ok = (
-                k - last <= max_gap
-                and 0.25 * S2 * T2 <= tol
-                and T2 <= ang
-                and hi1 - lo1 <= lam_tol
-                and hi2 - lo2 <= lam_tol
-                and abs(mm) >= cos_ang
-            )
-            if ok or k - 1 == last:
-                S, T = S2, T2
-            else:  # keep k - 1 and restart the stretch there
-                last = k - 1
-                keep[last] = True
-                n_keep += 1
-                S, T = dn, 0.0
-                lo1, hi1 = min(lam[last, 1], lam[k, 1]), max(lam[last, 1], lam[k, 1])
-                lo2, hi2 = min(lam[last, 2], lam[k, 2]), max(lam[last, 2], lam[k, 2])
-            p0, p1, p2 = d0, d1, d2
-            k += 1
-        if not keep[b - 1]:
-            keep[b - 1] = True
-            n_keep += 1
-        counts[li] = n_keep
-
-
-@pjit(cache=True)
-def _take_rows(idx, src, dst):  # pragma: no cover - compiled
-    """``dst[i] = src[idx[i]]`` for rows of three columns, in parallel."""
-    for i in prange(idx.size):
-        k = idx[i]
-        dst[i, 0] = src[k, 0]
-        dst[i, 1] = src[k, 1]
-        dst[i, 2] = src[k, 2]
-
-
-@pjit(cache=True)
-def _join(fwd, bwd, nf, nb, kept, offsets, pts):  # pragma: no cover - compiled
+def join(fwd, bwd, nf, nb, kept, offsets, pts) -> None:
     """Line k = reversed backward trace (without the seed) + forward trace, at z = 0 (in
     parallel: the result's fresh pages are faulted in by both cores)."""
-    for j in prange(kept.size):
+    parallel_for(_join, kept.size, fwd, bwd, nf, nb, kept, offsets, pts)
+
+
+@njit(cache=True)
+def _join(fwd, bwd, nf, nb, kept, offsets, pts, j0, j1):  # pragma: no cover - compiled
+    for j in range(j0, j1):
         k = kept[j]
         o = offsets[j]
         b = nb[k] - 1
@@ -443,9 +371,14 @@ def _join(fwd, bwd, nf, nb, kept, offsets, pts):  # pragma: no cover - compiled
             pts[o + b + i, 2] = 0.0
 
 
-@pjit(cache=True)
-def _sample_points(q, geom, pts, out):  # pragma: no cover - compiled
-    for k in prange(pts.shape[0]):
+def sample_points(q, geom, pts, out) -> None:
+    """``out[k]``: Q (3, 3) bilinearly interpolated at ``pts[k]``, in parallel."""
+    parallel_for(_sample_points, pts.shape[0], q, geom, pts, out)
+
+
+@njit(cache=True)
+def _sample_points(q, geom, pts, out, k0, k1):  # pragma: no cover - compiled
+    for k in range(k0, k1):
         c0, c1, c2, c3, c4 = _bilinear(q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5])
         out[k, 0, 0] = c0
         out[k, 0, 1] = c1

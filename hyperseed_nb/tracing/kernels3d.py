@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from .._numba import njit, pjit, prange, prefetch
+from .._numba import njit, parallel_for, prefetch
 from ..field.eigen import _eig3_fast
 from .hash3d import _near, _push
 from .settings import StopReason
@@ -338,9 +338,17 @@ def _trace_dir(
     return k, code, h
 
 
-@pjit(cache=True)
-def _trace_batch(
-    q, valid, core, geo, cfg, seeds, signs, order, out, counts, codes
+def _trace_batch(q, valid, core, geo, cfg, seeds, signs, order, out, counts, codes) -> None:
+    """:func:`_trace_batch_rows` over ``range(seeds.shape[0])``, in parallel."""
+    parallel_for(
+        _trace_batch_rows, seeds.shape[0], q, valid, core, geo, cfg, seeds, signs, order,
+        out, counts, codes,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _trace_batch_rows(
+    q, valid, core, geo, cfg, seeds, signs, order, out, counts, codes, i0, i1
 ):  # pragma: no cover
     """Independent lines (no separation), in parallel: seed s writes rows of out[s]; the
     seeds are taken in ``order`` (near seeds together: their lines share cached cells)."""
@@ -355,7 +363,7 @@ def _trace_batch(
     )
     cap = out.shape[1]
     zero = np.int64(0)  # (the placement kernel's argument types: one compile for both)
-    for si in prange(seeds.shape[0]):
+    for si in range(i0, i1):
         s = order[si]
         if _allowed(seeds[s, 0], seeds[s, 1], seeds[s, 2], geo, valid, core, cfg) != 0:
             counts[s] = 0
@@ -369,12 +377,17 @@ def _trace_batch(
         codes[s] = code
 
 
-@pjit(cache=True)
-def _gather(out, counts, m, kept, off, points, lam, n, mm, ll):  # pragma: no cover
+def _gather(out, counts, m, kept, off, points, lam, n, mm, ll) -> None:
+    """:func:`_gather_rows` over ``range(kept.size)``, in parallel."""
+    parallel_for(_gather_rows, kept.size, out, counts, m, kept, off, points, lam, n, mm, ll)
+
+
+@njit(cache=True)
+def _gather_rows(out, counts, m, kept, off, points, lam, n, mm, ll, i0, i1):  # pragma: no cover
     """Final arrays of a batch: line r (seed kept[r]) is its backward rows ``out[m + s]``
     reversed without the seed's copy (n flipped to the direction of travel), then its
     forward rows ``out[s]``; eigenvalues of D; l = n x m."""
-    for r in prange(kept.size):
+    for r in range(i0, i1):
         s = kept[r]
         kb = counts[m + s]
         kf = counts[s]

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from .._numba import njit, pjit, prange
+from .._numba import njit, parallel_for
 from ..field.eigen import IN_PLANE_MIN, _eig_lanes
 from .kernels import (
     BOUNDARY,
@@ -143,10 +143,7 @@ def _begin(
     return True
 
 
-@pjit(cache=True)
-def _trace_batch(
-    q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, counts, codes
-):  # pragma: no cover
+def trace_batch(q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, counts, codes):
     """Every seed both ways (or one way along ``starts`` where ``dirs != 0``), into
     ``tr[0, k]`` (forward) and ``tr[1, k]`` (backward), with ``counts`` and ``codes``
     (2, N).
@@ -156,9 +153,25 @@ def _trace_batch(
     runs on LANES lanes (:func:`_trace_block`). Every line takes exactly the steps
     :func:`_trace_one` would take.
     """
+    per = SEEDS_PER_BLOCK
+    blocks = (seeds.shape[0] + per - 1) // per
+    parallel_for(
+        _trace_blocks, blocks, q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr,
+        counts, codes,
+    )  # fmt: skip
+
+
+SEEDS_PER_BLOCK = 4 * LANES
+
+
+@njit(cache=True)
+def _trace_blocks(
+    q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, counts, codes, b0, b1
+):  # pragma: no cover - compiled
+    """Blocks b0 to b1 of :func:`trace_batch`."""
     N = seeds.shape[0]
-    per = 4 * LANES  # seeds per block
-    for b in prange((N + per - 1) // per):
+    per = SEEDS_PER_BLOCK
+    for b in range(b0, b1):
         _trace_block(
             q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, counts, codes,
             b * per, min(N, (b + 1) * per),
@@ -169,8 +182,7 @@ def _trace_batch(
 def _trace_block(
     q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, counts, codes, s0, s1
 ):  # pragma: no cover - compiled
-    """Seeds order[s0:s1] of :func:`_trace_batch` on LANES lanes (a function of its own:
-    compiled outside the parallel loop's body, it runs 1.8x faster)."""
+    """Seeds order[s0:s1] of :func:`trace_batch` on LANES lanes."""
     x0, y0, x1, y1, idx, idy = geom[0], geom[1], geom[2], geom[3], geom[4], geom[5]
     h, max_steps, max_len = cfg[0], int(cfg[1]), cfg[2]
     cl_stop, cos_max, rk4 = cfg[3], cfg[4], cfg[5] != 0.0

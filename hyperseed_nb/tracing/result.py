@@ -9,8 +9,8 @@ import numpy as np
 import xarray as xr
 
 from ..errors import ParameterError
-from .kernels import _simplify_kernel, _take_rows
 from .settings import STOP_REASONS
+from .simplify import _simplify_kernel, _take_rows
 
 
 @dataclass(frozen=True, eq=False)

@@ -13,8 +13,8 @@ import numpy as np
 from .._numba import SCRATCH_KEEP, pooled, scratch
 from ..field.eigen import eigh3
 from .field import TraceField
-from .kernels import _frames_kernel, _join
-from .lanes import _trace_batch
+from .kernels import frames_kernel, join
+from .lanes import trace_batch
 from .result import Hyperstreamlines
 from .settings import TraceSettings
 
@@ -46,7 +46,7 @@ def frames(field: TraceField, points: np.ndarray, offsets: np.ndarray):
     if not P:
         return (np.zeros((0, 3)),) * 4
     lam, n, m, l = (pooled((P, 3)) for _ in range(4))
-    _frames_kernel(
+    frames_kernel(
         field.q,
         field.geom,
         np.ascontiguousarray(points),
@@ -169,7 +169,7 @@ def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
     n_pts = np.zeros((2, N), np.int64)
     codes = np.zeros((2, N), np.int64)
     with scratch((2, N, buf, 2)) as tr:  # forward and backward traces
-        _trace_batch(
+        trace_batch(
             field.q, field.trace_mask, field.geom, cfg, cores, np.ascontiguousarray(seeds),
             np.ascontiguousarray(starts), np.ascontiguousarray(dirs),
             locality_order(seeds, field.geom[:2], field.geom[2:4] - field.geom[:2]), tr,
@@ -182,5 +182,5 @@ def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
         offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         pts = pooled((int(offsets[-1]), 3))
         # join: reversed backward part (without its seed point) + forward part, z = 0
-        _join(fwd, bwd, nf, nb, kept, offsets, pts)
+        join(fwd, bwd, nf, nb, kept, offsets, pts)
     return (pts, offsets), kept, rb[kept], rf[kept]
