@@ -1,7 +1,7 @@
 """Optional numba: ``njit`` that falls back to plain Python without it, and
 :func:`parallel_for`, which runs a compiled kernel over ranges of rows on a few threads.
 
-The package uses no numba parallel region (``prange``): their compile cost seconds on
+The package uses no numba parallel region (``prange``): compiling one costs seconds on
 every cold start, and numba's ``workqueue`` threading layer (its fallback where neither
 OpenMP nor TBB is available) aborts the whole process when two Python threads enter
 parallel regions at once. Compiled kernels release the GIL, so :func:`parallel_for`'s
@@ -276,9 +276,11 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_pool)
 
 
-def parallel_for(kernel: Callable, n: int, *args) -> None:
+def parallel_for(kernel: Callable, n: int, *args, grain: int = 1) -> None:
     """``kernel(*args, a, b)`` for ranges [a, b) that cover ``range(n)``, on
-    :func:`threads` threads (the caller's among them).
+    :func:`threads` threads (the caller's among them), each range at least ``grain``
+    rows: fewer rows than two ranges' worth run on the calling thread alone (waking a
+    thread costs about 0.1 ms, more than a small pass takes).
 
     Instead of numba's ``prange``: a compiled kernel (``nogil``) run from a few Python
     threads is as fast, and its compile is not: numba's parallel lowering of a loop
@@ -290,7 +292,7 @@ def parallel_for(kernel: Callable, n: int, *args) -> None:
     if n <= 0:
         return
     t = threads()
-    pieces = min(n, PIECES_PER_THREAD * t)
+    pieces = min(n // max(1, grain), PIECES_PER_THREAD * t)
     if t <= 1 or pieces <= 1:
         kernel(*args, 0, n)
         return

@@ -11,24 +11,30 @@ from hyperseed_nb.field.eigen import eigh3
 from hyperseed_nb.tracing import TraceField, trace_arrays
 
 
-@given(n=st.integers(0, 300), t=st.integers(1, 5))
-@settings(max_examples=60, deadline=None)
-def test_parallel_for_covers_every_row_once(n, t):
-    seen = []
+@given(n=st.integers(0, 300), t=st.integers(1, 5), grain=st.integers(1, 50))
+@settings(max_examples=80, deadline=None)
+def test_parallel_for_covers_every_row_once_in_ranges_of_at_least_grain_rows(n, t, grain):
+    seen, ranges = [], []
     lock = threading.Lock()
 
     def kernel(tag, a, b):
         assert tag == "x" and 0 <= a < b <= n
         with lock:
             seen.extend(range(a, b))
+            ranges.append((a, b, threading.current_thread()))
 
     old = _numba.threads
     _numba.threads = lambda: t
     try:
-        parallel_for(kernel, n, "x")
+        parallel_for(kernel, n, "x", grain=grain)
     finally:
         _numba.threads = old
     assert sorted(seen) == list(range(n))
+    if len(ranges) > 1:
+        assert all(b - a >= grain for a, b, _ in ranges)
+        assert len(ranges) <= _numba.PIECES_PER_THREAD * t
+    elif n:  # one range: the whole, on the caller's thread
+        assert ranges == [(0, n, threading.current_thread())]
 
 
 def test_a_kernels_error_reaches_the_caller(monkeypatch):

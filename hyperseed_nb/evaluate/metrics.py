@@ -142,7 +142,7 @@ def _resample_lines(pts, arc, first, last, total, n, start, lines, samples, lid,
     """:func:`_resample_lines_rows` over ``range(n.size)``, in parallel."""
     parallel_for(
         _resample_lines_rows, n.size, pts, arc, first, last, total, n, start, lines,
-        samples, lid, per,
+        samples, lid, per, grain=64,
     )  # fmt: skip
 
 

@@ -57,7 +57,10 @@ def nearest_other_2d(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
 
 def _search(pts, line, cx, cy, order, start, ncx, ncy, cell, out) -> None:
     """:func:`_search_rows` over ``range(pts.shape[0])``, in parallel."""
-    parallel_for(_search_rows, pts.shape[0], pts, line, cx, cy, order, start, ncx, ncy, cell, out)
+    parallel_for(
+        _search_rows, pts.shape[0], pts, line, cx, cy, order, start, ncx, ncy, cell, out,
+        grain=256,
+    )  # fmt: skip
 
 
 @njit(cache=True)
@@ -131,7 +134,10 @@ def covered_fraction_2d(samples: np.ndarray, points: np.ndarray, radius: float) 
 
 def _within(s, order, start, lo, cell, ncx, ncy, r2, pts, hit) -> None:
     """:func:`_within_rows` over ``range(pts.shape[0])``, in parallel."""
-    parallel_for(_within_rows, pts.shape[0], s, order, start, lo, cell, ncx, ncy, r2, pts, hit)
+    parallel_for(
+        _within_rows, pts.shape[0], s, order, start, lo, cell, ncx, ncy, r2, pts, hit,
+        grain=256,
+    )  # fmt: skip
 
 
 @njit(cache=True)

@@ -378,9 +378,10 @@ def eigh3(A: np.ndarray, *, backend: str = "auto") -> tuple[np.ndarray, np.ndarr
     lam = np.empty((flat.shape[0], 3))
     V = np.empty_like(flat)
     if backend == "closed":
-        parallel_for(_eig_blocks, (len(flat) + EIG_BLOCK - 1) // EIG_BLOCK, flat, lam, V)
+        blocks = (len(flat) + EIG_BLOCK - 1) // EIG_BLOCK
+        parallel_for(_eig_blocks, blocks, flat, lam, V, grain=128)
     else:
-        parallel_for(_jacobi_range, len(flat), flat, lam, V)
+        parallel_for(_jacobi_range, len(flat), flat, lam, V, grain=512)
     return lam.reshape(lead + (3,)), V.reshape(lead + (3, 3))
 
 

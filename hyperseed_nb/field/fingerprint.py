@@ -42,7 +42,11 @@ def _checksum_parts(words, acc, p0, p1):  # pragma: no cover - compiled
 def _checksum(words: np.ndarray) -> int:
     """A position-dependent 64-bit checksum of ``words`` (uint64), in parallel parts."""
     acc = np.zeros(PARTS, np.uint64)
-    parallel_for(_checksum_parts, PARTS, words, acc)
+    # (ranges of at least 2**17 words, about 0.1 ms: a small field's sum is not worth
+    # waking a thread)
+    parallel_for(
+        _checksum_parts, PARTS, words, acc, grain=max(1, PARTS * 2**17 // max(1, words.size))
+    )
     total = 0
     for h in acc.tolist():
         total = ((total ^ h) * _FNV) & 0xFFFFFFFFFFFFFFFF

@@ -92,7 +92,7 @@ def sample_q3d(Q: np.ndarray, ctx, points: np.ndarray) -> np.ndarray:
 
 def _trilinear_q(Q, geo, periodic, pts, out) -> None:
     """:func:`_trilinear_q_rows` over ``range(pts.shape[0])``, in parallel."""
-    parallel_for(_trilinear_q_rows, pts.shape[0], Q, geo, periodic, pts, out)
+    parallel_for(_trilinear_q_rows, pts.shape[0], Q, geo, periodic, pts, out, grain=4096)
 
 
 @njit(cache=True)

@@ -42,8 +42,9 @@ def _scale_for(lam_max: float, spacing: float, fill: float = 0.8) -> float:
 def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals) -> None:
     """:func:`_tube_kernel_rows` over ``range(offsets.size - 1)``, in parallel."""
     parallel_for(
-        _tube_kernel_rows, offsets.size - 1, pts, offsets, lam, mvec, scale, sides, verts, normals
-    )
+        _tube_kernel_rows, offsets.size - 1, pts, offsets, lam, mvec, scale, sides, verts,
+        normals, grain=16,
+    )  # fmt: skip
 
 
 @njit(cache=True)
@@ -105,7 +106,7 @@ def _tube_kernel_rows(
 
 def _strip_kernel(offsets, sides, conn, strip_off) -> None:
     """:func:`_strip_kernel_rows` over ``range(offsets.size - 1)``, in parallel."""
-    parallel_for(_strip_kernel_rows, offsets.size - 1, offsets, sides, conn, strip_off)
+    parallel_for(_strip_kernel_rows, offsets.size - 1, offsets, sides, conn, strip_off, grain=64)
 
 
 @njit(cache=True)

@@ -140,7 +140,7 @@ def _force(xx, xy, yy, xz, yz, a, b, c):  # pragma: no cover - compiled
 
 def _react(q, dt, nsub, a, b, c, G) -> None:
     """:func:`_react_rows` over ``range(q.shape[1])``, in parallel."""
-    parallel_for(_react_rows, q.shape[1], q, dt, nsub, a, b, c, G)
+    parallel_for(_react_rows, q.shape[1], q, dt, nsub, a, b, c, G, grain=4)
 
 
 @njit(cache=True, fastmath=True)

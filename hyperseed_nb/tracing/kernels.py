@@ -280,7 +280,7 @@ def _eig2_lanes(w, cnt):  # pragma: no cover - compiled
 
 def frames_kernel(q, geom, pts, offsets, lam, n, m, l) -> None:
     """:func:`_frames_lines` over every line, in parallel."""
-    parallel_for(_frames_lines, offsets.size - 1, q, geom, pts, offsets, lam, n, m, l)
+    parallel_for(_frames_lines, offsets.size - 1, q, geom, pts, offsets, lam, n, m, l, grain=16)
 
 
 @njit(cache=True)
@@ -352,7 +352,7 @@ def _frames_lines(q, geom, pts, offsets, lam, n, m, l, i0, i1):  # pragma: no co
 def join(fwd, bwd, nf, nb, kept, offsets, pts) -> None:
     """Line k = reversed backward trace (without the seed) + forward trace, at z = 0 (in
     parallel: the result's fresh pages are faulted in by both cores)."""
-    parallel_for(_join, kept.size, fwd, bwd, nf, nb, kept, offsets, pts)
+    parallel_for(_join, kept.size, fwd, bwd, nf, nb, kept, offsets, pts, grain=64)
 
 
 @njit(cache=True)
@@ -373,7 +373,7 @@ def _join(fwd, bwd, nf, nb, kept, offsets, pts, j0, j1):  # pragma: no cover - c
 
 def sample_points(q, geom, pts, out) -> None:
     """``out[k]``: Q (3, 3) bilinearly interpolated at ``pts[k]``, in parallel."""
-    parallel_for(_sample_points, pts.shape[0], q, geom, pts, out)
+    parallel_for(_sample_points, pts.shape[0], q, geom, pts, out, grain=8192)
 
 
 @njit(cache=True)

@@ -342,7 +342,7 @@ def _trace_batch(q, valid, core, geo, cfg, seeds, signs, order, out, counts, cod
     """:func:`_trace_batch_rows` over ``range(seeds.shape[0])``, in parallel."""
     parallel_for(
         _trace_batch_rows, seeds.shape[0], q, valid, core, geo, cfg, seeds, signs, order,
-        out, counts, codes,
+        out, counts, codes, grain=4,
     )  # fmt: skip
 
 
@@ -379,7 +379,9 @@ def _trace_batch_rows(
 
 def _gather(out, counts, m, kept, off, points, lam, n, mm, ll) -> None:
     """:func:`_gather_rows` over ``range(kept.size)``, in parallel."""
-    parallel_for(_gather_rows, kept.size, out, counts, m, kept, off, points, lam, n, mm, ll)
+    parallel_for(
+        _gather_rows, kept.size, out, counts, m, kept, off, points, lam, n, mm, ll, grain=64
+    )  # fmt: skip
 
 
 @njit(cache=True)

@@ -11,7 +11,7 @@ def _simplify_kernel(pts, offsets, lam, mvec, tol, lam_tol, cos_ang, max_gap, ke
     """:func:`_simplify_kernel_rows` over ``range(offsets.size - 1)``, in parallel."""
     parallel_for(
         _simplify_kernel_rows, offsets.size - 1, pts, offsets, lam, mvec, tol, lam_tol,
-        cos_ang, max_gap, keep, counts,
+        cos_ang, max_gap, keep, counts, grain=64,
     )  # fmt: skip
 
 
@@ -88,7 +88,7 @@ def _simplify_kernel_rows(
 
 def _take_rows(idx, src, dst) -> None:
     """:func:`_take_row_range` over ``range(idx.size)``, in parallel."""
-    parallel_for(_take_row_range, idx.size, idx, src, dst)
+    parallel_for(_take_row_range, idx.size, idx, src, dst, grain=32768)
 
 
 @njit(cache=True)
