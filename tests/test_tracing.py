@@ -494,9 +494,16 @@ def test_result_blocks_are_reused_only_once_every_view_is_gone(monkeypatch):
 def test_blocked_frames_equal_one_point_at_a_time():
     """The eigen-data along lines are solved a block of points at a time (in-plane closed
     form and general solver side by side, chosen per point); every number must be what
-    one point at a time through ``_eig_any`` gives, signs included: n along the travel,
-    m continuous. Lines of 1, 2, 63-65 and 200 points, tensors in and out of the plane."""
+    one point at a time through the scalar solvers gives, signs included: n along the
+    travel, m continuous. Lines of 1, 2, 63-65 and 200 points, tensors in and out of the
+    plane."""
+    from hyperseed_nb.field.eigen import _eig3_fast
     from hyperseed_nb.tracing import kernels, tracer
+
+    def one_point(xx, xy, yy, xz, yz):
+        if xz != 0.0 or yz != 0.0:
+            return _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
+        return kernels._inplane_sorted(xx, xy, yy)
 
     ds = datasets.analytic_defects([(0.4, 0.5), (0.6, 0.5)], [0.5, -0.5], n=64, l_n=0.03)
     Q = ds["Q"].values.copy()
@@ -517,7 +524,7 @@ def test_blocked_frames_equal_one_point_at_a_time():
         pm = np.zeros(3)
         for k in range(a, b):
             c = kernels._bilinear(field.q, pts[k, 0], pts[k, 1], g[0], g[1], g[4], g[5])
-            e = np.array(kernels._eig_any(*c))
+            e = np.array(one_point(*c))
             t = pts[min(k + 1, b - 1)] - pts[max(k - 1, a) if k + 1 == b else k]
             t = e[3:5] if b - a == 1 else t
             nn = -e[3:6] if e[3:5] @ t < 0 else e[3:6]

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .._numba import njit, parallel_for
-from ..field.eigen import EIG_BLOCK, IN_PLANE_MIN, _eig3_fast, _eig_lanes
+from ..field.eigen import EIG_BLOCK, IN_PLANE_MIN, _eig_lanes
 from .lookup import _bilinear, _bilinear3, _bilinear5, _inside, _prefetch_cell
 from .samples import (
     D_TEST,
@@ -84,25 +84,22 @@ def _inplane_sorted(xx, xy, yy):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _eig_any(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
-    """Sorted eigen-pairs (l0, l1, l2, n, m) of Q; exact fast path for in-plane tensors."""
+def _orient(xx, xy, yy, xz, yz, rx, ry, cl_stop, ew):  # pragma: no cover - compiled
+    """The in-plane major direction of Q, sign-aligned with (rx, ry); code 0 when fine.
+
+    An in-plane tensor takes the closed form; one with out-of-plane parts goes through
+    eigh3's column solver on the work array ``ew`` (15, 1), the solver the eigen-analysis
+    compiles anyway: an inlined scalar copy of it took 3 s of every cold start."""
     if xz != 0.0 or yz != 0.0:
-        return _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
-    return _inplane_sorted(xx, xy, yy)
+        ew[0, 0], ew[1, 0], ew[2, 0] = xx, xy, xz
+        ew[3, 0], ew[4, 0], ew[5, 0] = yy, yz, -xx - yy
+        _eig_lanes(ew, ONE)
+        return _oriented(ew[6, 0] - ew[7, 0], ew[9, 0], ew[10, 0], rx, ry, cl_stop)
+    l0, l1, _l2, n0, n1, _n2, _m0, _m1, _m2 = _inplane_sorted(xx, xy, yy)
+    return _oriented(l0 - l1, n0, n1, rx, ry, cl_stop)
 
 
-@njit(cache=True)
-def _major(xx, xy, yy, xz, yz):  # pragma: no cover - compiled
-    """(lambda1 - lambda2, n0, n1, n2) of Q (the unused eigen-data compile away)."""
-    l0, l1, _l2, n0, n1, n2, _m0, _m1, _m2 = _eig_any(xx, xy, yy, xz, yz)
-    return l0 - l1, n0, n1, n2
-
-
-@njit(cache=True)
-def _orient(xx, xy, yy, xz, yz, rx, ry, cl_stop):  # pragma: no cover - compiled
-    """The in-plane major direction of Q, sign-aligned with (rx, ry); code 0 when fine."""
-    gap, n0, n1, _n2 = _major(xx, xy, yy, xz, yz)
-    return _oriented(gap, n0, n1, rx, ry, cl_stop)
+ONE = np.int64(1)  # (the column count: an int64, as the eigen-analysis passes it)
 
 
 @njit(cache=True, inline="always")
@@ -121,10 +118,11 @@ def _oriented(gap, n0, n1, rx, ry, cl_stop):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop):  # pragma: no cover
-    """In-plane major direction at (px, py), sign-aligned with (rx, ry); code 0 when fine."""
+def _direction(q, px, py, x0, y0, idx, idy, rx, ry, cl_stop, ew):  # pragma: no cover
+    """In-plane major direction at (px, py), sign-aligned with (rx, ry); code 0 when fine
+    (``ew``: :func:`_orient`'s work array)."""
     xx, xy, yy, xz, yz = _bilinear(q, px, py, x0, y0, idx, idy)
-    return _orient(xx, xy, yy, xz, yz, rx, ry, cl_stop)
+    return _orient(xx, xy, yy, xz, yz, rx, ry, cl_stop, ew)
 
 
 @njit(cache=True)
@@ -172,28 +170,29 @@ def _trace_one(
     length = 0.0
     loop_tol = 0.75 * h
     closing = -1.0  # squared distance to the seed while closing a loop
+    ew = np.empty((15, 1))  # the general eigen-solver's column (out-of-plane tensors)
     for c in range(cores.shape[0]):  # a seed inside a core gives no line
         if (px - cores[c, 0]) ** 2 + (py - cores[c, 1]) ** 2 < cores[c, 2] * cores[c, 2]:
             return 1, DEFECT
     if use_hash and hc[PUSH_START] != 0.0:
         hash_push(head, si, sf, cnt, hc, px, py, 0.0, own)  # the seed: arc 0
     for _ in range(max_steps):
-        c1, k1x, k1y = _direction(q, px, py, x0, y0, idx, idy, vx, vy, cl_stop)
+        c1, k1x, k1y = _direction(q, px, py, x0, y0, idx, idy, vx, vy, cl_stop, ew)
         if c1 != 0:
             return npts, c1
         if rk4:
             ax, ay = px + 0.5 * h * k1x, py + 0.5 * h * k1y
             if not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
                 return npts, BOUNDARY
-            c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop, ew)
             ax, ay = px + 0.5 * h * k2x, py + 0.5 * h * k2y
             if c2 != 0 or not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
                 return npts, BOUNDARY if c2 == 0 else c2
-            c3, k3x, k3y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            c3, k3x, k3y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop, ew)
             ax, ay = px + h * k3x, py + h * k3y
             if c3 != 0 or not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
                 return npts, BOUNDARY if c3 == 0 else c3
-            c4, k4x, k4y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            c4, k4x, k4y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop, ew)
             if c4 != 0:
                 return npts, c4
             dx = (k1x + 2 * k2x + 2 * k3x + k4x) / 6.0
@@ -202,7 +201,7 @@ def _trace_one(
             ax, ay = px + h * k1x, py + h * k1y
             if not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
                 return npts, BOUNDARY
-            c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop)
+            c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop, ew)
             if c2 != 0:
                 return npts, c2
             dx = 0.5 * (k1x + k2x)
@@ -269,8 +268,8 @@ def _advance(
 
 @njit(cache=True)
 def _eig2_lanes(w, cnt):  # pragma: no cover - compiled
-    """:func:`_eig_any`'s in-plane closed form for columns 0 to cnt of ``w`` (rows XX, XY,
-    YY in, eigen-data to rows 15-23), written with selects: vector code, same numbers."""
+    """The in-plane closed form (:func:`_inplane_sorted`) for columns 0 to cnt of ``w``
+    (rows XX, XY, YY in, eigen-data to rows 15-23), with selects: vector code."""
     for j in range(cnt):
         (
             w[15, j], w[16, j], w[17, j], w[18, j], w[19, j], w[20, j], w[21, j], w[22, j],
@@ -289,7 +288,7 @@ def _frames_lines(q, geom, pts, offsets, lam, n, m, l, i0, i1):  # pragma: no co
 
     A line's points go through in blocks of EIG_BLOCK: interpolated into one work array,
     solved across the block as vector code (the in-plane closed form, and the general
-    solver where a block has out-of-plane parts: :func:`_eig_any`'s choice, per point),
+    solver where a block has out-of-plane parts: :func:`_orient`'s choice, per point),
     then signed in order along the line."""
     in_plane = q.shape[2] == 3
     g = (geom[0], geom[1], geom[4], geom[5])

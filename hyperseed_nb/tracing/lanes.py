@@ -66,10 +66,10 @@ def _lanes_direction(q, geom, w, ew, cl_stop):  # pragma: no cover - compiled
 
     The eigen-solve runs across the lanes with selects instead of branches, on one
     array, so the compiler turns it into vector instructions; an in-plane tensor takes
-    the 2x2 closed form of :func:`_eig_any`, one with out-of-plane parts (rare in 2-D
-    fields) the general solver afterwards: eigh3's column solver on the work array
-    ``ew`` (15, lanes), the very function :func:`_eig_any` inlines, so this kernel
-    does not compile a copy of its own (4 s of a cold start).
+    the 2x2 closed form, one with out-of-plane parts (rare in 2-D fields) the general
+    solver afterwards: eigh3's column solver on the work array ``ew`` (15, lanes), as
+    :func:`_orient` does, so this kernel does not compile a copy of its own (4 s of a
+    cold start).
     """
     x0, y0, idx, idy = geom[0], geom[1], geom[4], geom[5]
     lanes = w.shape[1]
