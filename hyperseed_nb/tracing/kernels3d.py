@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from .._numba import njit, parallel_for, prefetch
-from ..field.eigen import _eig3_fast
+from ..field.eigen import _eig_lanes
 from .hash3d import _near, _push
 from .settings import StopReason
 
@@ -40,6 +40,7 @@ DEGENERATE, DEFECT, ANGLE = (
     int(StopReason.ANGLE),
 )
 CLOSED, PROXIMITY, SEED = int(StopReason.CLOSED), int(StopReason.PROXIMITY), int(StopReason.SEED)
+ONE = np.int64(1)  # (the column count: an int64, as the eigen-analysis passes it)
 STEP, MAXSTEPS, CLSTOP, COSMAX, RCORE, DTEST, DSEP, LAG, DCLOSE, MINLEN, FILL, STRIDE = range(12)
 
 
@@ -126,9 +127,18 @@ def _nearest(p, a, geo):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _direction(q, p0, p1, p2, r0, r1, r2, geo, cl_stop):  # pragma: no cover
-    """Major direction at p, sign-aligned with r; (ok, n, m, eigenvalues of Q)."""
+    """Major direction at p, sign-aligned with r; (ok, n, m, eigenvalues of Q).
+
+    Once a line, at its seed (the steps take power iterations): through eigh3's column
+    solver on a (15, 1) work array, the solver the eigen-analysis compiles anyway (an
+    inlined scalar copy of it took 3 s of a cold start)."""
     xx, xy, yy, xz, yz = _trilinear(q, p0, p1, p2, geo)
-    l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig3_fast(xx, xy, xz, yy, yz, -xx - yy)
+    w = np.empty((15, 1))
+    w[0, 0], w[1, 0], w[2, 0], w[3, 0], w[4, 0], w[5, 0] = xx, xy, xz, yy, yz, -xx - yy
+    _eig_lanes(w, ONE)
+    l0, l1, l2, n0, n1, n2, m0, m1, m2 = (
+        w[6, 0], w[7, 0], w[8, 0], w[9, 0], w[10, 0], w[11, 0], w[12, 0], w[13, 0], w[14, 0]
+    )  # fmt: skip
     if n0 * r0 + n1 * r1 + n2 * r2 < 0:
         n0, n1, n2 = -n0, -n1, -n2
     return (l0 - l1) >= cl_stop, n0, n1, n2, m0, m1, m2, l0, l1, l2
