@@ -42,6 +42,7 @@ _IDLE, _RUN, _ENDED = 0, 1, 2  # a lane's state
 KS, PH, NPTS, NSTEP, SB0 = range(5)  # rows of the lanes' integer state: seed, phase,
 # points so far, steps so far, index of the first staged point
 STAGED = 32  # points staged per lane
+SEEDS_PER_BLOCK = 4 * LANES  # a block: the seeds one kernel call runs on its lanes
 
 
 @njit(cache=True)
@@ -159,9 +160,6 @@ def trace_batch(q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, cou
         _trace_blocks, blocks, q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr,
         counts, codes,
     )  # fmt: skip
-
-
-SEEDS_PER_BLOCK = 4 * LANES
 
 
 @njit(cache=True)
