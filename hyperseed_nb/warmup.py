@@ -105,8 +105,8 @@ _SENTINELS = {
     "eigen": "eigen._eig_blocks",
     "tracing": "lanes._trace_blocks",
     "fill": "fill._side_kernel",
-    "tubes": "geometry._tube_kernel_rows",
-    "metrics": "nearest._search_rows",
+    "tubes": "geometry._tube_kernel",
+    "metrics": "nearest._search",
     "3d": "placement3d._place",
 }
 

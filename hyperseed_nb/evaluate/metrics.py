@@ -122,9 +122,9 @@ def resample(
         samples = np.empty((int(start[-1]), pts.shape[1]))
         lid = np.empty(int(start[-1]), np.int64)
         per = np.empty(int(start[-1]))
-        _resample_lines(
-            np.ascontiguousarray(pts), arc, first[k], last[k], total[k], n, start,
-            k.astype(np.int64), samples, lid, per,
+        parallel_for(
+            _resample_lines, n.size, np.ascontiguousarray(pts), arc, first[k], last[k],
+            total[k], n, start, k.astype(np.int64), samples, lid, per, grain=64,
         )  # fmt: skip
         return samples, lid, per
     lid = np.repeat(k, n)
@@ -138,16 +138,8 @@ def resample(
     return samples, lid, per
 
 
-def _resample_lines(pts, arc, first, last, total, n, start, lines, samples, lid, per) -> None:
-    """:func:`_resample_lines_rows` over ``range(n.size)``, in parallel."""
-    parallel_for(
-        _resample_lines_rows, n.size, pts, arc, first, last, total, n, start, lines,
-        samples, lid, per, grain=64,
-    )  # fmt: skip
-
-
 @njit(cache=True)
-def _resample_lines_rows(
+def _resample_lines(
     pts, arc, first, last, total, n, start, lines, samples, lid, per, i0, i1
 ):  # pragma: no cover - compiled
     """:func:`resample`'s samples line by line: the sample centres walk the arc length

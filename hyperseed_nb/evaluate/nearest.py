@@ -51,20 +51,12 @@ def nearest_other_2d(samples: np.ndarray, line: np.ndarray) -> np.ndarray:
     key = cy * ncx + cx
     order = np.argsort(key, kind="stable")
     start = np.searchsorted(key[order], np.arange(ncx * ncy + 1))
-    _search(pts, line, cx, cy, order, start, ncx, ncy, cell, out)
+    parallel_for(_search, len(pts), pts, line, cx, cy, order, start, ncx, ncy, cell, out, grain=256)
     return out
 
 
-def _search(pts, line, cx, cy, order, start, ncx, ncy, cell, out) -> None:
-    """:func:`_search_rows` over ``range(pts.shape[0])``, in parallel."""
-    parallel_for(
-        _search_rows, pts.shape[0], pts, line, cx, cy, order, start, ncx, ncy, cell, out,
-        grain=256,
-    )  # fmt: skip
-
-
 @njit(cache=True)
-def _search_rows(pts, line, cx, cy, order, start, ncx, ncy, cell, out, i0, i1):  # pragma: no cover
+def _search(pts, line, cx, cy, order, start, ncx, ncy, cell, out, i0, i1):  # pragma: no cover
     for i in range(i0, i1):
         out[i] = _one(pts, line, cx[i], cy[i], i, order, start, ncx, ncy, cell)
 
@@ -128,20 +120,13 @@ def covered_fraction_2d(samples: np.ndarray, points: np.ndarray, radius: float) 
     order = np.argsort(key, kind="stable")
     start = np.searchsorted(key[order], np.arange(ncx * ncy + 1))
     hit = np.zeros(len(pts), np.bool_)
-    _within(s, order, start, lo, cell, ncx, ncy, float(radius) * float(radius), pts, hit)
+    r2 = float(radius) * float(radius)
+    parallel_for(_within, len(pts), s, order, start, lo, cell, ncx, ncy, r2, pts, hit, grain=256)
     return float(np.mean(hit))
 
 
-def _within(s, order, start, lo, cell, ncx, ncy, r2, pts, hit) -> None:
-    """:func:`_within_rows` over ``range(pts.shape[0])``, in parallel."""
-    parallel_for(
-        _within_rows, pts.shape[0], s, order, start, lo, cell, ncx, ncy, r2, pts, hit,
-        grain=256,
-    )  # fmt: skip
-
-
 @njit(cache=True)
-def _within_rows(s, order, start, lo, cell, ncx, ncy, r2, pts, hit, i0, i1):  # pragma: no cover
+def _within(s, order, start, lo, cell, ncx, ncy, r2, pts, hit, i0, i1):  # pragma: no cover
     for i in range(i0, i1):
         px, py = pts[i, 0], pts[i, 1]
         fx = (px - lo[0]) / cell

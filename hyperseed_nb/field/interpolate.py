@@ -86,17 +86,12 @@ def sample_q3d(Q: np.ndarray, ctx, points: np.ndarray) -> np.ndarray:
     )
     out = np.empty((p.shape[0], 3, 3))
     Qc = np.ascontiguousarray(Q, dtype=float)
-    _trilinear_q(Qc, geo, bool(ctx.periodic), p, out)
+    parallel_for(_trilinear_q, len(p), Qc, geo, bool(ctx.periodic), p, out, grain=4096)
     return out
 
 
-def _trilinear_q(Q, geo, periodic, pts, out) -> None:
-    """:func:`_trilinear_q_rows` over ``range(pts.shape[0])``, in parallel."""
-    parallel_for(_trilinear_q_rows, pts.shape[0], Q, geo, periodic, pts, out, grain=4096)
-
-
 @njit(cache=True)
-def _trilinear_q_rows(Q, geo, periodic, pts, out, i0, i1):  # pragma: no cover - compiled
+def _trilinear_q(Q, geo, periodic, pts, out, i0, i1):  # pragma: no cover - compiled
     """One node's nine components side by side: the eight corners read eight short runs
     (map_coordinates on each strided component took 0.1 s per 100k points)."""
     nz, ny, nx = Q.shape[0], Q.shape[1], Q.shape[2]

@@ -39,18 +39,8 @@ def _scale_for(lam_max: float, spacing: float, fill: float = 0.8) -> float:
     return 0.5 * fill * spacing / max(lam_max, 1e-12)
 
 
-def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals) -> None:
-    """:func:`_tube_kernel_rows` over ``range(offsets.size - 1)``, in parallel."""
-    parallel_for(
-        _tube_kernel_rows, offsets.size - 1, pts, offsets, lam, mvec, scale, sides, verts,
-        normals, grain=16,
-    )  # fmt: skip
-
-
 @njit(cache=True)
-def _tube_kernel_rows(
-    pts, offsets, lam, mvec, scale, sides, verts, normals, i0, i1
-):  # pragma: no cover
+def _tube_kernel(pts, offsets, lam, mvec, scale, sides, verts, normals, i0, i1):  # pragma: no cover
     cos_t = np.cos(2.0 * np.pi * np.arange(sides) / sides)
     sin_t = np.sin(2.0 * np.pi * np.arange(sides) / sides)
     for li in range(i0, i1):
@@ -104,13 +94,8 @@ def _tube_kernel_rows(
                 normals[v, 2] = bc * a2 + as_ * b2
 
 
-def _strip_kernel(offsets, sides, conn, strip_off) -> None:
-    """:func:`_strip_kernel_rows` over ``range(offsets.size - 1)``, in parallel."""
-    parallel_for(_strip_kernel_rows, offsets.size - 1, offsets, sides, conn, strip_off, grain=64)
-
-
 @njit(cache=True)
-def _strip_kernel_rows(offsets, sides, conn, strip_off, i0, i1):  # pragma: no cover - compiled
+def _strip_kernel(offsets, sides, conn, strip_off, i0, i1):  # pragma: no cover - compiled
     """One triangle strip per line and side: ring k vertex j, j+1 alternating."""
     for li in range(i0, i1):
         a, b = offsets[li], offsets[li + 1]
@@ -149,23 +134,18 @@ def _tubes(points, offsets, lam, m, scale: float, sides: int):
     off = np.asarray(offsets, np.int64)
     verts = np.empty((P * sides, 3), np.float32)
     normals = np.empty((P * sides, 3), np.float32)
-    _tube_kernel(
-        np.ascontiguousarray(points),
-        off,
-        np.ascontiguousarray(lam),
-        np.ascontiguousarray(m),
-        float(scale),
-        int(sides),
-        verts,
-        normals,
-    )
+    parallel_for(
+        _tube_kernel, len(off) - 1, np.ascontiguousarray(points), off,
+        np.ascontiguousarray(lam), np.ascontiguousarray(m), float(scale), int(sides), verts,
+        normals, grain=16,
+    )  # fmt: skip
     per_line = 2 * np.diff(off)
     strip_len = np.repeat(per_line, sides)
     # 32-bit connectivity when it fits (VTK stores it as is: half the memory)
     itype = np.int32 if P * sides < 2**31 - 1 else np.int64
     strip_off = np.concatenate([[0], np.cumsum(strip_len)]).astype(itype)
     conn = np.empty(int(strip_off[-1]), itype)
-    _strip_kernel(off, int(sides), conn, strip_off)
+    parallel_for(_strip_kernel, len(off) - 1, off, int(sides), conn, strip_off, grain=64)
     return verts, normals, strip_off, conn
 
 
