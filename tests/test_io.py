@@ -66,7 +66,7 @@ def test_openqmin_text(field, tmp_path):
     rows = []
     for i in range(ny):
         for j in range(nx):
-            t = 0 if field["mask"].values[i, j] else -1
+            t = 0 if field["mask"].values[i, j] else 1  # open-Qmin: > 0 is an object site
             q = Q[i, j]
             rows.append([j, i, 0, q[0, 0], q[0, 1], q[0, 2], q[1, 1], q[1, 2], t, 0.5])
     np.savetxt(tmp_path / "cfg.txt", np.array(rows))

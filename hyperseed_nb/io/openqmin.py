@@ -257,8 +257,13 @@ def read_openqmin(
     """An open-Qmin save: lines ``x y z Qxx Qxy Qxz Qyy Qyz t d``.
 
     ``x y z`` are global lattice sites (a ``latticeSkip`` save keeps every k-th);
-    ``t`` is the site type: 0 bulk, > 0 boundary sites (both inside the material),
-    < 0 sites inside an object, which become the mask (False). Each MPI rank writes
+    ``t`` is the site type, in open-Qmin's convention (``qTensorLatticeModel.h``): 0 a
+    bulk liquid-crystal site, < 0 a liquid-crystal site next to a boundary object (-1)
+    or on the face of an MPI rank's domain (-2), > 0 a site that is part of boundary
+    object ``t - 1`` and holds its anchoring. LC sites (``t <= 0``) keep their Q and
+    are inside the mask; object sites (``t > 0``) are outside it, with Q set to 0 (a
+    degenerate-planar object stores its surface normal there, not a Q). The types are
+    kept as the variable ``site_type``. Each MPI rank writes
     ``<prefix>_x#y#z#.txt``; they are stitched together. Snapshots
     ``<prefix>_t<iteration>_x#y#z#.txt`` become a time axis ``t`` (the iteration).
     A lattice with several z planes keeps ``z`` (see :func:`zslice`).
@@ -317,9 +322,12 @@ def read_openqmin(
                 f"{files[0].name}: the lattice differs from the first snapshot's "
                 f"({len(part[0])}x{len(part[1])}x{len(part[2])} vs {len(xs)}x{len(ys)}x{len(zs)})."
             )
-    inside = types >= 0
+    inside = types <= 0
     if not inside.any():
-        raise FieldError(f"{p}: every site has a negative type (inside an object): no material.")
+        raise FieldError(
+            f"{p}: every site has a positive type, i.e. is part of a boundary object (open-Qmin "
+            "marks liquid-crystal sites with types <= 0): the file holds no liquid crystal."
+        )
     if lazy:
         import dask
         import dask.array as da
@@ -353,7 +361,7 @@ def read_openqmin(
         inside,
         attrs,
         t=t,
-        extra={"site_type": (("z", "y", "x"), types.astype(np.int8))},
+        extra={"site_type": (("z", "y", "x"), types.astype(np.int32))},
         project=project,
     )
 
@@ -362,7 +370,7 @@ _HEADER = "# hyperseed_nb"
 
 
 def _tensor(comps: np.ndarray, inside: np.ndarray) -> np.ndarray:
-    """(5, nz, ny, nx) components -> Q (nz, ny, nx, 3, 3), zero inside objects."""
+    """(5, nz, ny, nx) components -> Q (nz, ny, nx, 3, 3), zero on object sites."""
     comps = np.where(inside[None], comps, 0.0)
     xx, xy, xz, yy, yz = comps
     return np.stack(
@@ -409,9 +417,12 @@ def write_openqmin(
     """Write a (2-D or 3-D, single-time) field as open-Qmin rank files.
 
     Sites are ``rint(coordinate / h)`` with the grid spacing h (x, y and z
-    spacings must agree), the site type 0 inside the mask and -1 outside, and
-    ``d`` the largest eigenvalue of Q. ``ranks`` splits the lattice into that
-    many blocks along x, y, z, one file ``<prefix>_x#y#z#.txt`` each.
+    spacings must agree) and ``d`` the largest eigenvalue of Q. The site types follow
+    open-Qmin's convention: a ``site_type`` variable that agrees with the mask is
+    written as it is; otherwise sites outside the mask are object sites (1), the
+    liquid-crystal sites next to them (six nearest neighbours) are -1, and the rest 0.
+    ``ranks`` splits the lattice into that many blocks along x, y, z, one file
+    ``<prefix>_x#y#z#.txt`` each.
     """
     ds = validate_field(ds)
     if "t" in ds["Q"].dims:
@@ -449,6 +460,7 @@ def write_openqmin(
         inside = np.broadcast_to(ds["mask"].values, (nz, ny, nx))
     else:
         inside = np.ones((nz, ny, nx), bool)
+    types = _site_types(ds, inside)
     lam = np.linalg.eigvalsh(Q)[..., -1]
     K, J, I = np.meshgrid(kk, jj, ii, indexing="ij")
     cols = np.column_stack(
@@ -461,7 +473,7 @@ def write_openqmin(
             Q[..., 0, 2].ravel(),
             Q[..., 1, 1].ravel(),
             Q[..., 1, 2].ravel(),
-            np.where(inside, 0, -1).ravel(),
+            types.ravel(),
             np.where(inside, lam, 0.0).ravel(),
         ]
     )
@@ -479,3 +491,21 @@ def write_openqmin(
                 np.savetxt(f, cols[rows], fmt=fmt, header=header, comments="")
                 out.append(f)
     return out
+
+
+def _site_types(ds: xr.Dataset, inside: np.ndarray) -> np.ndarray:
+    """open-Qmin site types of a (nz, ny, nx) lattice: the Dataset's own when they agree
+    with its mask, else objects (1) outside the mask and their LC neighbours -1."""
+    if "site_type" in ds:
+        given = np.broadcast_to(np.asarray(ds["site_type"].values), inside.shape)
+        if np.array_equal(given <= 0, inside):
+            return given.astype(np.int64)
+    types = np.where(inside, 0, 1)
+    obj = ~inside
+    near = np.zeros_like(obj)
+    for axis in range(3):
+        if obj.shape[axis] > 1:
+            for shift in (-1, 1):
+                near |= np.roll(obj, shift, axis=axis)
+    types[near & inside] = -1
+    return types
