@@ -45,3 +45,21 @@ def field_3d(
             vdims, values = vdims[1:], values[0]
         ds[name] = (vdims, values)
     return validate_field(ds, project=project)
+
+
+def site_types(ds: xr.Dataset, inside: np.ndarray) -> np.ndarray:
+    """open-Qmin site types of a (nz, ny, nx) lattice: the Dataset's own when they agree
+    with its mask, else objects (1) outside the mask and their LC neighbours -1."""
+    if "site_type" in ds:
+        given = np.broadcast_to(np.asarray(ds["site_type"].values), inside.shape)
+        if np.array_equal(given <= 0, inside):
+            return given.astype(np.int64)
+    types = np.where(inside, 0, 1)
+    obj = ~inside
+    near = np.zeros_like(obj)
+    for axis in range(3):
+        if obj.shape[axis] > 1:
+            for shift in (-1, 1):
+                near |= np.roll(obj, shift, axis=axis)
+    types[near & inside] = -1
+    return types
