@@ -140,7 +140,7 @@ def _open(args: argparse.Namespace):
     if args.l_n is not None:
         options["l_n"] = args.l_n
     if getattr(args, "spacing_lattice", None) is not None:
-        options["spacing"] = args.spacing_lattice
+        options["lattice_spacing"] = args.spacing_lattice
     ds = hs.open(args.file, **options)
     if "z" in ds["Q"].dims:
         if args.z is not None:  # one plane through the 2-D pipeline; else the 3-D lines

@@ -70,7 +70,7 @@ def test_openqmin_text(field, tmp_path):
             q = Q[i, j]
             rows.append([j, i, 0, q[0, 0], q[0, 1], q[0, 2], q[1, 1], q[1, 2], t, 0.5])
     np.savetxt(tmp_path / "cfg.txt", np.array(rows))
-    back = open_field(tmp_path / "cfg.txt", spacing=1 / 39, l_n=0.02)
+    back = open_field(tmp_path / "cfg.txt", lattice_spacing=1 / 39, l_n=0.02)
     m = field["mask"].values
     np.testing.assert_array_equal(back["mask"].values, m)
     np.testing.assert_allclose(back["Q"].values[m], Q[m], atol=1e-12)
@@ -112,14 +112,14 @@ def test_openqmin_multirank_snapshots(field, tmp_path):
         files = hs.io.write_openqmin(field, tmp_path / f"run_t{it}", ranks=(2, 3, 1))
         assert len(files) == 6
     # one rank file: that snapshot, every rank stitched together
-    one = hs.open(tmp_path / "run_t100_x1y2z0.txt", spacing=h, l_n=0.02)
+    one = hs.open(tmp_path / "run_t100_x1y2z0.txt", lattice_spacing=h, l_n=0.02)
     assert one["Q"].dims == ("t", "y", "x", "i", "j") and one.t.values.tolist() == [100]
     m = field["mask"].values
     np.testing.assert_array_equal(one["mask"].values, m)
     np.testing.assert_allclose(one["Q"].values[0][m], field["Q"].values[m], atol=1e-8)
     np.testing.assert_allclose(one.x.values, field.x.values, atol=1e-12)
     # the prefix: every snapshot, in order
-    both = hs.open(tmp_path / "run", spacing=h, l_n=0.02)
+    both = hs.open(tmp_path / "run", lattice_spacing=h, l_n=0.02)
     assert both.t.values.tolist() == [100, 250] and both.attrs["t_units"] == "iteration"
     assert len(both.isel(t=1).hyperseed.defects()) == 2
     # one rank file with snapshots=True: the whole series
@@ -130,7 +130,7 @@ def test_openqmin_3d_lattice_and_zslice(field, tmp_path):
     h = float(field.x[1] - field.x[0])
     cube = _cube(field)
     hs.io.write_openqmin(cube, tmp_path / "cube", ranks=(1, 1, 3))
-    ds = hs.open(tmp_path / "cube_x0y0z2.txt", spacing=h, l_n=0.02)
+    ds = hs.open(tmp_path / "cube_x0y0z2.txt", lattice_spacing=h, l_n=0.02)
     assert ds["Q"].dims == ("z", "y", "x", "i", "j") and ds.sizes["z"] == 3
     np.testing.assert_array_equal(ds["mask"].values, cube["mask"].values)
     assert ds["site_type"].values.min() == -1
@@ -159,7 +159,7 @@ def test_openqmin_lattice_skip_and_plain_file(field, tmp_path):
         for j in range(Q.shape[1])
     ]
     np.savetxt(tmp_path / "skip.dat", np.array(rows))
-    ds = hs.open(tmp_path / "skip.dat", spacing=0.5)
+    ds = hs.open(tmp_path / "skip.dat", lattice_spacing=0.5)
     assert ds.attrs["lattice_stride"] == 2
     np.testing.assert_allclose(ds.x.values, np.arange(Q.shape[1]))  # 0.5 * 2 * j
     np.testing.assert_allclose(ds["Q"].values, Q, atol=1e-12)
@@ -376,7 +376,7 @@ def test_openqmin_gzipped_rank_files(field, tmp_path):
         with open(f, "rb") as src, gzip.open(f"{f}.gz", "wb") as dst:
             dst.write(src.read())
         f.unlink()
-    ds = hs.open(tmp_path / "z_t5_x1y0z0.txt.gz", spacing=h)
+    ds = hs.open(tmp_path / "z_t5_x1y0z0.txt.gz", lattice_spacing=h)
     m = field["mask"].values
     np.testing.assert_allclose(ds["Q"].values[0][m], field["Q"].values[m], atol=1e-8)
     (tmp_path / "z_t5_x0y0z0.txt.gz").unlink()
@@ -400,10 +400,12 @@ def test_openqmin_missing_highest_ranks_caught_with_the_lattice_size(field, tmp_
     h = float(field.x[1] - field.x[0])
     files = hs.io.write_openqmin(field, tmp_path / "run", ranks=(2, 1, 1))
     files[1].unlink()  # the highest x rank: the names alone cannot tell
-    half = hs.open(tmp_path / "run", spacing=h)
+    half = hs.open(tmp_path / "run", lattice_spacing=h)
     assert half.sizes["x"] < field.sizes["x"]
     with pytest.raises(hs.FieldError, match=r"highest ranks are missing"):
-        hs.open(tmp_path / "run", spacing=h, lattice=(field.sizes["x"], field.sizes["y"], 1))
+        hs.open(
+            tmp_path / "run", lattice_spacing=h, lattice=(field.sizes["x"], field.sizes["y"], 1)
+        )
 
 
 def test_write_openqmin_refuses_what_its_reader_would_and_keeps_l_n(field, tmp_path):
@@ -415,9 +417,9 @@ def test_write_openqmin_refuses_what_its_reader_would_and_keeps_l_n(field, tmp_p
         hs.io.write_openqmin(stretched, tmp_path / "s")
     h = float(field.x[1] - field.x[0])
     hs.io.write_openqmin(field, tmp_path / "keep", ranks=(2, 2, 1))
-    back = hs.open(tmp_path / "keep", spacing=h)
+    back = hs.open(tmp_path / "keep", lattice_spacing=h)
     assert back.attrs["l_n"] == pytest.approx(field.attrs["l_n"])
-    back = hs.open(tmp_path / "keep", spacing=2 * h)  # lattice units scale with spacing
+    back = hs.open(tmp_path / "keep", lattice_spacing=2 * h)  # lattice units scale with spacing
     assert back.attrs["l_n"] == pytest.approx(2 * field.attrs["l_n"])
 
 

@@ -15,6 +15,10 @@ VTK            ``.vti`` ``.vtr`` ``.vtk`` (legacy)        pyvista
 open-Qmin      ``.txt`` ``.dat`` (``.gz``), rank files,   (numpy only)
                a prefix, a folder
 =============  =========================================  ==================
+
+open-Qmin and VTK are also xarray backends, ``xr.open_dataset(path, engine="openqmin")``
+and ``engine="hyperseed_vtk"`` (:mod:`hyperseed_nb.io.backends`), which :func:`open`
+reads through.
 """
 
 from __future__ import annotations
@@ -29,11 +33,20 @@ import xarray as xr
 from ..errors import FieldError, ParameterError
 from ..field.slicing import zslice
 from .attrs import decode_attrs, encode_attrs
+from .backends import (
+    OpenQminBackendEntrypoint,
+    VtkBackendEntrypoint,
+    check_keywords,
+    open_with,
+    read_openqmin,
+)
 from .formats import FORMATS, format_of, resolve
 from .netcdf import read_netcdf, read_zarr
-from .openqmin import read_openqmin, write_openqmin
+from .openqmin import write_openqmin
 from .vtk import read_vtk, read_vtk_series
 from .writers import write_field, write_vtk, write_vtp
+
+_ENGINES = {"openqmin": OpenQminBackendEntrypoint, "vtk": VtkBackendEntrypoint}
 
 
 def _vtk_series(p: Path) -> list[Path]:
@@ -44,8 +57,15 @@ def _vtk_series(p: Path) -> list[Path]:
     return matches if matches and all(format_of(m) == "vtk" for m in matches) else []
 
 
+@check_keywords("hs.open")
 def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) -> xr.Dataset:  # noqa: A001
     """Open a field file, dispatching on its format.
+
+    open-Qmin saves and VTK files are read by the xarray backends ``engine="openqmin"``
+    and ``engine="hyperseed_vtk"`` (:mod:`hyperseed_nb.io.backends`), so
+    ``xr.open_dataset(path, engine=...)`` gives the same field; ``hs.open`` adds the
+    choice of the format, reading everything now (or lazily with ``chunks``) and the
+    validation.
 
     Parameters
     ----------
@@ -56,11 +76,12 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
     format : str, optional
         One of :data:`FORMATS` (default: from the extension).
     **options
-        Passed to the reader: ``l_n`` for all; ``array`` (VTK); ``mask`` and
-        ``chunks`` (netCDF, zarr: ``chunks={"t": 1}`` opens the file lazily, dask-backed,
-        one snapshot per chunk; an open-Qmin series: each snapshot read when computed);
-        ``spacing``, ``snapshots`` (open-Qmin). A glob matching several VTK files is a
-        series (:func:`~hyperseed_nb.io.vtk.read_vtk_series`), lazy with ``chunks``.
+        Passed to the reader: ``l_n`` for all; ``array`` (VTK); ``mask`` (netCDF, zarr);
+        ``lattice_spacing``, ``snapshots``, ``lattice`` (open-Qmin; ``spacing=`` is refused,
+        it is now ``lattice_spacing=``); ``drop_variables`` (open-Qmin, VTK); ``chunks``
+        (netCDF, zarr, an open-Qmin or VTK series: ``chunks={"t": 1}`` opens it lazily,
+        dask-backed, one snapshot per chunk, each read when computed). A glob matching
+        several VTK files is a series (one snapshot per file).
 
     Returns
     -------
@@ -69,28 +90,23 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
     """
     p = Path(path)
     series = _vtk_series(p) if format in (None, "vtk") else []
-    if len(series) > 1:
-        return read_vtk_series(series, **options)
-    fmt = format_of(p) if format is None else format
-    p = resolve(p)
-    readers = {
-        "netcdf": read_netcdf,
-        "zarr": read_zarr,
-        "vtk": read_vtk,
-        "openqmin": read_openqmin,
-    }
-    if fmt not in readers:
-        raise ParameterError(f"format must be one of {sorted(readers)}; got {fmt!r}.")
-    if fmt != "openqmin" and not p.exists():
-        raise FileNotFoundError(f"No such file: {p}")
-    if options.get("chunks") is not None and fmt == "vtk":
-        raise ParameterError(
-            "chunks= opens series lazily; one VTK file is one snapshot, read whole. Open a "
-            "series with a glob, hs.open('run_*.vti', chunks={'t': 1})."
-        )
-    if fmt == "vtk":
-        options.pop("chunks", None)
+    fmt = "vtk" if len(series) > 1 else format_of(p) if format is None else format
+    readers = {"netcdf": read_netcdf, "zarr": read_zarr}
+    if fmt not in {*readers, *_ENGINES}:
+        raise ParameterError(f"format must be one of {sorted({*readers, *_ENGINES})}; got {fmt!r}.")
+    if len(series) <= 1:
+        p = resolve(p)
+        if fmt != "openqmin" and not p.exists():
+            raise FileNotFoundError(f"No such file: {p}")
+    if fmt == "vtk" and len(series) <= 1:
+        if options.pop("chunks", None) is not None:
+            raise ParameterError(
+                "chunks= opens series lazily; one VTK file is one snapshot, read whole. Open a "
+                "series with a glob, hs.open('run_*.vti', chunks={'t': 1})."
+            )
     try:
+        if fmt in _ENGINES:
+            return open_with(_ENGINES[fmt], p, **options)
         return readers[fmt](p, **options)
     except FieldError as e:  # a reader's own checks name the file; the field's may not
         if p.name in str(e) or str(p) in str(e):
@@ -103,6 +119,8 @@ open_field = open
 
 __all__ = [
     "FORMATS",
+    "OpenQminBackendEntrypoint",
+    "VtkBackendEntrypoint",
     "decode_attrs",
     "encode_attrs",
     "format_of",
@@ -111,6 +129,7 @@ __all__ = [
     "read_netcdf",
     "read_openqmin",
     "read_vtk",
+    "read_vtk_series",
     "read_zarr",
     "write_field",
     "write_openqmin",

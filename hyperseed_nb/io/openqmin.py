@@ -1,13 +1,20 @@
-"""open-Qmin text output: rank files of MPI runs, snapshot series, latticeSkip saves."""
+"""open-Qmin text output: rank files of MPI runs, snapshot series, latticeSkip saves.
+
+Reading goes through :func:`open_snapshots` (the first snapshot now, the others when
+wanted), which the xarray backend ``engine="openqmin"`` and
+:func:`~hyperseed_nb.io.backends.read_openqmin` build on.
+"""
 
 from __future__ import annotations
 
 import builtins
+import functools
 import glob
 import gzip
 import os
 import re
 import zlib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +23,8 @@ import xarray as xr
 
 from ..errors import FieldError, ParameterError
 from ..field.context import l_n_of
-from ..field.validation import validate_field
-from .lattice import field_3d, site_types
+from ..field.validation import DEFAULT_TOL, _check_values, validate_field
+from .lattice import field_3d
 
 open_text = builtins.open  # (the package's own open() reads fields)
 
@@ -244,65 +251,50 @@ def _read_openqmin_set(files: list[Path]) -> tuple[np.ndarray, ...]:
     return xs, ys, zs, comps.reshape(5, nz, ny, nx), types.reshape(nz, ny, nx)
 
 
-def read_openqmin(
+def _lattice_spacing(value: Any) -> float:
+    try:
+        h = float(value)
+    except (TypeError, ValueError):
+        h = float("nan")
+    if not (np.isfinite(h) and h > 0):
+        raise ParameterError(
+            f"lattice_spacing must be a positive number, the distance between lattice sites in "
+            f"the units of the coordinates (coordinate = lattice_spacing * site); got "
+            f"{value!r}. Pass e.g. lattice_spacing=1.0 (lattice units)."
+        )
+    return h
+
+
+def open_snapshots(
     path: str | os.PathLike,
     *,
-    spacing: float = 1.0,
+    lattice_spacing: float = 1.0,
     l_n: float | None = None,
     snapshots: bool | None = None,
     lattice: tuple[int, int, int] | None = None,
     project: bool = True,
-    chunks: Any = None,
-) -> xr.Dataset:
-    """An open-Qmin save: lines ``x y z Qxx Qxy Qxz Qyy Qyz t d``.
+) -> tuple[xr.Dataset, np.ndarray | None, list[Callable[[], np.ndarray]]]:
+    """An open-Qmin save as its first snapshot, read now, and readers of the others.
 
-    ``x y z`` are global lattice sites (a ``latticeSkip`` save keeps every k-th);
-    ``t`` is the site type, in open-Qmin's convention (``qTensorLatticeModel.h``): 0 a
-    bulk liquid-crystal site, < 0 a liquid-crystal site next to a boundary object (-1)
-    or on the face of an MPI rank's domain (-2), > 0 a site that is part of boundary
-    object ``t - 1`` and holds its anchoring. LC sites (``t <= 0``) keep their Q and
-    are inside the mask; object sites (``t > 0``) are outside it, with Q set to 0 (a
-    degenerate-planar object stores its surface normal there, not a Q). The types are
-    kept as the variable ``site_type``. Each MPI rank writes
-    ``<prefix>_x#y#z#.txt``; they are stitched together. Snapshots
-    ``<prefix>_t<iteration>_x#y#z#.txt`` become a time axis ``t`` (the iteration).
-    A lattice with several z planes keeps ``z`` (see :func:`zslice`).
+    Parameters are those of :func:`read_openqmin`. Plain text has no index: the first
+    snapshot's rank files are parsed whole, for the lattice, the site types (the mask of
+    every snapshot) and the first Q.
 
-    Parameters
-    ----------
-    path : str or path
-        One rank file (its snapshot, all ranks), a prefix (all snapshots), a
-        folder, a glob pattern, or a plain single file.
-    spacing : float
-        Lattice spacing: coordinates are ``spacing * site``.
-    l_n : float, optional
-        Nematic correlation length in the units of the coordinates.
-    snapshots : bool, optional
-        With a rank file of a snapshot: True reads every snapshot of its prefix.
-    lattice : (Lx, Ly, Lz), optional
-        The run's lattice size in sites. A missing rank file of the highest rank in
-        every direction cannot be told from the file names (the stitched lattice is
-        just smaller); given the size, the stitched lattice is checked against it.
-    project : bool
-        Project round-off off symmetric-traceless (open-Qmin stores five components,
-        so its Q is symmetric and traceless by construction).
-
-    chunks : optional
-        Any value (e.g. ``{"t": 1}``): a series is opened lazily, dask-backed, each snapshot
-        read (all its rank files) only when it is computed; the first is read now for the
-        lattice.
-
-    The ``l_n`` a file written by :func:`write_openqmin` records in its header comment
-    is read back when ``l_n`` is not given.
+    Returns
+    -------
+    first : xarray.Dataset
+        The validated field of the first snapshot, without a ``t`` dim.
+    t : numpy.ndarray or None
+        The iteration of every snapshot; None when the save names none (no ``t`` axis).
+    later : list of callable
+        One per later snapshot: called, it reads that snapshot's rank files and returns its
+        Q (the shape of ``first["Q"]``), checked (and with ``project`` projected) as
+        :func:`~hyperseed_nb.field.validation.validate_field` does.
     """
-    spacing = float(spacing)
-    if not spacing > 0:
-        raise ParameterError(f"spacing must be > 0; got {spacing!r}.")
+    h = _lattice_spacing(lattice_spacing)
     p = Path(path)
     sets = _openqmin_sets(p, snapshots)
-    lazy = chunks is not None and len(sets) > 1
-    parts = [_read_openqmin_set(files) for _, files in (sets[:1] if lazy else sets)]
-    xs, ys, zs, _, types = parts[0]
+    xs, ys, zs, comps, types = _read_openqmin_set(sets[0][1])
     if lattice is not None:
         want = tuple(int(v) for v in lattice)
         stride = int(xs[1] - xs[0]) if len(xs) > 1 else 1
@@ -315,55 +307,39 @@ def read_openqmin(
             )
     if l_n is None:
         sites = _header_l_n(sets[0][1][0])
-        l_n = None if sites is None else sites * spacing
-    for (_, files), part in zip(sets[1:], parts[1:]):
-        if any(not np.array_equal(a, b) for a, b in zip(part[:3], (xs, ys, zs))):
-            raise FieldError(
-                f"{files[0].name}: the lattice differs from the first snapshot's "
-                f"({len(part[0])}x{len(part[1])}x{len(part[2])} vs {len(xs)}x{len(ys)}x{len(zs)})."
-            )
+        l_n = None if sites is None else sites * h
     inside = types <= 0
     if not inside.any():
         raise FieldError(
             f"{p}: every site has a positive type, i.e. is part of a boundary object (open-Qmin "
             "marks liquid-crystal sites with types <= 0): the file holds no liquid crystal."
         )
-    if lazy:
-        import dask
-        import dask.array as da
-
-        shape = (len(zs), len(ys), len(xs), 3, 3)
-        first = da.from_array(_tensor(parts[0][3], inside), chunks=shape)
-        rest = [
-            da.from_delayed(dask.delayed(_lazy_set)(files, xs, ys, zs, inside), shape, float)
-            for _, files in sets[1:]
-        ]
-        Q = da.stack([first, *rest])
-    else:
-        Q = np.stack([_tensor(part[3], inside) for part in parts])
     iters = [it for it, _ in sets]
     has_t = len(sets) > 1 or iters[0] is not None
     attrs: dict[str, Any] = {
         "source": str(p),
-        "lattice_spacing": spacing,
+        "lattice_spacing": h,
         "lattice_stride": int(xs[1] - xs[0]) if len(xs) > 1 else 1,
     }
     if has_t:
         attrs["t_units"] = "iteration"
     if l_n is not None:
         attrs["l_n"] = float(l_n)
-    t = np.array([it if it is not None else k for k, it in enumerate(iters)]) if has_t else None
-    return field_3d(
-        Q if has_t else Q[0],
-        spacing * xs.astype(float),
-        spacing * ys.astype(float),
-        spacing * zs.astype(float),
+    first = field_3d(
+        _tensor(comps, inside),
+        h * xs.astype(float),
+        h * ys.astype(float),
+        h * zs.astype(float),
         inside,
         attrs,
-        t=t,
         extra={"site_type": (("z", "y", "x"), types.astype(np.int32))},
         project=project,
     )
+    t = np.array([it if it is not None else k for k, it in enumerate(iters)]) if has_t else None
+    later = [
+        functools.partial(_snapshot_q, fs, (xs, ys, zs), inside, project) for _, fs in sets[1:]
+    ]
+    return first, t, later
 
 
 _HEADER = "# hyperseed_nb"
@@ -383,16 +359,23 @@ def _tensor(comps: np.ndarray, inside: np.ndarray) -> np.ndarray:
     )
 
 
-def _lazy_set(files, xs, ys, zs, inside) -> np.ndarray:
-    """One snapshot of a lazily opened series (read when computed), checked against the
-    first snapshot's lattice."""
+def _snapshot_q(
+    files: list[Path], axes: tuple[np.ndarray, ...], inside: np.ndarray, project: bool
+) -> np.ndarray:
+    """Q of one later snapshot (read when called), on the first snapshot's lattice and mask."""
     part = _read_openqmin_set(files)
-    if any(not np.array_equal(a, b) for a, b in zip(part[:3], (xs, ys, zs))):
+    if any(not np.array_equal(a, b) for a, b in zip(part[:3], axes)):
         raise FieldError(
             f"{files[0].name}: the lattice differs from the first snapshot's "
-            f"({len(part[0])}x{len(part[1])}x{len(part[2])} vs {len(xs)}x{len(ys)}x{len(zs)})."
+            f"({len(part[0])}x{len(part[1])}x{len(part[2])} vs "
+            f"{'x'.join(str(len(a)) for a in axes)}). Every snapshot of a series needs the "
+            "same lattice: open the snapshots one at a time."
         )
-    return _tensor(part[3], inside)
+    q, mask = _tensor(part[3], inside), None if inside.all() else inside
+    if len(axes[2]) == 1:  # (a 2-D field, as field_3d makes it)
+        q, mask = q[0], None if mask is None else mask[0]
+    fixed = _check_values(q, mask, DEFAULT_TOL, project, stacklevel=0)
+    return q if fixed is None else fixed
 
 
 def _header_l_n(path: Path) -> float | None:
@@ -460,7 +443,7 @@ def write_openqmin(
         inside = np.broadcast_to(ds["mask"].values, (nz, ny, nx))
     else:
         inside = np.ones((nz, ny, nx), bool)
-    types = site_types(ds, inside)
+    types = _site_types(ds, inside)
     lam = np.linalg.eigvalsh(Q)[..., -1]
     K, J, I = np.meshgrid(kk, jj, ii, indexing="ij")
     cols = np.column_stack(
@@ -481,7 +464,7 @@ def write_openqmin(
     flat = np.arange(nz * ny * nx).reshape(nz, ny, nx)
     out = []
     fmt = "%i\t%i\t%i\t%.9g\t%.9g\t%.9g\t%.9g\t%.9g\t%i\t%.9g"
-    l_n = l_n_of(ds)  # recorded in lattice units, so any spacing= reads it back right
+    l_n = l_n_of(ds)  # recorded in lattice units, so any lattice_spacing= reads it back
     header = _HEADER + (f" l_n_sites={l_n / h:.9g}" if l_n is not None else "")
     for a, bx in enumerate(blocks[0]):
         for b, by in enumerate(blocks[1]):
@@ -492,3 +475,20 @@ def write_openqmin(
                 out.append(f)
     return out
 
+
+def _site_types(ds: xr.Dataset, inside: np.ndarray) -> np.ndarray:
+    """open-Qmin site types of a (nz, ny, nx) lattice: the Dataset's own when they agree
+    with its mask, else objects (1) outside the mask and their LC neighbours -1."""
+    if "site_type" in ds:
+        given = np.broadcast_to(np.asarray(ds["site_type"].values), inside.shape)
+        if np.array_equal(given <= 0, inside):
+            return given.astype(np.int64)
+    types = np.where(inside, 0, 1)
+    obj = ~inside
+    near = np.zeros_like(obj)
+    for axis in range(3):
+        if obj.shape[axis] > 1:
+            for shift in (-1, 1):
+                near |= np.roll(obj, shift, axis=axis)
+    types[near & inside] = -1
+    return types
