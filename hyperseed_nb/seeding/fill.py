@@ -41,6 +41,7 @@ from ..tracing import (
     TraceSettings,
     assemble,
 )
+from ..tracing.layout import INV_DX, INV_DY, XMAX, XMIN, YMAX, YMIN
 from .result import Seeds
 
 PRIORITY = {"circle": 0, "edge": 1, "boundary": 2}
@@ -145,7 +146,7 @@ def place_separated(
     spacing = check_positive(spacing, name="spacing")
     settings = settings or TraceSettings()
     if settings.max_length is None:  # closed orbits can be longer than the diagonal
-        x0, y0, x1, y1 = field.geom[:4]
+        x0, x1, y0, y1 = field.bounds
         settings = replace(settings, max_length=2.0 * float((x1 - x0) + (y1 - y0)))
     d_test = test_ratio * spacing
     near = None
@@ -197,7 +198,7 @@ def _ordered(seeds: Seeds | None):
 
 def _fallback_lattice(field: TraceField, spacing: float) -> np.ndarray:
     """Seeds for regions no candidate reaches: a lattice of pitch l_s, centre first."""
-    x0, y0, x1, y1 = field.geom[:4]
+    x0, x1, y0, y1 = field.bounds
     cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
     gx = np.arange(x0 + 0.5 * spacing, x1, spacing)
     gy = np.arange(y0 + 0.5 * spacing, y1, spacing)
@@ -213,17 +214,13 @@ def _side_candidates(field: TraceField, pts: np.ndarray, spacing: float) -> np.n
     pts = np.ascontiguousarray(pts[:, :2], dtype=float)
     if len(pts) < 2:
         return np.zeros((0, 2))
-    x, y = field.x, field.y
-    x0, x1, y0, y1 = float(x[0]), float(x[-1]), float(y[0]), float(y[-1])
+    x0, x1, y0, y1 = field.bounds
     eps = 1e-9 * max(x1 - x0, y1 - y0)
-    box = np.array(
-        [x0, x1, y0, y1, eps, 1.0 / ((x1 - x0) / (x.size - 1)), 1.0 / ((y1 - y0) / (y.size - 1))]
-    )
-    return _side_kernel(pts, float(spacing), box, field.inside)
+    return _side_kernel(pts, float(spacing), field.geom, eps, field.inside)
 
 
 @njit(cache=True)
-def _side_kernel(pts, spacing, box, inside):  # pragma: no cover - compiled
+def _side_kernel(pts, spacing, geom, eps, inside):  # pragma: no cover - compiled
     """The candidates of :func:`_side_candidates`, kept by the rule of
     :func:`~hyperseed_nb.field.context.inside_points`. (Compiled:
     the fill asks for them once per placed line, and numpy's per-call overhead was
@@ -236,7 +233,8 @@ def _side_kernel(pts, spacing, box, inside):  # pragma: no cover - compiled
         s[i] = s[i - 1] + math.sqrt(dx * dx + dy * dy)
     step = 0.5 * spacing
     m = int(math.ceil((s[n - 1] + 1e-12) / step))  # (np.arange's length)
-    x0, x1, y0, y1, eps, idx, idy = box[0], box[1], box[2], box[3], box[4], box[5], box[6]
+    x0, x1, y0, y1 = geom[XMIN], geom[XMAX], geom[YMIN], geom[YMAX]
+    idx, idy = geom[INV_DX], geom[INV_DY]
     ny, nx = inside.shape
     out = np.empty((2 * m, 2))
     count = 0

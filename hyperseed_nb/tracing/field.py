@@ -11,6 +11,7 @@ from ..field.context import FieldContext, inside_points
 from ..field.eigen import IN_PLANE_MIN, eigh3
 from ..field.interpolate import fill_outside
 from .kernels import _major_point, sample_points
+from .layout import GRID2
 
 
 class TraceField:
@@ -19,6 +20,9 @@ class TraceField:
 
     ``q`` is (ny, nx, 5), the components (xx, xy, yy, xz, yz) node by node, or
     (ny, nx, 3) (xx, xy, yy) when xz = yz = 0 everywhere; the kernels take either.
+    ``geom`` is the grid for the kernels, packed as :data:`~.layout.GRID2` (read it by
+    slot name; :attr:`bounds` is the rectangle in the package's (xmin, xmax, ymin,
+    ymax) order).
 
     Parameters
     ----------
@@ -53,7 +57,10 @@ class TraceField:
         dx = (self.x[-1] - self.x[0]) / (len(self.x) - 1)
         dy = (self.y[-1] - self.y[0]) / (len(self.y) - 1)
         self.h = float(min(dx, dy))
-        self.geom = np.array([self.x[0], self.y[0], self.x[-1], self.y[-1], 1 / dx, 1 / dy])
+        self.geom = GRID2.pack(
+            xmin=self.x[0], ymin=self.y[0], xmax=self.x[-1], ymax=self.y[-1],
+            inv_dx=1 / dx, inv_dy=1 / dy,
+        )  # fmt: skip
         lam, _ = eigh3(Q[inside])
         self.cl_bulk = float(np.median(lam[:, 0] - lam[:, 1]))
 
@@ -63,9 +70,14 @@ class TraceField:
         return cls(Q, ctx.x, ctx.y, ctx.mask)
 
     @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax), as :attr:`FieldContext.bounds` gives them."""
+        return float(self.x[0]), float(self.x[-1]), float(self.y[0]), float(self.y[-1])
+
+    @property
     def diagonal(self) -> float:
         """Length of the domain's diagonal (the default largest line length)."""
-        x0, y0, x1, y1 = self.geom[:4]
+        x0, x1, y0, y1 = self.bounds
         return float(np.hypot(x1 - x0, y1 - y0))
 
     def tensor(self, points: np.ndarray) -> np.ndarray:

@@ -1,9 +1,10 @@
 """A linked-list voxel hash of line samples for the 3-D separated placement (numba).
 
-A hash is one tuple ``(hg, head, nxt, pos, owner, arcs)``: ``hg`` packs the grid
-(origin 3, inverse cell size 3, cells per axis 3, periodic flag, period 3), ``head`` the
-newest sample of every cell, ``nxt`` the next sample of the same cell, and ``pos``,
-``owner`` (line id) and ``arcs`` (signed arc length from the seed) every sample's data.
+A hash is one tuple ``(hg, head, nxt, pos, owner, arcs)``: ``hg`` packs the grid of
+cells as a lattice (:data:`~.layout.LATTICE3`: origin, inverse cell size, period, cells
+per axis, periodic flag), ``head`` the newest sample of every cell, ``nxt`` the next
+sample of the same cell, and ``pos``, ``owner`` (line id) and ``arcs`` (signed arc
+length from the seed) every sample's data.
 Cells are about d_test wide, so the tracer's query (radius d_test, every step) looks at
 the 27 cells around a point, each holding few samples.
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 import math
 
 from .._numba import njit
+from .layout import COUNT, INV_SPACING, LATTICE3, ORIGIN, PERIOD, PERIODIC
 
 
 @njit(cache=True, inline="always")
@@ -20,9 +22,9 @@ def _hcell(p0, p1, p2, hg):  # pragma: no cover - compiled
     """Linear index of the hash cell of p."""
     lin = 0
     for a, p in enumerate((p0, p1, p2)):
-        n = int(hg[6 + a])
-        c = int(math.floor((p - hg[a]) * hg[3 + a]))
-        if hg[9] > 0:
+        n = int(hg[COUNT + a])
+        c = int(math.floor((p - hg[ORIGIN + a]) * hg[INV_SPACING + a]))
+        if hg[PERIODIC] > 0:
             c %= n
         else:
             c = min(max(c, 0), n - 1)
@@ -70,15 +72,15 @@ def _near(p0, p1, p2, radius, line, arc, lag, hs):  # pragma: no cover - compile
     within ``radius`` of p? Looks at the cells within ``radius`` (the 27 around p when the
     cells are ``radius`` wide: the tracer's d_test; the seeds' d_sep reaches two)."""
     hg, head, nxt, pos, owner, arcs = hs
-    periodic = hg[9] > 0
+    periodic = hg[PERIODIC] > 0
     r2 = radius * radius
-    nx, ny, nz = int(hg[6]), int(hg[7]), int(hg[8])
-    cx = int(math.floor((p0 - hg[0]) * hg[3]))
-    cy = int(math.floor((p1 - hg[1]) * hg[4]))
-    cz = int(math.floor((p2 - hg[2]) * hg[5]))
-    rx = int(math.ceil(radius * hg[3] - 1e-9))
-    ry = int(math.ceil(radius * hg[4] - 1e-9))
-    rz = int(math.ceil(radius * hg[5] - 1e-9))
+    nx, ny, nz = int(hg[COUNT]), int(hg[COUNT + 1]), int(hg[COUNT + 2])
+    cx = int(math.floor((p0 - hg[ORIGIN]) * hg[INV_SPACING]))
+    cy = int(math.floor((p1 - hg[ORIGIN + 1]) * hg[INV_SPACING + 1]))
+    cz = int(math.floor((p2 - hg[ORIGIN + 2]) * hg[INV_SPACING + 2]))
+    rx = int(math.ceil(radius * hg[INV_SPACING] - 1e-9))
+    ry = int(math.ceil(radius * hg[INV_SPACING + 1] - 1e-9))
+    rz = int(math.ceil(radius * hg[INV_SPACING + 2] - 1e-9))
     # (cells are numbered x-major, as in _hcell)
     for dx in range(-rx, rx + 1):
         vx = _wrap(cx + dx, nx, periodic)
@@ -100,9 +102,9 @@ def _near(p0, p1, p2, radius, line, arc, lag, hs):  # pragma: no cover - compile
                         d1 = pos[s, 1] - p1
                         d2 = pos[s, 2] - p2
                         if periodic:
-                            d0 -= hg[10] * round(d0 / hg[10])
-                            d1 -= hg[11] * round(d1 / hg[11])
-                            d2 -= hg[12] * round(d2 / hg[12])
+                            d0 -= hg[PERIOD] * round(d0 / hg[PERIOD])
+                            d1 -= hg[PERIOD + 1] * round(d1 / hg[PERIOD + 1])
+                            d2 -= hg[PERIOD + 2] * round(d2 / hg[PERIOD + 2])
                         if d0 * d0 + d1 * d1 + d2 * d2 < r2:
                             return True
                     s = nxt[s]
@@ -115,7 +117,9 @@ def new_hash(origin, period, cell: float, periodic: bool, capacity: int):
     import numpy as np
 
     dims = np.maximum(1, np.floor(np.asarray(period) / cell)).astype(np.int64)
-    hg = np.array([*origin, *(dims / period), *dims, 1.0 if periodic else 0.0, *period])
+    hg = LATTICE3.pack(
+        origin=origin, inv_spacing=dims / period, period=period, count=dims, periodic=periodic
+    )
     return (
         hg,
         np.full(int(np.prod(dims)), -1, np.int64),

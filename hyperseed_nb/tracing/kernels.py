@@ -3,7 +3,8 @@
 The tensor is interpolated bilinearly from its five components (xx, xy, yy, xz,
 yz), its major eigenvector computed by the closed-form solver, and its sign
 aligned with the previous step and, within a Runge-Kutta step, with the first
-stage: n and -n are the same direction, so lines never reverse.
+stage: n and -n are the same direction, so lines never reverse. The packed settings
+``cfg`` and grid ``geom`` are read by slot name (:mod:`.layout`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,20 @@ import numpy as np
 
 from .._numba import njit, parallel_for
 from ..field.eigen import EIG_BLOCK, IN_PLANE_MIN, _eig_lanes
+from .layout import (
+    CL_STOP,
+    COS_MAX,
+    INV_DX,
+    INV_DY,
+    MAX_LENGTH,
+    MAX_STEPS,
+    RK4,
+    STEP,
+    XMAX,
+    XMIN,
+    YMAX,
+    YMIN,
+)
 from .lookup import _bilinear, _bilinear3, _bilinear5, _inside, _prefetch_cell
 from .samples import (
     D_TEST,
@@ -155,9 +170,10 @@ def _trace_one(
     ``hc[LAG]`` back along it: CLOSED (the loop closed at its seed) when that sample
     lies within d_test of the seed on a forward trace, PROXIMITY otherwise.
     """
-    x0, y0, x1, y1, idx, idy = geom[0], geom[1], geom[2], geom[3], geom[4], geom[5]
-    h, max_steps, max_len = cfg[0], int(cfg[1]), cfg[2]
-    cl_stop, cos_max, rk4 = cfg[3], cfg[4], cfg[5] != 0.0
+    x0, x1, y0, y1 = geom[XMIN], geom[XMAX], geom[YMIN], geom[YMAX]
+    idx, idy = geom[INV_DX], geom[INV_DY]
+    h, max_steps, max_len = cfg[STEP], int(cfg[MAX_STEPS]), cfg[MAX_LENGTH]
+    cl_stop, cos_max, rk4 = cfg[CL_STOP], cfg[COS_MAX], cfg[RK4] != 0.0
     use_hash = hc[ENABLED] != 0.0
     own, sign = int(hc[OWN]), hc[SIGN]
     d_test, lag = hc[D_TEST], hc[LAG]
@@ -182,15 +198,15 @@ def _trace_one(
             return npts, c1
         if rk4:
             ax, ay = px + 0.5 * h * k1x, py + 0.5 * h * k1y
-            if not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+            if not _inside(inside, ax, ay, x0, x1, y0, y1, idx, idy):
                 return npts, BOUNDARY
             c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop, ew)
             ax, ay = px + 0.5 * h * k2x, py + 0.5 * h * k2y
-            if c2 != 0 or not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+            if c2 != 0 or not _inside(inside, ax, ay, x0, x1, y0, y1, idx, idy):
                 return npts, BOUNDARY if c2 == 0 else c2
             c3, k3x, k3y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop, ew)
             ax, ay = px + h * k3x, py + h * k3y
-            if c3 != 0 or not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+            if c3 != 0 or not _inside(inside, ax, ay, x0, x1, y0, y1, idx, idy):
                 return npts, BOUNDARY if c3 == 0 else c3
             c4, k4x, k4y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop, ew)
             if c4 != 0:
@@ -199,7 +215,7 @@ def _trace_one(
             dy = (k1y + 2 * k2y + 2 * k3y + k4y) / 6.0
         else:
             ax, ay = px + h * k1x, py + h * k1y
-            if not _inside(inside, ax, ay, x0, y0, x1, y1, idx, idy):
+            if not _inside(inside, ax, ay, x0, x1, y0, y1, idx, idy):
                 return npts, BOUNDARY
             c2, k2x, k2y = _direction(q, ax, ay, x0, y0, idx, idy, k1x, k1y, cl_stop, ew)
             if c2 != 0:
@@ -207,7 +223,7 @@ def _trace_one(
             dx = 0.5 * (k1x + k2x)
             dy = 0.5 * (k1y + k2y)
         code, nx_, ny_, dn = _advance(
-            inside, cores, px, py, vx, vy, dx, dy, npts, h, cos_max, x0, y0, x1, y1, idx, idy
+            inside, cores, px, py, vx, vy, dx, dy, npts, h, cos_max, x0, x1, y0, y1, idx, idy
         )
         if code != 0:
             return npts, code
@@ -246,7 +262,7 @@ def _trace_one(
 
 @njit(cache=True)
 def _advance(
-    inside, cores, px, py, vx, vy, dx, dy, npts, h, cos_max, x0, y0, x1, y1, idx, idy
+    inside, cores, px, py, vx, vy, dx, dy, npts, h, cos_max, x0, x1, y0, y1, idx, idy
 ):  # pragma: no cover - compiled
     """The end of a step along (dx, dy) from (px, py): (code, x, y, |d|); code 0 when
     the new point is fine (no sharp turn, inside the domain, outside every core)."""
@@ -256,7 +272,7 @@ def _advance(
     if npts > 1 and (dx * vx + dy * vy) / dn < cos_max:
         return ANGLE, px, py, dn
     nx_, ny_ = px + h * dx, py + h * dy
-    if not _inside(inside, nx_, ny_, x0, y0, x1, y1, idx, idy):
+    if not _inside(inside, nx_, ny_, x0, x1, y0, y1, idx, idy):
         return BOUNDARY, px, py, dn
     for c in range(cores.shape[0]):
         ddx = nx_ - cores[c, 0]
@@ -291,7 +307,7 @@ def _frames_lines(q, geom, pts, offsets, lam, n, m, l, i0, i1):  # pragma: no co
     solver where a block has out-of-plane parts: :func:`_orient`'s choice, per point),
     then signed in order along the line."""
     in_plane = q.shape[2] == 3
-    g = (geom[0], geom[1], geom[4], geom[5])
+    g = (geom[XMIN], geom[YMIN], geom[INV_DX], geom[INV_DY])
     for li in range(i0, i1):
         a, b = offsets[li], offsets[li + 1]
         w = np.empty((24, EIG_BLOCK))
@@ -378,7 +394,9 @@ def sample_points(q, geom, pts, out) -> None:
 @njit(cache=True)
 def _sample_points(q, geom, pts, out, k0, k1):  # pragma: no cover - compiled
     for k in range(k0, k1):
-        c0, c1, c2, c3, c4 = _bilinear(q, pts[k, 0], pts[k, 1], geom[0], geom[1], geom[4], geom[5])
+        c0, c1, c2, c3, c4 = _bilinear(
+            q, pts[k, 0], pts[k, 1], geom[XMIN], geom[YMIN], geom[INV_DX], geom[INV_DY]
+        )
         out[k, 0, 0] = c0
         out[k, 0, 1] = c1
         out[k, 0, 2] = c3
@@ -398,7 +416,7 @@ def _major_point(q, geom, px, py):  # pragma: no cover - compiled
     The solve is eigh3's own compiled column solver on a one-column work array, not
     another inlined copy of the solver (that copy took 3-4 s of a cold start to
     compile; the allocation is nothing next to a Python call per seed)."""
-    c0, c1, c2, c3, c4 = _bilinear(q, px, py, geom[0], geom[1], geom[4], geom[5])
+    c0, c1, c2, c3, c4 = _bilinear(q, px, py, geom[XMIN], geom[YMIN], geom[INV_DX], geom[INV_DY])
     w = np.empty((15, 1))
     w[0, 0], w[1, 0], w[2, 0], w[3, 0], w[4, 0], w[5, 0] = c0, c1, c3, c2, c4, -c0 - c2
     _eig_lanes(w, w.shape[1])  # (a count typed int64, as eigh3 passes it)

@@ -10,9 +10,12 @@ field), on a sharp turn, at the maximum length, when they close on their own see
 in the separated placement, within ``d_test`` of a line already placed (a linked-list
 voxel hash of samples).
 
-Packed settings ``cfg``: step length, max steps, c_l stop, cos(max turn), r_core,
-d_test, d_sep, own-line lag (arc length), closing distance, minimum line length, fill
-flag, candidate stride (samples between fill candidates).
+The packed settings ``cfg`` and the lattice ``geo`` are read by slot name (layouts
+:data:`~.layout.SETTINGS3` and :data:`~.layout.LATTICE3`): step length, max steps, c_l
+stop, cos(max turn), r_core, d_test, d_sep, own-line lag (arc length), closing
+distance, minimum line length, fill flag, candidate stride (samples between fill
+candidates); the lattice's origin, inverse spacings, period, node counts and periodic
+flag.
 
 numba inlines (``inline="always"``, at the level of its own IR) only the two stages of a
 step, the domain test and the hash's query and insert, and leaves the helpers below them
@@ -31,6 +34,22 @@ import numpy as np
 from .._numba import njit, parallel_for, prefetch
 from ..field.eigen import _eig_lanes
 from .hash3d import _near, _push
+from .layout import (
+    CL_STOP,
+    COS_MAX,
+    COUNT,
+    D_CLOSE,
+    D_TEST,
+    INV_SPACING,
+    LAG,
+    LATTICE3_SIZE,
+    MAX_STEPS,
+    ORIGIN,
+    PERIOD,
+    PERIODIC,
+    R_CORE,
+    STEP,
+)
 from .settings import StopReason
 
 LENGTH, STEPS, BOUNDARY = int(StopReason.LENGTH), int(StopReason.STEPS), int(StopReason.BOUNDARY)
@@ -41,15 +60,14 @@ DEGENERATE, DEFECT, ANGLE = (
 )
 CLOSED, PROXIMITY, SEED = int(StopReason.CLOSED), int(StopReason.PROXIMITY), int(StopReason.SEED)
 ONE = np.int64(1)  # (the column count: an int64, as the eigen-analysis passes it)
-STEP, MAXSTEPS, CLSTOP, COSMAX, RCORE, DTEST, DSEP, LAG, DCLOSE, MINLEN, FILL, STRIDE = range(12)
 
 
 @njit(cache=True)
 def _cell(p, a, geo):  # pragma: no cover - compiled
     """(index, fraction) of coordinate p along axis a (x=0, y=1, z=2) of the lattice."""
-    n = int(geo[9 + a])
-    u = (p - geo[a]) * geo[3 + a]
-    if geo[12] > 0:  # periodic
+    n = int(geo[COUNT + a])
+    u = (p - geo[ORIGIN + a]) * geo[INV_SPACING + a]
+    if geo[PERIODIC] > 0:
         u = u % n
         i = int(math.floor(u))
         if i >= n:
@@ -116,9 +134,9 @@ def _trilinear(q, p0, p1, p2, geo):  # pragma: no cover - compiled
 @njit(cache=True)
 def _nearest(p, a, geo):  # pragma: no cover - compiled
     """Nearest node index of coordinate p along axis a, or -1 outside a non-periodic box."""
-    n = int(geo[9 + a])
-    u = (p - geo[a]) * geo[3 + a]
-    if geo[12] > 0:
+    n = int(geo[COUNT + a])
+    u = (p - geo[ORIGIN + a]) * geo[INV_SPACING + a]
+    if geo[PERIODIC] > 0:
         return int(math.floor(u + 0.5)) % n
     if u < -1e-9 or u > n - 1 + 1e-9:
         return -1
@@ -244,7 +262,7 @@ def _allowed(p0, p1, p2, geo, valid, core, cfg):  # pragma: no cover - compiled
     k = _nearest(p2, 2, geo)
     if i < 0 or j < 0 or k < 0 or not valid[k, j, i]:
         return BOUNDARY
-    if core[k, j, i] < cfg[RCORE]:
+    if core[k, j, i] < cfg[R_CORE]:
         return DEFECT
     return 0
 
@@ -272,7 +290,7 @@ def _trace_dir(
     """Trace from the seed along ``sign`` n; write rows (x y z l0 l1 l2 n m) into out from
     ``start``; with ``hashed`` push every point into the hash ``hs`` (``h`` samples in it)
     and stop near its samples. Returns (points written, stop code, hash count)."""
-    period = geo[6:9]
+    period = geo[PERIOD : PERIOD + 3]
     hlen = cfg[STEP]
     ok, n0, n1, n2, m0, m1, m2, l0, l1, l2 = _direction(q, s0, s1, s2, 1.0, 0.0, 0.0, geo, -1e300)
     if sign < 0:
@@ -281,7 +299,7 @@ def _trace_dir(
     k = 0
     arc = 0.0
     code = STEPS
-    max_steps = int(cfg[MAXSTEPS])
+    max_steps = int(cfg[MAX_STEPS])
     while True:
         if start + k >= cap:
             return k, STEPS, h
@@ -300,7 +318,7 @@ def _trace_dir(
             break
         # Heun: n is the direction at p; the Euler point's, aligned with it, the second
         e0, e1, e2 = p0 + hlen * n0, p1 + hlen * n1, p2 + hlen * n2
-        okd, b0, b1, b2 = _predict(q, e0, e1, e2, n0, n1, n2, geo, cfg[CLSTOP])
+        okd, b0, b1, b2 = _predict(q, e0, e1, e2, n0, n1, n2, geo, cfg[CL_STOP])
         if not okd:
             code = DEGENERATE
             break
@@ -310,7 +328,7 @@ def _trace_dir(
             code = DEGENERATE
             break
         d0, d1, d2 = d0 / dn, d1 / dn, d2 / dn
-        if d0 * n0 + d1 * n1 + d2 * n2 < cfg[COSMAX]:
+        if d0 * n0 + d1 * n1 + d2 * n2 < cfg[COS_MAX]:
             code = ANGLE
             break
         p0, p1, p2 = p0 + hlen * d0, p1 + hlen * d1, p2 + hlen * d2
@@ -320,7 +338,7 @@ def _trace_dir(
             break
         # (masked nodes hold Q = 0: an Euler point in them stops the line as degenerate)
         okd, b0, b1, b2, m0, m1, m2, l0, l1, l2 = _frame(
-            q, p0, p1, p2, d0, d1, d2, m0, m1, m2, geo, cfg[CLSTOP]
+            q, p0, p1, p2, d0, d1, d2, m0, m1, m2, geo, cfg[CL_STOP]
         )
         if not okd:
             code = DEGENERATE
@@ -331,14 +349,14 @@ def _trace_dir(
         # closing on the own seed (a loop): only forward, once far enough along
         if sign > 0 and arc > cfg[LAG]:
             c0, c1, c2 = p0 - s0, p1 - s1, p2 - s2
-            if geo[12] > 0:
+            if geo[PERIODIC] > 0:
                 c0 -= period[0] * round(c0 / period[0])
                 c1 -= period[1] * round(c1 / period[1])
                 c2 -= period[2] * round(c2 / period[2])
-            if c0 * c0 + c1 * c1 + c2 * c2 < cfg[DCLOSE] * cfg[DCLOSE]:
+            if c0 * c0 + c1 * c1 + c2 * c2 < cfg[D_CLOSE] * cfg[D_CLOSE]:
                 code = CLOSED
                 break
-        if hashed and _near(p0, p1, p2, cfg[DTEST], line, sign * arc, cfg[LAG], hs):
+        if hashed and _near(p0, p1, p2, cfg[D_TEST], line, sign * arc, cfg[LAG], hs):
             code = PROXIMITY
             break
     if code == CLOSED and start + k < cap:  # close the loop on the seed itself
@@ -364,7 +382,7 @@ def _trace_batch_rows(
     seeds are taken in ``order`` (near seeds together: their lines share cached cells)."""
     # (no separation: an empty hash of one cell, never read)
     hs = (
-        np.zeros(13),
+        np.zeros(LATTICE3_SIZE),
         np.full(1, -1, np.int64),
         np.zeros(1, np.int64),
         np.zeros((1, 3)),

@@ -33,6 +33,20 @@ from .kernels import (
     _inplane,
     _oriented,
 )
+from .layout import (
+    CL_STOP,
+    COS_MAX,
+    INV_DX,
+    INV_DY,
+    MAX_LENGTH,
+    MAX_STEPS,
+    RK4,
+    STEP,
+    XMAX,
+    XMIN,
+    YMAX,
+    YMIN,
+)
 from .lookup import _bilinear3, _bilinear5, _inside, _prefetch_cell
 
 # lines one thread advances together: their steps are independent chains (8 lanes
@@ -72,7 +86,7 @@ def _lanes_direction(q, geom, w, ew, cl_stop):  # pragma: no cover - compiled
     :func:`_orient` does, so this kernel does not compile a copy of its own (4 s of a
     cold start).
     """
-    x0, y0, idx, idy = geom[0], geom[1], geom[4], geom[5]
+    x0, y0, idx, idy = geom[XMIN], geom[YMIN], geom[INV_DX], geom[INV_DY]
     lanes = w.shape[1]
     in_plane = q.shape[2] == 3
     if in_plane:
@@ -181,9 +195,10 @@ def _trace_block(
     q, inside, geom, cfg, cores, seeds, starts, dirs, order, tr, counts, codes, s0, s1
 ):  # pragma: no cover - compiled
     """Seeds order[s0:s1] of :func:`trace_batch` on LANES lanes."""
-    x0, y0, x1, y1, idx, idy = geom[0], geom[1], geom[2], geom[3], geom[4], geom[5]
-    h, max_steps, max_len = cfg[0], int(cfg[1]), cfg[2]
-    cl_stop, cos_max, rk4 = cfg[3], cfg[4], cfg[5] != 0.0
+    x0, x1, y0, y1 = geom[XMIN], geom[XMAX], geom[YMIN], geom[YMAX]
+    idx, idy = geom[INV_DX], geom[INV_DY]
+    h, max_steps, max_len = cfg[STEP], int(cfg[MAX_STEPS]), cfg[MAX_LENGTH]
+    cl_stop, cos_max, rk4 = cfg[CL_STOP], cfg[COS_MAX], cfg[RK4] != 0.0
     n_st = 4 if rk4 else 2
     cap = tr.shape[2]
     loop_tol = 0.75 * h
@@ -245,7 +260,7 @@ def _trace_block(
                     f = h if (s == n_st - 2) else 0.5 * h
                     ex, ey = lp[ln, 0] + f * kx, lp[ln, 1] + f * ky
                     w[EX, ln], w[EY, ln] = ex, ey
-                    if not _inside(inside, ex, ey, x0, y0, x1, y1, idx, idy):
+                    if not _inside(inside, ex, ey, x0, x1, y0, y1, idx, idy):
                         c = BOUNDARY
                 if c != 0:
                     _flush(tr, li[PH, ln], li[KS, ln], sbuf, ln, li, li[NPTS, ln])
@@ -269,7 +284,7 @@ def _trace_block(
                 dy = 0.5 * (kk[ln, 0, 1] + kk[ln, 1, 1])
             n = li[NPTS, ln]
             c, nx_, ny_, dn = _advance(
-                inside, cores, px, py, vx, vy, dx, dy, n, h, cos_max, x0, y0, x1, y1, idx, idy
+                inside, cores, px, py, vx, vy, dx, dy, n, h, cos_max, x0, x1, y0, y1, idx, idy
             )
             stop = c != 0  # (c = 0 is also LENGTH's code)
             if not stop:

@@ -77,9 +77,10 @@ def _prefetch_cell(q, px, py, x0, y0, idx, idy):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _inside(inside, px, py, x0, y0, x1, y1, idx, idy):  # pragma: no cover - compiled
-    """(px, py) is in the rectangle and its nearest node inside the domain; an empty
-    ``inside`` means every node is (:attr:`TraceField.trace_mask`)."""
+def _inside(inside, px, py, x0, x1, y0, y1, idx, idy):  # pragma: no cover - compiled
+    """(px, py) is in the rectangle (x0, x1, y0, y1), the package's (xmin, xmax, ymin,
+    ymax) order, and its nearest node inside the domain; an empty ``inside`` means every
+    node is (:attr:`TraceField.trace_mask`)."""
     if not (px >= x0 and px <= x1 and py >= y0 and py <= y1):
         return False
     if inside.size == 0:

@@ -10,7 +10,8 @@ import numpy as np
 
 from .._numba import njit
 from .hash3d import _near, _pop_line
-from .kernels3d import CLOSED, DSEP, DTEST, FILL, MINLEN, SEED, STEP, STRIDE, _allowed, _trace_dir
+from .kernels3d import CLOSED, SEED, _allowed, _trace_dir
+from .layout import D_SEP, D_TEST, FILL, MIN_LENGTH, STEP, STRIDE
 
 
 @njit(cache=True)
@@ -88,17 +89,17 @@ def _place(
             next_seed += 1
             s0, s1, s2 = seeds[src, 0], seeds[src, 1], seeds[src, 2]
             sgn = seed_sign[src]
-            radius = cfg[DTEST]
+            radius = cfg[D_TEST]
         elif cfg[FILL] > 0 and qhead < qtail:
             s0, s1, s2 = queue[qhead, 0], queue[qhead, 1], queue[qhead, 2]
             qhead += 1
             sgn = 0
-            radius = cfg[DSEP] * 0.99
+            radius = cfg[D_SEP] * 0.99
         elif cfg[FILL] > 0 and next_extra < extra.shape[0]:
             s0, s1, s2 = extra[next_extra, 0], extra[next_extra, 1], extra[next_extra, 2]
             next_extra += 1
             sgn = 0
-            radius = cfg[DSEP] * 0.99
+            radius = cfg[D_SEP] * 0.99
         else:
             break
         if _allowed(s0, s1, s2, geo, valid, core, cfg) != 0:
@@ -122,7 +123,7 @@ def _place(
                 overflow = True
                 break
         total = kf + max(kb - 1, 0)
-        if (total - 1) * hlen < cfg[MINLEN] or npt + total > cap_pts:
+        if (total - 1) * hlen < cfg[MIN_LENGTH] or npt + total > cap_pts:
             h = _pop_line(h, hs, idx)
             if npt + total > cap_pts:
                 overflow = True
@@ -148,6 +149,8 @@ def _place(
         a = npt
         npt = r
         if cfg[FILL] > 0:
-            qtail, full = _accept_candidates(out, a, npt, int(cfg[STRIDE]), cfg[DSEP], queue, qtail)
+            qtail, full = _accept_candidates(
+                out, a, npt, int(cfg[STRIDE]), cfg[D_SEP], queue, qtail
+            )
             overflow = overflow or full
     return nl, npt, h, overflow

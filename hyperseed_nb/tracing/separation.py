@@ -19,6 +19,7 @@ import numpy as np
 
 from .field import TraceField
 from .kernels import _trace_one
+from .layout import MAX_STEPS
 from .samples import (
     D_NEAR,
     D_TEST,
@@ -43,10 +44,21 @@ from .settings import StopReason, TraceSettings
 
 
 class SampleHash:
-    """The samples of the lines placed so far, in a uniform cell hash over a rectangle."""
+    """The samples of the lines placed so far, in a uniform cell hash over a rectangle.
+
+    Parameters
+    ----------
+    bounds : (xmin, xmax, ymin, ymax)
+        The rectangle, as :attr:`~hyperseed_nb.field.context.FieldContext.bounds` and
+        :attr:`TraceField.bounds` give it.
+    cell : float
+        The cells' edge length.
+    capacity : int
+        Room for this many samples at first (:meth:`reserve` grows it).
+    """
 
     def __init__(self, bounds: tuple[float, float, float, float], cell: float, capacity: int):
-        x0, y0, x1, y1 = bounds
+        x0, x1, y0, y1 = bounds
         self.cell = float(cell)
         ncx = int(math.ceil((x1 - x0) / cell)) + 1
         ncy = int(math.ceil((y1 - y0) / cell)) + 1
@@ -131,10 +143,9 @@ class SeparatedTracer:
         self.field = field
         self.cfg = settings.kernel_config(field.h, field.diagonal, field.cl_bulk)
         self.cores = np.zeros((0, 3)) if cores is None else np.ascontiguousarray(cores, float)
-        x0, y0, x1, y1 = field.geom[:4]
         self.d_test = float(d_test)
-        steps = int(self.cfg[1])
-        self.hash = SampleHash((x0, y0, x1, y1), self.d_test, min(8 * steps, 1 << 20))
+        steps = int(self.cfg[MAX_STEPS])
+        self.hash = SampleHash(field.bounds, self.d_test, min(8 * steps, 1 << 20))
         self.hash.hc[D_TEST] = self.d_test
         self.hash.hc[LAG] = 3.0 * self.d_test
         if near_defects is not None:  # (close, far, d_near)
@@ -150,7 +161,7 @@ class SeparatedTracer:
 
     def _one_way(self, p, v, sign: float, push_start: bool, buf):
         f, h = self.field, self.hash
-        h.reserve(int(self.cfg[1]) + 4)
+        h.reserve(int(self.cfg[MAX_STEPS]) + 4)
         h.hc[OWN] = self._next_id
         h.hc[SIGN] = sign
         h.hc[PUSH_START] = 1.0 if push_start else 0.0

@@ -10,6 +10,7 @@ import numpy as np
 
 from .._validation import check_choice, check_nonnegative, check_positive
 from ..errors import ParameterError
+from .layout import SETTINGS2
 
 
 class StopReason(IntEnum):
@@ -91,8 +92,29 @@ class TraceSettings:
         return tuple(asdict(cls()))
 
     def kernel_config(self, h: float, diagonal: float, cl_bulk: float) -> np.ndarray:
-        """The kernels' packed settings: step length, max steps, max length, absolute
-        c_l stop, cosine of the largest turn, RK4 flag."""
+        """The kernels' packed settings (layout :data:`~.layout.SETTINGS2`).
+
+        Parameters
+        ----------
+        h : float
+            The grid spacing that ``step`` counts in.
+        diagonal : float
+            The default ``max_length`` (the domain's diagonal).
+        cl_bulk : float
+            The bulk c_l that ``cl_stop`` is a fraction of.
+
+        Returns
+        -------
+        ndarray
+            Step length, max steps, max length, absolute c_l stop, cosine of the
+            largest turn and the RK4 flag, each in its named slot.
+
+        Raises
+        ------
+        ParameterError
+            A max_length of more than :data:`MAX_DIAGONALS` diagonals, or one that takes
+            more than :data:`MAX_LINE_STEPS` steps.
+        """
         hlen = self.step * h
         max_length = self.max_length or diagonal
         if max_length > MAX_DIAGONALS * diagonal:
@@ -110,13 +132,11 @@ class TraceSettings:
                 f"buffer per line); at most {MAX_LINE_STEPS:.3g} are allowed. Use a larger "
                 "step (0.5 cells is the default) or a shorter max_length."
             )
-        return np.array(
-            [
-                hlen,
-                float(max_steps),
-                max_length,
-                self.cl_stop * cl_bulk,
-                math.cos(math.radians(self.max_angle)),
-                1.0 if self.integrator == "rk4" else 0.0,
-            ]
+        return SETTINGS2.pack(
+            step=hlen,
+            max_steps=max_steps,
+            max_length=max_length,
+            cl_stop=self.cl_stop * cl_bulk,
+            cos_max=math.cos(math.radians(self.max_angle)),
+            rk4=self.integrator == "rk4",
         )

@@ -15,6 +15,7 @@ from ..field.eigen import eigh3
 from .field import TraceField
 from .kernels import frames_kernel, join
 from .lanes import trace_batch
+from .layout import MAX_STEPS
 from .result import Hyperstreamlines
 from .settings import TraceSettings
 
@@ -118,7 +119,7 @@ def trace_arrays(
         starts = eigh3(field.tensor(seeds))[1][:, 0, :2]
     starts = np.ascontiguousarray(np.asarray(starts, float).reshape(-1, 2))
     dirs = np.zeros(N, np.int64) if directions is None else np.asarray(directions, np.int64)
-    buf = int(cfg[1]) + 2
+    buf = int(cfg[MAX_STEPS]) + 2
     # seeds in chunks, so the trace buffers never pass BUFFER_BYTES whatever N is
     chunk = max(1, BUFFER_BYTES // (32 * buf))
     parts, kept_all, rb_all, rf_all = [], [], [], []
@@ -168,11 +169,12 @@ def _trace_chunk(field, cfg, cores, seeds, starts, dirs, buf):
     N = seeds.shape[0]
     n_pts = np.zeros((2, N), np.int64)
     codes = np.zeros((2, N), np.int64)
+    x0, x1, y0, y1 = field.bounds
     with scratch((2, N, buf, 2)) as tr:  # forward and backward traces
         trace_batch(
             field.q, field.trace_mask, field.geom, cfg, cores, np.ascontiguousarray(seeds),
             np.ascontiguousarray(starts), np.ascontiguousarray(dirs),
-            locality_order(seeds, field.geom[:2], field.geom[2:4] - field.geom[:2]), tr,
+            locality_order(seeds, (x0, y0), (x1 - x0, y1 - y0)), tr,
             n_pts, codes,
         )  # fmt: skip
         (nf, nb), (rf, rb), (fwd, bwd) = n_pts, codes, tr

@@ -17,6 +17,20 @@ from .._numba import SCRATCH_KEEP, pooled, scratch
 from ..errors import ParameterError
 from .hash3d import new_hash
 from .kernels3d import _gather, _trace_batch
+from .layout import (
+    COUNT,
+    D_TEST,
+    INV_SPACING,
+    LATTICE3,
+    MAX_STEPS,
+    ORIGIN,
+    PERIOD,
+    PERIODIC,
+    SETTINGS2,
+    SETTINGS3,
+    STEP,
+    STRIDE,
+)
 from .placement3d import _place
 from .result import Hyperstreamlines
 from .settings import StopReason, TraceSettings
@@ -29,7 +43,8 @@ MAX_POINTS = 2**23  # the separated placement's point buffer (at most 0.8 GiB)
 @dataclass(frozen=True, eq=False)
 class TraceField3D:
     """What the 3-D kernels read: Q's five components (nz, ny, nx, 5), the valid nodes,
-    the distance of every node to the nearest disclination line, and the geometry."""
+    the distance of every node to the nearest disclination line, and the geometry
+    ``geo`` (layout :data:`~.layout.LATTICE3`)."""
 
     q: np.ndarray
     valid: np.ndarray
@@ -65,9 +80,10 @@ class TraceField3D:
         d = [float((a[-1] - a[0]) / (a.size - 1)) for a in (x, y, z)]
         n = [a.size for a in (x, y, z)]
         period = [n[i] * d[i] if periodic else (n[i] - 1) * d[i] for i in range(3)]
-        geo = np.array(
-            [x[0], y[0], z[0], 1 / d[0], 1 / d[1], 1 / d[2], *period, *n, 1.0 if periodic else 0.0]
-        )
+        geo = LATTICE3.pack(
+            origin=(x[0], y[0], z[0]), inv_spacing=(1 / d[0], 1 / d[1], 1 / d[2]),
+            period=period, count=n, periodic=periodic,
+        )  # fmt: skip
         lam = np.linalg.eigvalsh(Qs[valid][:: max(1, int(valid.sum()) // 20000)])
         cl_bulk = float(np.median(lam[:, 2] - lam[:, 1])) if lam.size else 0.0
         core = (
@@ -77,15 +93,39 @@ class TraceField3D:
         )
         return cls(q, np.ascontiguousarray(valid), core, geo, min(d), cl_bulk, math.hypot(*period))
 
+    @property
+    def origin(self) -> np.ndarray:
+        """The first node (x, y, z): a view of ``geo``."""
+        return self.geo[ORIGIN : ORIGIN + 3]
+
+    @property
+    def inv_spacing(self) -> np.ndarray:
+        """1 / the node spacing per axis: a view of ``geo``."""
+        return self.geo[INV_SPACING : INV_SPACING + 3]
+
+    @property
+    def period(self) -> np.ndarray:
+        """The box's edge lengths (periodic: the period): a view of ``geo``."""
+        return self.geo[PERIOD : PERIOD + 3]
+
+    @property
+    def count(self) -> np.ndarray:
+        """Nodes per axis (nx, ny, nz), as floats: a view of ``geo``."""
+        return self.geo[COUNT : COUNT + 3]
+
+    @property
+    def periodic(self) -> bool:
+        """The box wraps."""
+        return bool(self.geo[PERIODIC] > 0)
+
     def inside_points(self, points: np.ndarray) -> np.ndarray:
         """Boolean (N,): the nearest node of each point (x, y, z) is a valid node (the
         kernels' rule: outside a bounded box is outside; a periodic box wraps)."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
-        geo = self.geo
-        n = geo[9:12]
+        n = self.count
         ok = np.isfinite(p).all(axis=1)
-        u = np.where(ok[:, None], (p - geo[0:3]) * geo[3:6], 0.0)
-        if geo[12] > 0:
+        u = np.where(ok[:, None], (p - self.origin) * self.inv_spacing, 0.0)
+        if self.periodic:
             node = np.mod(np.floor(u + 0.5), n)
         else:
             ok &= ((u >= -1e-9) & (u <= n - 1 + 1e-9)).all(axis=1)
@@ -102,28 +142,22 @@ class TraceField3D:
 
 
 def _cfg(field: TraceField3D, settings: TraceSettings, r_core: float, spacing: float, fill: bool):
+    """The 3-D kernels' packed settings (layout :data:`~.layout.SETTINGS3`)."""
     # lines end at walls, cores or other lines long before; the default max_length (None)
     # only guards against runaways: 4 diagonals, so the largest loops close
-    base = settings.kernel_config(field.h, 4.0 * field.diagonal, field.cl_bulk)
-    hlen, max_steps = base[0], base[1]
-    d_sep = spacing
+    base = SETTINGS2.unpack(settings.kernel_config(field.h, 4.0 * field.diagonal, field.cl_bulk))
+    hlen = base["step"]
     d_test = 0.5 * spacing
-    lag = max(2.0 * spacing, 4 * hlen)  # own samples this much arc away count as other lines
-    return np.array(
-        [
-            hlen,
-            max_steps,
-            base[3],
-            base[4],
-            r_core,
-            d_test,
-            d_sep,
-            lag,
-            d_test,  # a line back within l_s/2 of its own seed closes there
-            spacing,  # minimum line length: l_s
-            1.0 if fill else 0.0,
-            max(1, int(round(spacing / hlen))),
-        ]
+    return SETTINGS3.pack(
+        **base,
+        r_core=r_core,
+        d_test=d_test,
+        d_sep=spacing,
+        lag=max(2.0 * spacing, 4 * hlen),  # own samples this much arc away count as other lines
+        d_close=d_test,  # a line back within l_s/2 of its own seed closes there
+        min_length=spacing,  # minimum line length: l_s
+        fill=fill,
+        stride=max(1, int(round(spacing / hlen))),
     )
 
 
@@ -142,26 +176,26 @@ def _assemble(out: np.ndarray, counts: np.ndarray, m: int):
 
 def _lattice(field: TraceField3D, step: float) -> np.ndarray:
     """Valid nodes on a coarse lattice ``step`` apart: the fill's last-resort seeds."""
-    geo = field.geo
-    stride = [max(1, int(round(step * geo[3 + a]))) for a in range(3)]
+    o, inv = field.origin, field.inv_spacing
+    stride = [max(1, int(round(step * inv[a]))) for a in range(3)]
     sub = field.valid[:: stride[2], :: stride[1], :: stride[0]]
     k, j, i = np.nonzero(sub)
     return np.ascontiguousarray(
         np.column_stack(
             [
-                geo[0] + i * stride[0] / geo[3],
-                geo[1] + j * stride[1] / geo[4],
-                geo[2] + k * stride[2] / geo[5],
+                o[0] + i * stride[0] / inv[0],
+                o[1] + j * stride[1] / inv[1],
+                o[2] + k * stride[2] / inv[2],
             ]
         )
     )
 
 
-def _fold(rows: np.ndarray, offsets: np.ndarray, seed, codes, geo: np.ndarray):
+def _fold(rows: np.ndarray, offsets: np.ndarray, seed, codes, field: TraceField3D):
     """Periodic fields: points folded into the box, lines split where they cross a face
     (the pieces keep their seed; the cut ends stop as "boundary"). ``rows`` is the
     caller's own scratch array: it is folded in place."""
-    origin, period = geo[:3], geo[6:9]
+    origin, period = field.origin, field.period
     cell = np.floor((rows[:, :3] - origin) / period)
     rows[:, :3] -= cell * period
     line = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
@@ -223,7 +257,7 @@ def trace3d(
     if len(seeds) == 0:
         return _result(np.zeros((0, 12)), [0], [], np.zeros((0, 2)), settings.step, time)
     cfg = _cfg(field, settings, r_core, 1.0, False)
-    cap = int(cfg[1]) + 2
+    cap = int(cfg[MAX_STEPS]) + 2
     per_seed = 2 * cap * 12 * 8
     chunk = max(1, BUFFER_BYTES // per_seed)
     parts, offs, seed_of, codes = [], [np.zeros(1, np.int64)], [], []
@@ -234,7 +268,7 @@ def trace3d(
         counts = np.zeros(len(both), np.int64)
         stop = np.zeros(len(both), np.int64)
         with scratch((len(both), cap, 12)) as out:
-            near = locality_order(part, field.geo[:3], field.geo[6:9])
+            near = locality_order(part, field.origin, field.period)
             order = np.stack([near, near + len(part)], 1).ravel()  # both ways side by side
             _trace_batch(
                 field.q, field.valid, field.core, field.geo, cfg, both, signs, order, out,
@@ -252,9 +286,9 @@ def trace3d(
     c = np.concatenate(codes).reshape(-1, 2) if codes else np.zeros((0, 2), np.int64)
     offs = np.concatenate(offs).astype(np.int64)
     seed_of = np.concatenate(seed_of) if seed_of else np.zeros(0, np.int64)
-    if field.geo[12] > 0:
+    if field.periodic:
         rows = np.column_stack([pts, lam - 1.0 / 3.0, n, m])
-        rows, offs, seed_of, c = _fold(rows, offs, seed_of, c, field.geo)
+        rows, offs, seed_of, c = _fold(rows, offs, seed_of, c, field)
         return _result(rows, offs, seed_of, c, settings.step, time)
     return Hyperstreamlines(
         pts, offs, lam, n, m, ll, seed_of, c[:, 0].copy(), c[:, 1].copy(),
@@ -287,7 +321,7 @@ def place3d(
     if sign.size != len(seeds):
         raise ParameterError(f"seed_sign needs one entry per seed ({len(seeds)}); got {sign.size}.")
     cfg = _cfg(field, settings, r_core, spacing, fill)
-    hlen = cfg[0]
+    hlen = cfg[STEP]
     volume = float(field.valid.sum()) * field.h**3
     # every length l_s^2 of cross-section holds one line: the points that fills the region
     est = int(2.5 * volume / (spacing * spacing * hlen)) + 64 * len(seeds) + 10_000
@@ -298,14 +332,14 @@ def place3d(
         )
     cap_lines = max(1024, est // 8)
     # cells d_test wide: the radius of the query made at every step
-    hs = new_hash(field.geo[:3], field.geo[6:9], cfg[5], field.geo[12] > 0, est)
+    hs = new_hash(field.origin, field.period, cfg[D_TEST], field.periodic, est)
     out = np.empty((est, 12))
     line_off = np.zeros(cap_lines + 1, np.int64)
     line_seed = np.full(cap_lines, -1, np.int64)
     line_codes = np.zeros((cap_lines, 2), np.int64)
-    half = int(cfg[1]) + 2
+    half = int(cfg[MAX_STEPS]) + 2
     tmp = np.empty((2 * half, 12))
-    queue = np.empty((4 * est // max(1, int(cfg[11])) + 4 * len(seeds) + 64, 3))
+    queue = np.empty((4 * est // max(1, int(cfg[STRIDE])) + 4 * len(seeds) + 64, 3))
     extra = _lattice(field, 3.0 * spacing) if fill else np.zeros((0, 3))
     nl, npt, _h, _overflow = _place(
         field.q, field.valid, field.core, field.geo, cfg, seeds, sign, extra, hs, out,
@@ -313,8 +347,8 @@ def place3d(
     )  # fmt: skip
     # (a view: _fold and _result copy what they keep, so the buffer is not held)
     rows, offs, seed_of, c = out[:npt], line_off[: nl + 1], line_seed[:nl], line_codes[:nl]
-    if field.geo[12] > 0:
-        rows, offs, seed_of, c = _fold(rows, offs, seed_of, c, field.geo)
+    if field.periodic:
+        rows, offs, seed_of, c = _fold(rows, offs, seed_of, c, field)
     return _result(rows, offs, seed_of, c, settings.step, time)
 
 
