@@ -12,7 +12,7 @@ import argparse
 import time
 
 from hyperseed_nb import datasets
-from hyperseed_nb.widget import Explorer3D
+from hyperseed_nb.widget import Explorer
 
 
 def main() -> None:
@@ -21,7 +21,7 @@ def main() -> None:
     args = ap.parse_args()
     ds = datasets.quench3d(n=args.n, times=(20.0,))
     t0 = time.perf_counter()
-    ex = Explorer3D(ds, window_size=(640, 640))
+    ex = Explorer(ds, window_size=(640, 640))
     ex.screenshot()  # the window exists: every change below renders its new picture
     print(f"open: {time.perf_counter() - t0:.2f} s ({ex.status})")
     ln = ds.attrs["l_n"]

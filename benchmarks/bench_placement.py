@@ -18,13 +18,14 @@ import math
 import sys
 import time
 from collections import deque
+from dataclasses import replace
 
 import numpy as np
 
 import hyperseed_nb as hs
 from hyperseed_nb import datasets
 from hyperseed_nb.evaluate import metrics
-from hyperseed_nb.pipeline import Pipeline
+from hyperseed_nb.pipeline import PlanarStages, forget, stages_of
 from hyperseed_nb.tracing import assemble
 
 METHODS = (
@@ -67,7 +68,7 @@ def fields(quick: bool) -> dict:
 class NumpyJobardLefer:
     """A plain (no numba) evenly-spaced placement: the reference the issue measured."""
 
-    def __init__(self, pipe: Pipeline, spacing: float) -> None:
+    def __init__(self, pipe: PlanarStages, spacing: float) -> None:
         ctx = pipe.ctx
         Q = np.asarray(pipe.ds["Q"].values, float)
         self.xx, self.xy, self.yy = Q[..., 0, 0], Q[..., 0, 1], Q[..., 1, 1]
@@ -187,7 +188,7 @@ class NumpyJobardLefer:
         return lines
 
 
-def numpy_jl(pipe: Pipeline, spacing: float):
+def numpy_jl(pipe: PlanarStages, spacing: float):
     polylines = NumpyJobardLefer(pipe, spacing).place()
     return assemble(pipe.trace_field(0), polylines, np.zeros((len(polylines), 2), np.int64))
 
@@ -196,19 +197,20 @@ def numpy_jl(pipe: Pipeline, spacing: float):
 
 
 def measure(ds, label, method, fill, runs):
-    pipe = Pipeline(ds)
-    ls = pipe.ctx.default_spacing
+    ls = stages_of(ds).ctx.default_spacing
     times = []
     for _ in range(runs):
-        pipe = Pipeline(ds)  # a fresh field: every stage counts
+        forget()  # a fresh field: every stage counts
+        pipe = stages_of(ds)
         t0 = time.perf_counter()
         if method == "numpy":
             L = numpy_jl(pipe, ls)
         else:
             pipe.defects(0)
-            _, L = pipe.lines(0, method, hs.seeding.SeedSettings(ls), fill=fill)
+            L = pipe.lines(0, hs.Placement(method=method, spacing=ls, fill=fill))
         times.append(time.perf_counter() - t0)
-    m = metrics.placement_metrics(L, ds, ls, defects=pipe.defects(0))
+    L = replace(L, settings=hs.Placement(spacing=ls))  # (the numpy lines know no spacing)
+    m = pipe.metrics(0, L)
     # coverage within l_s/2 of the area where the field has an in-plane director (a
     # quench leaves regions with n along z, where no in-plane line can exist)
     ok = in_plane(ds)

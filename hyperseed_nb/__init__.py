@@ -36,30 +36,45 @@ from .field import (
     westin_from_eigenvalues,
 )
 from .io import open, open_field, write_field  # noqa: A004, F401 (hs.open: not in __all__)
-from .pipeline import Pipeline
-from .render import figures as _figures
+from .pipeline import Pipeline, placement_metrics, stages_of
+from .render import Figure, View
 from .render.template_plot import plot_template as _plot_template
 from .seeding import Seeds
+from .seeding.placement import Placement
 from .sources import datasets, simulate
 from .topology import Curve, Defects, DisclinationLines, Template
 from .tracing import STOP_REASONS, Hyperstreamlines, StopReason, TraceSettings
-from .widget import Explorer as _Explorer
-from .widget import Explorer3D as _Explorer3D
 
 
-def plot(ds, method: str = "topological", spacing: float | None = None, **options):
-    """A static figure of a field; see :func:`hyperseed_nb.render.plot` (needs pyvista)."""
-    return _figures.plot(validate_field(ds), method, spacing, **options)
+def plot(obj, method: str | None = None, spacing: float | None = None, **options) -> Figure:
+    """A :class:`Figure` of a field (``xarray.Dataset``) or of results a user holds
+    (Hyperstreamlines, Defects, DisclinationLines, Template, Seeds, or a list of them,
+    overlaid). A notebook cell shows it; ``.save(path)`` writes .png, .svg/.pdf (vector,
+    2-D) or .html. Options: those of :meth:`HyperseedAccessor.plot` for a field (time,
+    window_size, background, and :class:`View` fields); for results, :class:`View` fields
+    with window_size and background. Needs pyvista."""
+    import xarray as _xr
+
+    if isinstance(obj, _xr.Dataset):
+        return obj.hyperseed.plot(method, spacing, **options)
+    options.update({k: v for k, v in (("method", method), ("spacing", spacing)) if v is not None})
+    from .render.plots import results_figure
+
+    size = options.pop("window_size", (800, 800))
+    background = options.pop("background", "white")
+    filename = options.pop("filename", None)
+    fig = results_figure(obj, View.of(**options), window_size=size, background=background)
+    if filename is not None:
+        fig.save(filename)
+    return fig
 
 
-def plot_comparison(
-    ds,
-    methods=_figures.PAPER_PANELS,
-    spacing: float | None = None,
-    **options,
-):
-    """The paper-style comparison panels; see :func:`hyperseed_nb.render.plot_comparison`."""
-    return _figures.plot_comparison(validate_field(ds), tuple(methods), spacing, **options)
+def plot_comparison(ds, methods=None, **options) -> Figure:
+    """The paper-style comparison panels of a field; see
+    :meth:`HyperseedAccessor.plot_comparison`."""
+    from .render.plots import PAPER_PANELS
+
+    return ds.hyperseed.plot_comparison(PAPER_PANELS if methods is None else methods, **options)
 
 
 def plot_template(template, ds=None, **options):
@@ -69,10 +84,10 @@ def plot_template(template, ds=None, **options):
 
 
 def Explorer(ds, **options):  # noqa: N802 - a factory that reads like the class
-    """The interactive explorer of a field; see :class:`hyperseed_nb.widget.Explorer`
-    (for a 3-D field :class:`hyperseed_nb.widget.Explorer3D`)."""
-    ds = validate_field(ds)
-    return (_Explorer3D if "z" in ds["Q"].dims else _Explorer)(ds, **options)
+    """The interactive explorer of a field; see :class:`hyperseed_nb.widget.Explorer`."""
+    from .widget import explorer_of
+
+    return explorer_of(ds, **options)
 
 
 __version__ = "0.1.0"
@@ -92,6 +107,9 @@ __all__ = [
     "MissingDependencyError",
     "ParameterError",
     "Pipeline",
+    "Placement",
+    "View",
+    "Figure",
     "Seeds",
     "StopReason",
     "Template",
@@ -109,7 +127,9 @@ __all__ = [
     "open_field",
     "plot",
     "plot_comparison",
+    "placement_metrics",
     "plot_template",
+    "stages_of",
     "process",
     "report",
     "simulate",

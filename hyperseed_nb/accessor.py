@@ -1,48 +1,33 @@
-"""The ``ds.hyperseed`` accessor: validates the Dataset and delegates to the pipeline."""
+"""The ``ds.hyperseed`` accessor: validates the keywords and calls the field's stages.
+
+It stores nothing (xarray makes a new accessor for every new object): the stages of an
+unchanged field are kept by :func:`~hyperseed_nb.pipeline.stages_of`, by content.
+"""
 
 from __future__ import annotations
 
 import copy
-import dataclasses
-import difflib
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
+from ._validation import check_window_size
 from .errors import FieldError, ParameterError
-from .evaluate.metrics import measure, placement_metrics
-from .evaluate.metrics3d import measure3d
 from .evaluate.track import track_defects
 from .field.context import FieldContext
 from .field.eigen import eigen as _eigen_of
 from .field.eigen import westin as _westin_of
-from .field.fingerprint import fingerprint
 from .field.slicing import plane
 from .field.validation import DEFAULT_TOL, validate_field
-from .pipeline import Pipeline
-from .render.figures import PAPER_PANELS, plot, plot_comparison
-from .seeding import METHODS, Seeds, SeedSettings, default_fill
-from .seeding.region3d import Region
-from .topology import DefectSettings, LineSettings
-from .tracing import TraceSettings
-from .widget import explore
+from .pipeline import Stages, stages_of
+from .render.plots import PAPER_PANELS, comparison_figure, field_figure
+from .render.view import View
+from .seeding import Seeds
+from .seeding.placement import Placement, check_keywords
 
-_SEED_OPTIONS = ("vertex_radius", "edge_ratio", "rng", "include_boundary", "force")
-_DEFECT_OPTIONS = tuple(f.name for f in dataclasses.fields(DefectSettings))
-_LINE_OPTIONS = tuple(f.name for f in dataclasses.fields(LineSettings))
-_3D_OPTIONS = ("vertex_radius", "edge_ratio", "region", "near")
-
-
-def check_keywords(options: dict, valid: tuple[str, ...] | list[str], where: str) -> None:
-    """A TypeError naming an unknown keyword and the closest valid one."""
-    for key in options:
-        if key not in valid:
-            close = difflib.get_close_matches(key, valid, n=1)
-            hint = f" Did you mean {close[0]!r}?" if close else ""
-            raise TypeError(
-                f"{where} got an unexpected keyword {key!r}.{hint} Valid: {', '.join(valid)}."
-            )
+_PLACING = ("vertex_radius", "edge_ratio", "rng", "include_boundary", "force", "region", "near")
 
 
 def _seed_input(seeds: Any) -> Any:
@@ -61,42 +46,34 @@ def _seed_input(seeds: Any) -> Any:
     return seeds
 
 
+def _split(options: dict) -> tuple[dict, dict]:
+    """(placement keywords, detector keywords) of a call's options."""
+    names = set(Placement.names())
+    return {k: v for k, v in options.items() if k in names}, {
+        k: v for k, v in options.items() if k not in names
+    }
+
+
 @xr.register_dataset_accessor("hyperseed")
 class HyperseedAccessor:
-    """Entry point to the pipeline for a Q-tensor field Dataset.
+    """The pipeline of a Q-tensor field Dataset, 2-D or 3-D, with or without ``t``.
 
-    The accessor holds the Dataset and, for a 2-D snapshot in memory, the last
-    prepared pipeline (validated field, defects, tracer arrays) with the field's
-    :func:`~hyperseed_nb.field.fingerprint.fingerprint`: later calls on the same,
-    unchanged field skip that work. Every method calls the orchestrator
-    (:class:`~hyperseed_nb.pipeline.Pipeline`) or a stage.
+    Every method gets the field's stages from :func:`~hyperseed_nb.pipeline.stages_of`
+    (one implementation per dimension, chosen there) and returns their results, which
+    carry the settings they were made with (``lines.settings.spacing``).
     """
 
     def __init__(self, ds: xr.Dataset) -> None:
         self._ds = ds
-        self._prepared: tuple | None = None  # (settings, fingerprint, pipeline)
 
-    def _pipeline(
-        self,
-        what: str,
-        defect_options: dict | None = None,
-        *,
-        fresh: bool = False,
-        allow_3d: bool = False,
-    ) -> Pipeline:
-        """The field's pipeline for these detector options: the prepared one while the
-        field is unchanged, else a new one (always new when ``fresh``: the caller hands
-        it defects of its own). Only 2-D snapshots are kept prepared."""
-        check_keywords(defect_options or {}, _DEFECT_OPTIONS, what)
-        settings = DefectSettings(**(defect_options or {}))
-        key = None if fresh else fingerprint(self._ds)
-        hit = self._prepared
-        if key is not None and hit is not None and hit[0] == settings and hit[1] == key:
-            return hit[2]
-        p = Pipeline(self._ds, defect_settings=settings, what=what, allow_3d=allow_3d)
-        if key is not None:
-            self._prepared = (settings, key, p)
-        return p
+    def stages(self, **detect: Any) -> Stages:
+        """The field's stages (kept while the field is unchanged); ``detect``: the
+        detector's options (see :meth:`defects`)."""
+        return stages_of(self._ds, detect=detect, what="ds.hyperseed")
+
+    def _with(self, what: str, detect: dict, defects: Any = None) -> Stages:
+        st = stages_of(self._ds, detect=detect, what=what, also=Placement.names())
+        return st if defects is None else st.with_defects(defects)
 
     # -- field ---------------------------------------------------------------
     def validate(self, *, project: bool = False, tol: float = DEFAULT_TOL) -> xr.Dataset:
@@ -106,14 +83,13 @@ class HyperseedAccessor:
     @property
     def context(self) -> FieldContext:
         """The field's grid, mask, periodicity and l_n, resolved once."""
-        return FieldContext.from_dataset(self.validate(), allow_3d=True)
+        return self.stages().ctx
 
     @property
     def grid(self) -> FieldContext:
         """The same as :attr:`context` (x, y, dx, dy, h, bounds, ...)."""
         return self.context
 
-    # -- eigen ---------------------------------------------------------------
     def eigen(self) -> xr.Dataset:
         """Eigenvalues (decreasing) and eigenvectors n, m, l of D = Q + I/3, S, biaxiality."""
         return _eigen_of(self.validate())
@@ -128,26 +104,12 @@ class HyperseedAccessor:
         for a 3-D field one :class:`~hyperseed_nb.topology.DisclinationLines`.
 
         2-D options: ``threshold`` (cores where c_l < threshold x its median, default
-        0.5), ``loop_cells`` (distance of the winding loop, 2.5), ``min_strength`` (0).
-        3-D options: ``threshold`` (a line's points have c_l below threshold x the bulk,
-        0.8), ``min_loop`` (shortest loop kept, in cells, 6), ``smooth`` (window, 7).
+        0.5), ``loop_cells`` (distance of the winding loop, 2.5), ``min_strength`` (0),
+        ``reach``. 3-D options: ``threshold`` (a line's points have c_l below threshold x
+        the bulk, 0.8), ``min_loop`` (shortest loop kept, in cells, 6), ``smooth`` (7).
         """
-        p = self._detector("defects()", options)
-        return p.each(lambda k: copy.deepcopy(p.defects(k)))  # the caller's own
-
-    def _detector(self, what: str, options: dict) -> Pipeline:
-        """A pipeline whose detector takes ``options`` (2-D or 3-D ones, checked)."""
-        if self._is_3d():
-            check_keywords(options, _LINE_OPTIONS, f"{what} of a 3-D field")
-            return Pipeline(
-                self.validate(), what=what, allow_3d=True, line_settings=LineSettings(**options)
-            )
-        return self._pipeline(what, options)
-
-    def _is_3d(self) -> bool:
-        """Whether Q has a z dim (without validating: the stages validate)."""
-        q = self._ds.variables.get("Q") if isinstance(self._ds, xr.Dataset) else None
-        return q is not None and "z" in q.dims
+        st = self._with("defects()", options)
+        return st.each(lambda k: copy.deepcopy(st.defects(k)))  # the caller's own
 
     def track(self, *, max_distance: float | None = None, **options: Any):
         """Defects through time: :class:`~hyperseed_nb.evaluate.track.Tracks` (trajectories,
@@ -157,14 +119,13 @@ class HyperseedAccessor:
         larger of 5 l_n and half the median distance between neighbouring defects).
         Other options go to the detector (as in :meth:`defects`).
         """
-        ds = self.validate()
-        if "t" not in ds["Q"].dims or ds.sizes["t"] < 2:
+        st = self._with("track()", options)
+        if not st.ctx.has_time or st.n_times < 2:
             raise FieldError(
                 "track() links defects across snapshots; this field has none or one (no 't' "
                 "dim of length >= 2). Give a time series, e.g. hs.datasets.many_defect_square()."
             )
-        p = self._detector("track()", options)
-        return track_defects(p.each(p.defects), p.ctx, max_distance)
+        return track_defects(st.each(st.defects), st.ctx, max_distance)
 
     def slice(
         self, *, x: float | None = None, y: float | None = None, z: float | None = None
@@ -173,43 +134,25 @@ class HyperseedAccessor:
         whole 2-D pipeline; see :func:`hyperseed_nb.field.plane`."""
         return plane(self.validate(), x=x, y=y, z=z)
 
-    def template(
-        self,
-        defects: Any = None,
-        *,
-        vertex_radius: float | None = None,
-        include_boundary: bool = False,
-        **defect_options: Any,
-    ):
-        """The topological template (circles of radius ``vertex_radius``, default
-        2.5 l_n, Delaunay edges, and the boundary without defects)."""
-        p = self._pipeline("template()", defect_options, fresh=defects is not None)
-        if defects is not None:
-            p.use_defects(defects)
-        return p.each(lambda k: copy.deepcopy(p.template(k, vertex_radius, include_boundary)))
+    def template(self, defects: Any = None, **options: Any):
+        """The topological template: circles (rings in 3-D) of radius ``vertex_radius``
+        (default 2.5 l_n) around the defects, the graph's edges (segments), and in 2-D the
+        boundary without defects (``include_boundary``). Other options go to the
+        detector."""
+        placing, detect = _split(options)
+        st = self._with("template()", detect, defects)
+        p = Placement.of("template()", **placing)
+        return st.each(lambda k: copy.deepcopy(st.template(k, p)))
 
-    def seeds(
-        self,
-        spacing: float,
-        *,
-        method: str = "topological",
-        defects: Any = None,
-        **options: Any,
-    ):
-        """Seed points at target spacing ``spacing`` (l_s) by ``method``
-        (:data:`~hyperseed_nb.seeding.METHODS`); options: vertex_radius, edge_ratio,
-        rng, include_boundary, and the detector's options."""
-        seed_kw = {k: options.pop(k) for k in _SEED_OPTIONS if k in options}
-        p = self._pipeline("seeds()", options, fresh=defects is not None)
-        settings = SeedSettings(spacing, **seed_kw)
-        if METHODS.get(method) is not None and METHODS[method].traces:
-            raise ParameterError(
-                f"method {method!r} places whole lines; use hyperstreamlines(spacing=..., "
-                f"method={method!r}) instead of seeds()."
-            )
-        if defects is not None:
-            p.use_defects(defects)
-        return p.each(lambda k: p.seeds(k, method, settings))
+    def seeds(self, spacing: float | None = None, *, method: str = "topological",
+              defects: Any = None, **options: Any):  # fmt: skip
+        """Seed points at target spacing ``spacing`` (l_s, default 2 l_n) by ``method``
+        (:data:`~hyperseed_nb.seeding.METHODS`); options: vertex_radius, edge_ratio, rng,
+        include_boundary, and the detector's options."""
+        placing, detect = _split(options)
+        st = self._with("seeds()", detect, defects)
+        p = Placement.of("seeds()", spacing=spacing, method=method, **placing)
+        return st.each(lambda k: st.seeds(k, p))
 
     # -- lines -------------------------------------------------------------------
     def hyperstreamlines(
@@ -228,176 +171,125 @@ class HyperseedAccessor:
 
         Parameters
         ----------
-        seeds : Seeds, (N, 2) array, or a list of them (one per snapshot), optional
-            Trace from these; or give ``spacing`` and the lines are placed by ``method``.
-            A 3-D field takes (N, 3) points (x, y, z): independent lines through each.
+        seeds : Seeds, (N, 2) or (N, 3) array, or a list of them (one per snapshot)
+            Trace independent lines from these (3-D fields take (x, y, z) points); or
+            leave None and the lines are placed by ``method`` at ``spacing``.
         spacing : float, optional
-            l_s for the placement.
+            l_s of the placement (default 2 l_n).
         method : str
             A name of :data:`~hyperseed_nb.seeding.METHODS` ("topological", "uniform",
-            "boundary", "random", "evenly").
+            "boundary", "random", "evenly"); 3-D fields place from their template.
         fill : bool, optional
-            Trace the method's seeds with lines kept l_s/2 apart, then fill the gaps at
-            spacing l_s (:mod:`hyperseed_nb.seeding.fill`). Default: True for
-            "topological" (the topology-first, evenly filled picture), False for the
-            baselines; ``fill=False`` with "topological" is the paper's method exactly.
+            Fill the gaps at spacing l_s after the method's lines (kept l_s/2 apart).
+            Default: True for "topological", False for the baselines; ``fill=False``
+            with "topological" is the paper's method exactly.
         stop_at_defects : bool
-            Lines stop in the defect cores (radius max(core radius, l_n)).
+            Lines stop in the defect cores.
         on_outside : {"warn", "raise"}
             Given seeds outside the domain: skipped with a warning naming them, or an error.
         defects : Defects or list, optional
             Use these instead of detecting them.
         **options
-            Trace settings (step, max_length, max_steps, integrator, cl_stop, max_angle,
-            see :class:`~hyperseed_nb.tracing.TraceSettings`), seed settings
-            (vertex_radius, edge_ratio, rng, include_boundary) and the detector's options.
+            Trace settings (step, max_length, max_steps, integrator, cl_stop, max_angle),
+            placement settings (vertex_radius, edge_ratio, rng, include_boundary, force;
+            in 3-D region and near) and the detector's options.
+
+        Returns
+        -------
+        Hyperstreamlines or list
+            Its ``settings`` hold the placement they were made with.
         """
-        if self._is_3d():
-            return self._lines3d(
-                seeds, spacing, method, fill, options, stop_at_defects, on_outside
-            )[1]
-        return self._lines(
-            seeds, spacing, method, fill, stop_at_defects, on_outside, defects, options
-        )[1]
-
-    def _lines3d(
-        self, seeds, spacing, method, fill, options, stop_at_defects=True, on_outside="warn"
-    ):
-        """(pipeline, lines) of a 3-D field: the 3-D template and fill in a region, or
-        independent lines through the seeds given."""
         if on_outside not in ("warn", "raise"):
             raise ParameterError(f"on_outside must be 'warn' or 'raise'; got {on_outside!r}.")
-        trace_kw = {k: options.pop(k) for k in TraceSettings.fields() if k in options}
-        placed = {k: options[k] for k in _3D_OPTIONS if options.get(k) is not None}
-        seed_kw = {k: options.pop(k) for k in ("vertex_radius", "edge_ratio") if k in options}
-        region = Region.of(options.pop("region", None), distance=options.pop("near", None))
-        check_keywords(options, (*TraceSettings.fields(), *_3D_OPTIONS), "hyperstreamlines()")
-        if seeds is not None:
-            if fill:
-                raise ParameterError(
-                    "fill=True places lines from the template (spacing=...); explicit seeds "
-                    "are traced as they are."
-                )
-            if placed:
-                raise TypeError(
-                    f"{sorted(placed)} only apply when the lines are placed (spacing=...); "
-                    "explicit seeds were given."
-                )
-            trace = TraceSettings(**trace_kw)
-            p = Pipeline(self.validate(), what="hyperstreamlines()", allow_3d=True)
-            get = p.per_snapshot(_seed_input(seeds), "seeds")
-            return p, p.each(
-                lambda k: p.trace_seeds3d(
-                    k, get(k), trace, stop_at_defects=stop_at_defects, on_outside=on_outside
-                )
-            )
-        if method != "topological":
-            raise ParameterError(f"3-D fields use method 'topological'; got {method!r}.")
-        p = Pipeline(self.validate(), what="hyperstreamlines()", allow_3d=True)
-        settings = SeedSettings(p.ctx.default_spacing if spacing is None else spacing, **seed_kw)
-        trace = TraceSettings(**trace_kw)
-        keep = True if fill is None else bool(fill)
-        return p, p.each(lambda k: p.lines3d(k, settings, region, trace, fill=keep)[1])
-
-    def _lines(self, seeds, spacing, method, fill, stop_at_defects, on_outside, defects, options):
-        """(pipeline, lines) of :meth:`hyperstreamlines`."""
-        if on_outside not in ("warn", "raise"):
-            raise ParameterError(f"on_outside must be 'warn' or 'raise'; got {on_outside!r}.")
-        trace_kw = {k: options.pop(k) for k in TraceSettings.fields() if k in options}
-        seed_kw = {k: options.pop(k) for k in _SEED_OPTIONS if k in options}
-        check_keywords(
-            options,
-            (*TraceSettings.fields(), *_SEED_OPTIONS, *_DEFECT_OPTIONS),
-            "hyperstreamlines()",
-        )
-        trace = TraceSettings(**trace_kw)
-        p = self._pipeline("hyperstreamlines()", options, fresh=defects is not None)
-        if defects is not None:
-            p.use_defects(defects)
-        if seeds is None and spacing is None:
-            raise ParameterError("Give seeds (a Seeds result or an (N, 2) array) or spacing=l_s.")
+        placing, detect = _split(options)
+        st = self._with("hyperstreamlines()", detect, defects)
+        p = Placement.of(
+            "hyperstreamlines()", spacing=spacing, method=method, fill=fill,
+            stop_at_defects=stop_at_defects, **placing,
+        )  # fmt: skip
         if seeds is None:
-            settings = SeedSettings(spacing, **seed_kw)
-            fill = default_fill(method) if fill is None else bool(fill)
-            return p, p.each(
-                lambda k: p.lines(
-                    k, method, settings, trace, fill=fill, stop_at_defects=stop_at_defects
-                )[1]
-            )
+            return st.each(lambda k: st.lines(k, p))
         if fill:
             raise ParameterError(
                 "fill=True places lines from the method's seeds (spacing=...); explicit seeds "
                 "are traced as they are."
             )
-        if seed_kw:
+        given = sorted(set(placing) & set(_PLACING))
+        if given:
             raise TypeError(
-                f"{sorted(seed_kw)} only apply when the seeds are placed (spacing=...); "
-                "explicit seeds were given."
+                f"{given} only apply when the lines are placed (spacing=...); explicit seeds "
+                "were given."
             )
-        get = p.per_snapshot(_seed_input(seeds), "seeds")
-        return p, p.each(
-            lambda k: p.trace_seeds(
-                k, get(k), trace, stop_at_defects=stop_at_defects, on_outside=on_outside
-            )
-        )
+        get = st.per_snapshot(_seed_input(seeds), "seeds")
+        return st.each(lambda k: st.trace_seeds(k, get(k), p, on_outside=on_outside))
 
-    def metrics(
-        self, lines: Any = None, *, spacing: float, method: str = "topological", **options: Any
-    ) -> dict[str, float]:
-        """Placement measures (coverage, clutter, ...) of ``lines`` at the target
-        spacing, tracing ``method``'s lines first when none are given; see
-        :func:`hyperseed_nb.evaluate.metrics.placement_metrics`. One snapshot only."""
-        ds = self.validate()
-        if "t" in ds["Q"].dims:
+    def metrics(self, lines: Any = None, **options: Any) -> dict[str, float]:
+        """Placement measures (coverage, clutter, ...) of ``lines`` at the spacing they were
+        placed at (``lines.settings``), placing them first (with ``options``, as
+        :meth:`hyperstreamlines`) when none are given. One snapshot only."""
+        placing, detect = _split(options)
+        st = self._with("metrics()", detect, options.pop("defects", None))
+        if st.ctx.has_time:
             raise FieldError(
-                f"metrics() measures one snapshot; this field has {ds.sizes['t']} (dim 't'). "
+                f"metrics() measures one snapshot; this field has {st.n_times} (dim 't'). "
                 "Select one: ds.isel(t=-1).hyperseed.metrics(...)."
             )
-        if "z" in ds["Q"].dims:  # 3-D: the measures over the region (default near-lines)
-            region = Region.of(options.get("region"), distance=options.get("near"))
-            if lines is None:
-                p, lines = self._lines3d(None, spacing, method, options.pop("fill", None), options)
-            else:
-                check_keywords(options, _3D_OPTIONS, "metrics() of a 3-D field")
-                p = Pipeline(ds, what="metrics()", allow_3d=True)
-            return measure3d(lines, p, 0, spacing, region)
-        if lines is not None:
-            return placement_metrics(lines, ds, spacing)
-        fill, defects = options.pop("fill", None), options.pop("defects", None)
-        stop = options.pop("stop_at_defects", True)
-        p, lines = self._lines(None, spacing, method, fill, stop, "warn", defects, options)
-        return measure(lines, p, 0, spacing)  # (one pipeline: defects detected once)
+        if lines is None:
+            lines = st.lines(0, Placement.of("metrics()", **placing))
+        elif placing.get("spacing") is not None:  # measure at another spacing than placed
+            p = lines.settings if isinstance(lines.settings, Placement) else Placement()
+            lines = replace(lines, settings=replace(p, spacing=float(placing["spacing"])))
+        return st.metrics(0, lines)
 
     # -- pictures ----------------------------------------------------------------
-    def plot(self, method: str = "topological", spacing: float | None = None, **options: Any):
-        """A static figure (offscreen screenshot); see :func:`hyperseed_nb.render.plot`."""
-        return plot(self.validate(), method, spacing, **options)
+    def plot(self, method: str | None = None, spacing: float | None = None, *, time: int = -1,
+             window_size=(800, 800), background: str = "white", filename: Any = None,
+             **view: Any):  # fmt: skip
+        """A :class:`~hyperseed_nb.render.Figure` of one snapshot (a notebook cell shows
+        it; ``.save("fig.png" | ".svg" | ".pdf" | ".html")``). ``view``: fields of
+        :class:`~hyperseed_nb.render.View` (method, spacing, color_by, show_template,
+        slices, isosurface, ...)."""
+        view.update({k: v for k, v in (("method", method), ("spacing", spacing)) if v is not None})
+        window_size = check_window_size(window_size)
+        st = self.stages()
+        fig = field_figure(st, st.index_of(time), View.of(**view), window_size=window_size,
+                           background=background)  # fmt: skip
+        if filename is not None:
+            fig.save(filename)
+        return fig
 
-    def plot_comparison(
-        self,
-        methods: Any = PAPER_PANELS,
-        spacing: float | None = None,
-        **options: Any,
-    ):
-        """The paper-style panel figure; see :func:`hyperseed_nb.render.plot_comparison`."""
-        return plot_comparison(self.validate(), tuple(methods), spacing, **options)
+    def plot_comparison(self, methods: Any = PAPER_PANELS, *, time: int = -1,
+                        panel_size: int = 400, background: str = "white", filename: Any = None,
+                        **view: Any):  # fmt: skip
+        """The paper-style panels, one per method (a method name, or a dict of view options
+        with an optional ``"label"``), cameras linked: a Figure."""
+        check_window_size((panel_size, panel_size), name="panel_size")
+        check_window_size(
+            (panel_size * len(tuple(methods)), panel_size), name="panel_size x panels"
+        )
+        st = self.stages()
+        fig = comparison_figure(st, st.index_of(time), tuple(methods), view,
+                                panel_size=panel_size, background=background)  # fmt: skip
+        if filename is not None:
+            fig.save(filename)
+        return fig
 
     def explore(self, **options: Any):
         """The interactive explorer widget; see :class:`hyperseed_nb.widget.Explorer`."""
-        return explore(self.validate(), **options)
+        from .widget import explore
+
+        return explore(self._ds, **options)
 
     def summary(self) -> dict[str, Any]:
         """A dict of headline numbers of the field (grid, l_n, means of S and Westin metrics)."""
-        ds = self.validate()
-        ctx = FieldContext.from_dataset(ds, "summary()", allow_3d=True)
+        ctx = self.context
+        ds = self.stages().ds
         e = _eigen_of(ds)
         w = _westin_of(ds)
-        sel = xr.DataArray(ctx.inside, dims=("z", "y", "x")[3 - ctx.ndim :])
+        sel = xr.DataArray(ctx.inside, dims=("z", "y", "x")[-len(ctx.shape) :])
         return {
             "shape": dict(ds["Q"].sizes),
-            "dx": ctx.dx,
-            "dy": ctx.dy,
-            **({"dz": ctx.dz} if ctx.ndim == 3 else {}),
+            **dict(zip(("dx", "dy", "dz"), ctx.spacings)),
             "l_n": ctx.l_n if ctx.l_n_given else None,
             "S_mean": float(e["S"].where(sel).mean()),
             "c_l_mean": float(w["c_l"].where(sel).mean()),

@@ -24,40 +24,25 @@ from .errors import ParameterError
 STEPS = ("defects", "lines", "metrics", "render")
 
 
-def _columns(three_d: bool) -> tuple[str, ...]:
-    if three_d:
-        return ("t", "x", "y", "z", "length", "kind", "beta")
-    return ("t", "x", "y", "charge")
-
-
 def run_snapshot(snap: xr.Dataset, k: int, steps: Sequence[str], out: str | None, spacing):
     """The pipeline of one snapshot (the task): its defect rows, after writing the steps'
     files under ``out`` (``lines_<k>.zarr`` and ``.vtp``, ``frame_<k>.png``,
     ``metrics_<k>.json``) and its record ``done/<k>.json``."""
-    from .pipeline import Pipeline
-    from .seeding import SeedSettings
+    from .pipeline import stages_of
+    from .seeding.placement import Placement
 
     snap = snap.load()
-    p = Pipeline(snap, what="hs.process", allow_3d=True)
-    t = p.times[0]
+    st = stages_of(snap, what="hs.process")
+    t = st.times[0]
     t = float(k) if t is None else float(t)
-    d = p.defects(0)
-    three_d = p.ctx.ndim == 3
-    if three_d:
-        rows = []
-        for i in range(len(d)):
-            c = d.line(i).mean(axis=0)
-            rows.append([t, *map(float, c), float(d.lengths[i]), str(d.kind[i]),
-                         float(d.mean_beta[i])])  # fmt: skip
-    else:
-        rows = [[t, float(x), float(y), float(q)] for (x, y), q in zip(d.positions, d.charges)]
+    d = st.defects(0)
+    table = d.table()
+    rows = [[t, *r] for r in table["rows"]]
     folder = Path(out) if out else None
     if folder is not None:
         lines = None
-        ls = spacing or p.ctx.default_spacing
         if "lines" in steps or "metrics" in steps:
-            s = SeedSettings(ls)
-            lines = p.lines3d(0, s)[1] if three_d else p.lines(0, "topological", s, fill=True)[1]
+            lines = st.lines(0, Placement(spacing=spacing))
         if "lines" in steps and lines is not None:
             lines.to_xarray().to_zarr(folder / f"lines_{k:04d}.zarr", mode="w", consolidated=False)
             try:
@@ -67,21 +52,21 @@ def run_snapshot(snap: xr.Dataset, k: int, steps: Sequence[str], out: str | None
             except ImportError:  # pragma: no cover - without pyvista: zarr only
                 pass
         if "metrics" in steps and lines is not None:
-            from .evaluate.metrics import measure
-            from .evaluate.metrics3d import measure3d
-
-            m = measure3d(lines, p, 0, ls) if three_d else measure(lines, p, 0, ls)
+            m = st.metrics(0, lines)
             (folder / f"metrics_{k:04d}.json").write_text(json.dumps({"t": t, **m}))
         if "render" in steps:
-            from .render.figures import plot
+            from .render.plots import field_figure
+            from .render.view import View
 
-            plot(snap, filename=str(folder / f"frame_{k:04d}.png"), window_size=(640, 640))
+            fig = field_figure(st, 0, View(spacing=spacing), window_size=(640, 640))
+            fig.save(folder / f"frame_{k:04d}.png")
+            fig.close()
         done = folder / "done"
         done.mkdir(exist_ok=True)
         tmp = done / f"{k:04d}.json.tmp"
-        tmp.write_text(json.dumps({"t": t, "rows": rows, "three_d": three_d}))
+        tmp.write_text(json.dumps({"t": t, "rows": rows, "columns": ["t", *table["columns"]]}))
         tmp.replace(done / f"{k:04d}.json")  # last: a record means the snapshot is complete
-    return {"t": t, "rows": rows, "three_d": three_d}
+    return {"t": t, "rows": rows, "columns": ["t", *table["columns"]]}
 
 
 def _client(client: Any, workers: int | None):
@@ -197,9 +182,9 @@ def process(
             if cluster is not None:
                 cl.close()
                 cluster.close()
-    three_d = "z" in ds["Q"].dims
     rows = [row for k in sorted(results) for row in results[k]["rows"]]
-    frame = pd.DataFrame(rows, columns=list(_columns(three_d)))
+    columns = next(iter(results.values()))["columns"] if results else ["t"]
+    frame = pd.DataFrame(rows, columns=columns)
     frame.attrs["snapshots"] = nt
     frame.attrs["computed"] = len(todo)
     return frame

@@ -20,10 +20,9 @@ from hyperseed_nb import cli_series, warmup
 from hyperseed_nb._validation import check_window_size
 from hyperseed_nb.errors import HyperseedError, ParameterError
 from hyperseed_nb.evaluate import report
-from hyperseed_nb.pipeline import Pipeline
-from hyperseed_nb.render.figures import FILL_PANEL, PAPER_PANELS, render3d, render_frame
-from hyperseed_nb.render.scene import COLOR_BY, ViewOptions, view_methods
-from hyperseed_nb.render.scene3d import View3D
+from hyperseed_nb.pipeline import stages_of
+from hyperseed_nb.render.plots import FILL_PANEL, PAPER_PANELS, field_figure
+from hyperseed_nb.render.view import COLOR_BY, View, view_methods
 from hyperseed_nb.sources import datasets
 
 T = TypeVar("T")
@@ -103,7 +102,7 @@ def _demo_cases(args: argparse.Namespace, out: Path, render: bool) -> tuple[list
             tfig = f"{name}_template.png"
             _template_figure(ds, out / tfig)
             figures.append(("topological template over c_l: circles, edges, boundary", tfig))
-        rows += [{"case": name, **r} for r in report.compare_methods(ds)]
+        rows += [{"case": name, **r} for r in hs.pipeline.compare_methods(ds)]
         cases.append({"name": name, "summary": summary, "figures": figures})
         print(f"- {name}: {summary} [{time.perf_counter() - t0:.1f} s]")
     return cases, rows
@@ -166,61 +165,40 @@ def _snapshots(ds: Any, which: str) -> list[int]:
 def _info(args: argparse.Namespace) -> int:
     ds = _open(args)
     g = ds.hyperseed.context
-    nt = ds.sizes["t"] if "t" in ds["Q"].dims else 1
-    three_d = g.ndim == 3
+    nt = g.n_times
+    box = g.box
     info: dict[str, Any] = {
         "file": str(args.file),
-        "grid": [int(ds.sizes[a]) for a in ("x", "y", "z")[: g.ndim]],
-        "x": [float(ds.x[0]), float(ds.x[-1])],
-        "y": [float(ds.y[0]), float(ds.y[-1])],
-        "spacing": list(g.spacings),
+        "grid": list(g.shape[::-1]),
+        "x": [box[0], box[1]],
+        "y": [box[2], box[3]],
+        "grid_spacing": list(g.spacings),
         "l_n": g.l_n if g.l_n_given else None,
-        "domain_fraction": float(np.mean(ds["mask"].values)) if "mask" in ds else 1.0,
+        "domain_fraction": float(np.mean(g.inside)),
         "z_slice": ds.attrs.get("z_slice"),
         "snapshots": [],
     }
+    described = []
     for k in progress(range(nt), total=nt, desc="snapshots", enabled=nt > 1 and not args.json):
-        snap = ds.isel(t=k) if "t" in ds["Q"].dims else ds
+        snap = ds.isel(t=k) if g.has_time else ds
         d = snap.hyperseed.defects()
-        entry: dict[str, Any] = {"t": float(ds["t"][k]) if "t" in ds["Q"].dims else None}
-        if three_d:
-            entry.update(
-                lines=len(d),
-                kinds=[str(c) for c in d.kind],
-                lengths=[float(v) for v in d.lengths],
-                mean_beta=[float(v) for v in d.mean_beta],
-            )
-        else:
-            entry.update(
-                defects=len(d),
-                charges=[float(c) for c in d.charges],
-                total_charge=float(np.sum(d.charges)),
-            )
-        info["snapshots"].append(entry)
+        info["snapshots"].append({"t": g.times[k], **d.summary()})
+        described.append(d.describe())
     if args.json:
         print(json.dumps(info, indent=1))
         return 0
     print(f"{info['file']}")
-    print(
-        f"  grid {' x '.join(str(v) for v in info['grid'])}, x in [{info['x'][0]:g}, "
-        f"{info['x'][1]:g}], y in [{info['y'][0]:g}, {info['y'][1]:g}]"
-        + (f", z in [{g.z[0]:g}, {g.z[-1]:g}]" if three_d else "")
-        + f", spacing {g.h:g}"
-    )
+    axes = list(zip("xyz", box[::2], box[1::2]))[: len(g.shape)]
+    ranges = ", ".join(f"{a} in [{lo:g}, {hi:g}]" for a, lo, hi in axes)
+    print(f"  grid {' x '.join(str(v) for v in info['grid'])}, {ranges}, grid spacing {g.h:g}")
     ln = info["l_n"]
     print(f"  l_n = {ln:g}" if ln is not None else "  l_n not set (pass --l-n)")
     print(f"  domain: {info['domain_fraction']:.1%} of the grid")
     if info["z_slice"] is not None:
         print(f"  3-D lattice: the plane z = {info['z_slice']:g} (choose with --z)")
-    elif three_d:
-        print("  3-D lattice: disclination lines (--z K takes one plane through the 2-D pipeline)")
-    for s in info["snapshots"]:
+    for s, text in zip(info["snapshots"], described):
         head = f"  t = {s['t']:g}: " if s["t"] is not None else "  "
-        if three_d:
-            kinds = ", ".join(f"{k} {b:.0f} deg" for k, b in zip(s["kinds"], s["mean_beta"]))
-            print(f"{head}{s['lines']} lines ({kinds or 'none'}), length {sum(s['lengths']):.4g}")
-        else:
-            print(f"{head}{s['defects']} defects ({_charges(s['charges'])})")
+        print(f"{head}{text}")
     return 0
 
 
@@ -251,24 +229,19 @@ def _render(args: argparse.Namespace) -> int:
         frames = cli_series.render_distributed(ds, folder, args)
         print(f"wrote {len(frames)} images on dask.distributed into {folder}/")
         return 0
-    pipe = Pipeline(ds, what="render", allow_3d=True)  # prepared once for all snapshots
-    if pipe.ctx.ndim == 3:
-        return _render3d(args, pipe, ks, targets, many)
-    opts = ViewOptions(
-        method=args.method,
-        fill=args.fill,
-        spacing=args.spacing,
-        color_by=args.color_by,
-        show_template=args.template,
-    ).checked()
+    stages = stages_of(ds, what="render")  # prepared once for all snapshots
+    view = View.of(
+        method=args.method, fill=args.fill, spacing=args.spacing, color_by=args.color_by,
+        show_template=args.template, **_volume_view(args),
+    )  # fmt: skip
     for k, png in progress(
         zip(ks, targets), total=len(ks), desc="snapshots", enabled=many and not args.quiet
     ):
-        _, frame, meshes = render_frame(
-            pipe, k, opts, window_size=(args.size, args.size), filename=png
-        )
+        fig = field_figure(stages, k, view, window_size=(args.size, args.size))
+        fig.save(png)
         if args.vtk:
-            _write_vtk(ds, frame, meshes, png.with_suffix(""))
+            _write_vtk(stages, fig, png.with_suffix(""))
+        fig.close()
         if not many:
             print(f"wrote {png}")
     if many:
@@ -276,44 +249,33 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
-def _render3d(args: argparse.Namespace, pipe: Pipeline, ks, targets, many: bool) -> int:
-    """3-D fields: the disclination lines, the hyperstreamlines of the region, and three
-    wall planes with their 2-D lines."""
-    view = View3D.of(
-        method=args.method,
-        spacing=args.spacing,
-        fill=args.fill,
-        isosurface=args.isosurface,
-        slices=None if args.slices else {},
-        hyperstreamlines=args.hyperstreamlines,
-        region=args.region,
-        near=args.near,
-    )
-    for k, png in progress(
-        zip(ks, targets), total=len(ks), desc="snapshots", enabled=many and not args.quiet
-    ):
-        _, meshes = render3d(pipe, k, view, (args.size, args.size), filename=png)
-        if args.vtk:
-            snap = pipe.ds.isel(t=k) if pipe.ctx.has_time else pipe.ds
-            items = {"field": snap, **meshes, "disclination_lines": pipe.defects(k)}
-            folder = png.with_suffix("").parent / f"{png.stem}_vtk"
-            paths = hs.io.write_vtk(items, folder)
-            print(f"  VTK: {', '.join(p.name for p in paths)} in {folder}/")
-        if not many:
-            print(f"wrote {png}")
-    if many:
-        print(f"wrote {len(targets)} images: {targets[0]} ... {targets[-1]}")
-    return 0
+def _volume_view(args: argparse.Namespace) -> dict:
+    """The view options only a 3-D scene draws, where the command line set them."""
+    given = {
+        "isosurface": args.isosurface,
+        "slices": None if args.slices else {},
+        "region": None if args.region == "near-lines" else args.region,
+        "near": args.near,
+        "show_lines": None if args.hyperstreamlines else False,
+    }
+    return {k: v for k, v in given.items() if v is not None}
 
 
-def _write_vtk(ds: Any, frame: Any, meshes: dict[str, Any], base: Path) -> None:
-    """The drawn frame as files: the field snapshot, defects, template, lines and the
-    meshes shown (tubes or glyphs), exactly as rendered."""
-    snap = ds.isel(t=frame.index) if "t" in ds["Q"].dims else ds
-    items: dict[str, Any] = {"field": snap, "defects": frame.defects, "template": frame.template}
+def _write_vtk(stages: Any, fig: Any, base: Path) -> None:
+    """The drawn frame as files: the field snapshot, the defects, template and lines, and
+    the meshes shown, exactly as rendered."""
+    frame = fig.frames[0]
+    snap = stages.ds.isel(t=frame.index) if stages.ctx.has_time else stages.ds
+    d = frame.defects
+    points = type(d).__name__ == "Defects"  # (disclination lines are written as lines)
+    items: dict[str, Any] = {"field": snap, "defects" if points else "disclination_lines": d}
+    if getattr(frame.template, "curves", None) is not None:
+        items["template"] = frame.template
     if frame.lines is not None and len(frame.lines):
         items["lines"] = frame.lines
-    items.update({k: meshes[k] for k in ("tubes", "glyphs") if k in meshes})
+    # the meshes drawn from the stages' results (the outline and shading are not data)
+    skip = {"defects", "template", "seeds", "outline", "out_of_plane"}
+    items.update({k: m for k, m in fig.meshes.items() if k not in skip})
     folder = base.parent / f"{base.name}_vtk"
     paths = hs.io.write_vtk(items, folder)
     print(f"  VTK: {', '.join(p.name for p in paths)} in {folder}/")

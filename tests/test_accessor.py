@@ -62,7 +62,7 @@ def test_prepared_pipeline_follows_every_change_to_the_field():
     ds = datasets.analytic_defects([(0.3, 0.5)], [0.5], n=64, l_n=0.03)
     acc = ds.hyperseed
     first = acc.defects()
-    assert acc._pipeline("test") is acc._pipeline("test")  # kept while unchanged
+    assert acc.stages() is ds.hyperseed.stages()  # kept while unchanged, by content
     np.testing.assert_allclose(first.positions, [[0.3, 0.5]], atol=0.02)
 
     first.positions[:] = 0.0  # the caller's copy, not the kept one
@@ -96,6 +96,10 @@ def test_fingerprint_is_content_and_refuses_what_it_should_not_keep():
     other = ds.copy(deep=True)
     other["Q"].values[5, 7, 0, 1] = np.nextafter(other["Q"].values[5, 7, 0, 1], 1.0)
     assert fingerprint(other) != key  # one ulp anywhere is a new field
+    mirrored = ds.copy(deep=True)
+    mirrored["Q"].values[..., 0, 1] *= -1  # two sign bits per node flip: Q_xy and Q_yx
+    mirrored["Q"].values[..., 1, 0] *= -1
+    assert fingerprint(mirrored) != key
     assert fingerprint(ds.assign_coords(x=ds.x + 1.0)) != key
     long = ds.copy(deep=True)
     long.attrs["weights"] = np.zeros(5000)
@@ -103,7 +107,7 @@ def test_fingerprint_is_content_and_refuses_what_it_should_not_keep():
     long.attrs["weights"][2500] = 1.0  # (an array's repr elides its middle)
     assert fingerprint(long) != before
     series = xr_concat_t(ds)
-    assert fingerprint(series) is None  # a time series: not kept after the call
+    assert fingerprint(series) not in (None, key)  # a small series is kept too
     assert fingerprint(ds.chunk({"x": 16})) is None  # lazy: hashing would compute it
 
 

@@ -51,7 +51,7 @@ def test_moving_hiding_planes_and_time(quench):
     assert "glyphs_z" in ex.plotter.renderer.actors and "tubes_z" not in ex.plotter.renderer.actors
     with pytest.raises(hs.ParameterError, match="outside"):
         ex.set(z=5.0)
-    with pytest.raises(TypeError, match="valid"):
+    with pytest.raises(TypeError, match="Valid"):
         ex.set(colour="red")
     assert ex.time_index == 1  # a refused change changes nothing
     ex.close()
@@ -67,7 +67,7 @@ def test_controls_drive_the_scene_and_export(quench, tmp_path):
     c["show_y"].value = True
     c["y"].value = float(quench.y[10])
     assert np.allclose(ex._shown["plane_y"].points[:, 1], quench.y.values[10])
-    c["show_lines"].value = False
+    c["show_defects"].value = False
     assert "disclinations" not in ex.plotter.renderer.actors
     paths = ex.export_vtk(tmp_path / "v")
     assert any(p.name == "disclination_lines.vtp" for p in paths)
@@ -75,9 +75,14 @@ def test_controls_drive_the_scene_and_export(quench, tmp_path):
     ex.close()
 
 
-def test_2d_explorer_refuses_3d_with_the_fix():
-    with pytest.raises(hs.FieldError, match="3-D"):
-        hs.widget.Explorer(datasets.twist_line(n=16))
+def test_one_explorer_refuses_what_the_field_does_not_draw():
+    ex = hs.widget.Explorer(datasets.twist_line(n=16), window_size=(120, 120))
+    assert ex is not None and "disclinations" in ex.plotter.renderer.actors
+    with pytest.raises(hs.ParameterError, match="show_out_of_plane.*3-D"):
+        ex.set(show_out_of_plane=False)
+    ex.close()
+    with pytest.raises(hs.ParameterError, match="isosurface.*2-D"):
+        hs.widget.Explorer(datasets.two_defect_disk().isel(t=-1), isosurface=0.3)
 
 
 def test_hyperstreamlines_and_region_controls(quench):
@@ -98,7 +103,7 @@ def test_hyperstreamlines_and_region_controls(quench):
     c["near"].value = 3.0
     assert ex.options.near == pytest.approx(3.0 * quench.attrs["l_n"])
     assert ex._shown["streamtubes"].n_points < near  # a thinner tube of lines
-    c["hyperstreamlines"].value = False
+    c["show_lines"].value = False
     assert "streamtubes" not in ex.plotter.renderer.actors
     ex.close()
 
@@ -108,7 +113,7 @@ def test_trails_of_the_lines_through_time():
     tracks = q.hyperseed.track()
     long = [k for k in range(tracks.n_trajectories) if len(tracks.trajectory(k)["t"]) == 3]
     assert long  # lines followed through all three snapshots
-    ex = Explorer3D(q, time=2, window_size=(200, 200), show_trails=True, hyperstreamlines=False)
+    ex = Explorer3D(q, time=2, window_size=(200, 200), show_trails=True, show_lines=False)
     trail = ex._shown["trails"]
     assert trail.n_cells >= len(long) and trail.n_points >= 3 * len(long)
     ex.set(show_trails=False)

@@ -32,7 +32,7 @@ def test_vortex_gives_concentric_closed_loops():
     gaps = np.diff(np.sort(radii))
     np.testing.assert_allclose(gaps, ls, rtol=0.25)  # spaced about l_s
     assert np.sort(radii)[-1] > 0.5 - ls  # out to the rim
-    assert metrics.placement_metrics(L, ds, ls)["interior_ends"] == 0
+    assert hs.placement_metrics(L, ds)["interior_ends"] == 0
     assert _reversals(L) == 0  # the closing segment never points back
 
 
@@ -58,9 +58,9 @@ def test_uniform_disk_gives_parallel_chords():
 def test_two_defect_disk_is_covered_without_clutter():
     ds = datasets.two_defect_disk().isel(t=-1)
     ls = 2 * ds.attrs["l_n"]
-    paper = metrics.placement_metrics(ds.hyperseed.hyperstreamlines(spacing=ls, fill=False), ds, ls)
+    paper = hs.placement_metrics(ds.hyperseed.hyperstreamlines(spacing=ls, fill=False), ds)
     L = ds.hyperseed.hyperstreamlines(spacing=ls)  # the default: topological + fill
-    m = metrics.placement_metrics(L, ds, ls)
+    m = hs.placement_metrics(L, ds)
     assert paper["coverage"] < 0.6 < 0.98 < m["coverage"]
     assert m["coverage_half"] > 0.9 and m["clutter"] < 0.05 and m["spacing_cv"] < 0.35
     assert m["lines_in_cores"] == 0 and _reversals(L) == 0
@@ -75,7 +75,7 @@ def test_fill_is_deterministic_and_stops_at_cores():
     b = ds.hyperseed.hyperstreamlines(spacing=0.016)
     np.testing.assert_array_equal(a.points, b.points)
     np.testing.assert_array_equal(a.offsets, b.offsets)
-    m = metrics.placement_metrics(a, ds, 0.016)
+    m = hs.placement_metrics(a, ds)
     assert m["lines_in_cores"] == 0 and m["clutter"] < 0.05 and _reversals(a) == 0
 
 

@@ -134,8 +134,7 @@ def test_openqmin_3d_lattice_and_zslice(field, tmp_path):
     assert ds["Q"].dims == ("z", "y", "x", "i", "j") and ds.sizes["z"] == 3
     np.testing.assert_array_equal(ds["mask"].values, cube["mask"].values)
     assert ds["site_type"].values.min() == -1
-    with pytest.raises(hs.FieldError, match="zslice"):
-        ds.hyperseed.template()
+    assert "rings" in repr(ds.hyperseed.template())  # the 3-D template of the lattice
     mid = hs.io.zslice(ds)
     assert mid["Q"].dims == ("y", "x", "i", "j") and mid.attrs["z_slice"] == pytest.approx(h)
     assert len(mid.hyperseed.defects()) == 2

@@ -173,8 +173,9 @@ def test_3d_field_conventions_and_errors():
         hs.from_arrays(q, x=ds.x.values, y=ds.y.values, z=zz)
     with pytest.raises(hs.FieldError, match="mask must have"):
         hs.from_arrays(q, x=ds.x.values, y=ds.y.values, z=ds.z.values, mask=np.ones((16, 16), bool))
-    with pytest.raises(hs.FieldError, match="3-D"):
-        ds.hyperseed.template()  # the 2-D template; 3-D fields have their own (pipeline)
+    assert "rings" in repr(ds.hyperseed.template())  # one call, the dimension's template
+    with pytest.raises(hs.ParameterError, match="include_boundary applies to 2-D"):
+        ds.hyperseed.template(include_boundary=True)
     with pytest.raises(TypeError, match="min_loop"):
         ds.hyperseed.defects(min_lop=3)
     with pytest.raises(hs.ParameterError, match="smooth"):

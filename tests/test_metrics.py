@@ -115,7 +115,7 @@ def test_placement_metrics_rank_the_methods():
     ):
         method = "topological" if m == "filled" else m
         L = ds.hyperseed.hyperstreamlines(spacing=ls, method=method, fill=fill)
-        res[m] = metrics.placement_metrics(L, ds, ls)
+        res[m] = hs.placement_metrics(L, ds)
         assert set(res[m]) == set(metrics.METRICS)
         assert res[m]["reversals"] == 0 and res[m]["alignment_error"] < 1e-3
         assert res[m]["lines_in_cores"] == 0
@@ -129,7 +129,7 @@ def test_placement_metrics_rank_the_methods():
     assert res["filled"]["coverage"] > 0.95 > res["topological"]["coverage"]
     assert res["filled"]["clutter"] < 0.05 and res["filled"]["coverage_half"] > 0.85
     with pytest.raises(hs.FieldError):
-        metrics.placement_metrics(L, ds.drop_vars("Q"), ls)
+        hs.placement_metrics(L, ds.drop_vars("Q"))
 
 
 def test_accessor_metrics():
@@ -139,7 +139,7 @@ def test_accessor_metrics():
     snap = ds.isel(t=-1)
     m = snap.hyperseed.metrics(spacing=0.05, method="evenly")
     lines = snap.hyperseed.hyperstreamlines(spacing=0.05, method="evenly")
-    assert m == metrics.placement_metrics(lines, snap, 0.05)
+    assert m == hs.placement_metrics(lines, snap)
     assert m["lines"] == len(lines)
 
 
@@ -147,10 +147,10 @@ def test_measure_shares_work_but_not_definitions():
     """The one-pass measure (one sample tree, shared samples) gives exactly what each
     public measure gives on its own."""
     from hyperseed_nb.evaluate.metrics import measure
-    from hyperseed_nb.pipeline import Pipeline
+    from hyperseed_nb.pipeline import stages_of
 
     snap = datasets.two_defect_disk().isel(t=-1)
-    pipe = Pipeline(snap)
+    pipe = stages_of(snap)
     sp = 0.05
     L = snap.hyperseed.hyperstreamlines(spacing=sp)
     m = measure(L, pipe, 0, sp)
@@ -207,8 +207,9 @@ def test_metrics_invariant_under_rigid_motions_and_scaling(angle, shift, scale):
 
 
 def test_accessor_metrics_detect_the_defects_once(monkeypatch):
-    import hyperseed_nb.pipeline as pmod
+    import hyperseed_nb.pipeline.planar as pmod
 
+    hs.pipeline.forget()  # (no field's stages kept from an earlier test)
     calls = []
     real = pmod.find_defects
     monkeypatch.setattr(pmod, "find_defects", lambda *a, **kw: calls.append(1) or real(*a, **kw))
@@ -216,7 +217,7 @@ def test_accessor_metrics_detect_the_defects_once(monkeypatch):
     m = ds.hyperseed.metrics(spacing=0.04)
     assert len(calls) == 1  # tracing and measuring share one pipeline
     lines = ds.hyperseed.hyperstreamlines(spacing=0.04)
-    assert m == metrics.placement_metrics(lines, ds, 0.04)
+    assert m == hs.placement_metrics(lines, ds)
 
 
 @settings(max_examples=60, deadline=None)
@@ -342,75 +343,85 @@ def test_without_numba_the_measures_and_the_fingerprint_fall_back(monkeypatch):
 
 
 def test_figure_and_report_of_a_field_trace_each_placement_once(monkeypatch):
-    """The report reuses the lines of a figure of the same field (one prepared pipeline),
-    and a report is reproducible: its random rows draw from rng=0 by default."""
+    """The report reuses the lines of a figure of the same field (one field's stages,
+    kept by content), and a report is reproducible: its random rows draw from rng=0."""
     pytest.importorskip("pyvista")
-    import hyperseed_nb.pipeline as pmod
-    from hyperseed_nb.evaluate import report
+    from hyperseed_nb.pipeline.planar import PlanarStages
 
+    hs.pipeline.forget()
     calls = []
-    real = pmod.Pipeline._frame
+    real = PlanarStages._frame
     monkeypatch.setattr(
-        pmod.Pipeline, "_frame", lambda self, *a: calls.append(a[1]) or real(self, *a)
+        PlanarStages, "_frame", lambda self, k, p: calls.append(p.method) or real(self, k, p)
     )
     ds = datasets.two_defect_disk().isel(t=-1)
     hs.plot_comparison(ds, ("uniform", "boundary"), panel_size=64)
     assert calls == ["uniform", "boundary"]
-    rows = report.compare_methods(ds, methods=("uniform", "boundary", "random"))
+    rows = hs.pipeline.compare_methods(ds, methods=("uniform", "boundary", "random"))
     assert calls == ["uniform", "boundary", "random"]  # one trace each
     assert all(r["seconds"] > 0 for r in rows)  # (the time the lines took when traced)
-    again = report.compare_methods(ds, methods=("random",))
+    again = hs.pipeline.compare_methods(ds, methods=("random",))
     assert {k: v for k, v in again[0].items() if k != "seconds"} == {
         k: v for k, v in rows[2].items() if k != "seconds"
     }
-    fresh = report.compare_methods(ds.copy(deep=True), methods=("uniform",))
+    edited = ds.copy(deep=True)
+    edited.attrs["note"] = "a new field"
+    fresh = hs.pipeline.compare_methods(edited, methods=("uniform",))
     assert fresh[0]["lines"] == rows[0]["lines"] and len(calls) == 4  # a new field: traced
+    with pytest.raises(AttributeError, match="hs.pipeline.compare_methods"):
+        hs.report.compare_methods  # noqa: B018  (the old name says where it went)
 
 
 def test_kept_frames_are_reused_for_reproducible_seeding_only():
-    from hyperseed_nb.pipeline import FRAMES_KEPT, Pipeline
-    from hyperseed_nb.seeding import SeedSettings
+    from hyperseed_nb.pipeline import FRAMES_KEPT, stages_of
 
-    pipe = Pipeline(datasets.two_defect_disk().isel(t=-1))
-    a = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
+    hs.pipeline.forget()
+    pipe = stages_of(datasets.two_defect_disk().isel(t=-1))
+    P = hs.Placement
+    a = pipe.frame(0, P(method="uniform", spacing=0.05, rng=0))
     a.timings["meshes"] = 1.0  # (a caller's own timings do not reach the kept frame)
-    b = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
+    b = pipe.frame(0, P(method="uniform", spacing=0.05, rng=0))
     assert b.lines is a.lines and "meshes" not in b.timings
     assert b.timings == dict.fromkeys(("defects+template", "seeds", "lines"), 0.0)
     assert b.reused and not a.reused and b.cost == a.cost > 0
+    assert not a.lines.points.flags.writeable  # shared: nobody can change what is kept
     # a fresh draw every call: nothing kept
-    r1 = pipe.frame(0, "random", SeedSettings(0.05, rng=None))
-    r2 = pipe.frame(0, "random", SeedSettings(0.05, rng=None))
+    r1 = pipe.frame(0, P(method="random", spacing=0.05, rng=None))
+    r2 = pipe.frame(0, P(method="random", spacing=0.05, rng=None))
     assert r1.lines is not r2.lines and not np.array_equal(r1.seeds.points, r2.seeds.points)
     # the same settings resolved (the default circle radius given explicitly) match
-    c = pipe.frame(
-        0, "uniform", SeedSettings(0.05, rng=0, vertex_radius=pipe.ctx.default_vertex_radius)
+    r_v = pipe.ctx.default_vertex_radius
+    assert (
+        pipe.frame(0, P(method="uniform", spacing=0.05, rng=0, vertex_radius=r_v)).lines is a.lines
     )
-    assert c.lines is a.lines
     for k in range(FRAMES_KEPT):  # the oldest frames go first
-        pipe.frame(0, "uniform", SeedSettings(0.06 + 0.001 * k, rng=0))
-    assert pipe.frame(0, "uniform", SeedSettings(0.05, rng=0)).lines is not a.lines
+        pipe.frame(0, P(method="uniform", spacing=0.06 + 0.001 * k, rng=0))
+    assert pipe.frame(0, P(method="uniform", spacing=0.05, rng=0)).lines is not a.lines
 
 
 def test_kept_frames_hold_a_bounded_amount_of_data(monkeypatch):
-    import hyperseed_nb.pipeline as pmod
-    from hyperseed_nb.seeding import SeedSettings
+    import hyperseed_nb.pipeline.base as base
+    from hyperseed_nb.pipeline import stages_of
 
-    pipe = pmod.Pipeline(datasets.two_defect_disk().isel(t=-1))
-    first = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
-    size = pmod._frame_bytes(first)
+    def placement(r=2.0):
+        return hs.Placement(method="uniform", spacing=0.05, rng=0, edge_ratio=r)
+
+    hs.pipeline.forget()
+    pipe = stages_of(datasets.two_defect_disk().isel(t=-1))
+    first = pipe.frame(0, placement())
+    size = base._frame_bytes(first)
     assert size >= first.lines.points.nbytes + first.seeds.points.nbytes > 0
     # room for two such frames: a third pushes the oldest out
-    monkeypatch.setattr(pmod, "FRAMES_KEPT_BYTES", int(2.5 * size))
-    pipe = pmod.Pipeline(datasets.two_defect_disk().isel(t=-1))
-    f = [pipe.frame(0, "uniform", SeedSettings(0.05, rng=0, edge_ratio=r)) for r in (1, 2, 3)]
+    monkeypatch.setattr(base, "FRAMES_KEPT_BYTES", int(2.5 * size))
+    hs.pipeline.forget()
+    pipe = stages_of(datasets.two_defect_disk().isel(t=-1))
+    f = [pipe.frame(0, placement(r)) for r in (1, 2, 3)]
     assert sum(b for _, b in pipe._kept.values()) <= 2.5 * size and len(pipe._kept) == 2
-    assert pipe.frame(0, "uniform", SeedSettings(0.05, rng=0, edge_ratio=3)).lines is f[2].lines
-    assert pipe.frame(0, "uniform", SeedSettings(0.05, rng=0, edge_ratio=1)).lines is not f[0].lines
+    assert pipe.frame(0, placement(3)).lines is f[2].lines
+    assert pipe.frame(0, placement(1)).lines is not f[0].lines
     # a frame larger than the budget is not kept at all
-    monkeypatch.setattr(pmod, "FRAMES_KEPT_BYTES", size // 2)
-    pipe = pmod.Pipeline(datasets.two_defect_disk().isel(t=-1))
-    g = pipe.frame(0, "uniform", SeedSettings(0.05, rng=0))
-    assert (
-        not pipe._kept and pipe.frame(0, "uniform", SeedSettings(0.05, rng=0)).lines is not g.lines
-    )
+    monkeypatch.setattr(base, "FRAMES_KEPT_BYTES", size // 2)
+    hs.pipeline.forget()
+    pipe = stages_of(datasets.two_defect_disk().isel(t=-1))
+    g = pipe.frame(0, placement())
+    assert not pipe._kept and pipe.frame(0, placement()).lines is not g.lines

@@ -59,3 +59,15 @@ def test_all_object_sites_is_refused(tmp_path):
     f.write_text("".join(f"{i}\t0\t0\t0\t0\t0\t0\t0\t1\t0\n" for i in range(4)))
     with pytest.raises(hs.FieldError, match="boundary object"):
         hs.open(f)
+
+
+def test_plot_draws_the_colloid_surface(saturn, tmp_path):
+    pytest.importorskip("pyvista")
+    Q, obj = saturn
+    ds = hs.open(write_like_openqmin(tmp_path / "s", Q, site_types(obj, (1, 1, 1)))[0])
+    fig = hs.plot(ds, window_size=(200, 200), slices={}, show_lines=False)
+    surface = fig.meshes["objects"]
+    r = np.linalg.norm(np.asarray(surface.points) - 24.0, axis=1)
+    assert 7.0 < r.min() and r.max() < 9.0  # the sphere of R = 8 between its sites and the LC
+    bare = hs.plot(ds, window_size=(200, 200), slices={}, show_lines=False, show_outline=False)
+    assert "objects" not in bare.meshes

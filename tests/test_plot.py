@@ -20,7 +20,7 @@ def disk():
 
 def test_plot_topological_image(disk, tmp_path):
     path = tmp_path / "fig.png"
-    img = hs.plot(disk, filename=path, window_size=(400, 400))
+    img = hs.plot(disk, filename=path, window_size=(400, 400)).to_numpy()
     assert img.shape == (400, 400, 3) and path.exists()
     ink = _ink(img)
     assert 0.02 < ink < 0.5  # tubes drawn, not a filled square
@@ -31,30 +31,33 @@ def test_plot_topological_image(disk, tmp_path):
 
 def test_methods_differ_and_uniform_is_cluttered(disk):
     imgs = {
-        m: hs.plot(disk, m, window_size=(300, 300), fill=False) for m in ("uniform", "topological")
+        m: hs.plot(disk, m, window_size=(300, 300), fill=False).to_numpy()
+        for m in ("uniform", "topological")
     }
     assert _ink(imgs["uniform"]) > 2 * _ink(imgs["topological"])
-    filled = _ink(hs.plot(disk, "topological", window_size=(300, 300)))  # the default: fill
+    filled = _ink(
+        hs.plot(disk, "topological", window_size=(300, 300)).to_numpy()
+    )  # the default: fill
     assert _ink(imgs["topological"]) < 0.6 * filled < _ink(imgs["uniform"])
 
 
 def test_glyph_view_and_colour_by(disk):
-    g = hs.plot(disk, "glyphs", window_size=(300, 300))
+    g = hs.plot(disk, "glyphs", window_size=(300, 300)).to_numpy()
     assert _ink(g) > 0.02
-    a = disk.hyperseed.plot(window_size=(300, 300), color_by="lambda1")
-    b = disk.hyperseed.plot(window_size=(300, 300), color_by="c_p")
+    a = disk.hyperseed.plot(window_size=(300, 300), color_by="lambda1").to_numpy()
+    b = disk.hyperseed.plot(window_size=(300, 300), color_by="c_p").to_numpy()
     assert np.mean(np.abs(a.astype(int) - b.astype(int)) > 30) > 0.005
 
 
 def test_comparison_panels(disk, tmp_path):
-    img = hs.plot_comparison(disk, panel_size=250, filename=tmp_path / "cmp.png")
+    img = hs.plot_comparison(disk, panel_size=250, filename=tmp_path / "cmp.png").to_numpy()
     assert img.shape == (250, 1000, 3)
     inks = [_ink(img[:, 250 * i : 250 * (i + 1)]) for i in range(4)]
     assert all(i > 0.01 for i in inks)  # every panel drawn (glyphs included)
 
 
 def test_bad_view_option(disk):
-    with pytest.raises(TypeError, match="unknown view option"):
+    with pytest.raises(TypeError, match="unexpected keyword"):
         hs.plot(disk, colour="red")
     with pytest.raises(hs.ParameterError, match="method"):
         hs.plot(disk, "spiral")
@@ -64,7 +67,7 @@ def _tube_pictures(meshes, size, camera, clim):
     """Screenshots of tube meshes drawn alike (white, smooth-shaded, coloured by lambda1)."""
     import pyvista as pv
 
-    from hyperseed_nb.render.figures import render_environment
+    from hyperseed_nb.render.figure import render_environment
 
     imgs = []
     for mesh in meshes:
@@ -106,16 +109,18 @@ def test_adaptive_rings_draw_the_same_picture(disk):
 def test_pixel_sized_tubes_draw_the_same_picture():
     """A static figure's tubes are only as fine as its pixels show: far fewer vertices
     on a dense figure, the same picture (and the figures use them)."""
-    from hyperseed_nb.pipeline import Pipeline
-    from hyperseed_nb.render.figures import pixel_size, set_camera
+    from hyperseed_nb.pipeline import stages_of
     from hyperseed_nb.render.geometry import elliptic_tubes, tube_scale
+    from hyperseed_nb.render.planar import pixel_size, set_camera
 
     ds = datasets.many_defect_square().isel(t=-1)
-    pipe = Pipeline(ds)
+    pipe = stages_of(ds)
     lines = ds.hyperseed.hyperstreamlines(spacing=pipe.ctx.default_spacing, method="uniform")
     scale = tube_scale(lines, pipe.ctx.default_spacing)
-    meshes = [elliptic_tubes(lines, scale=scale, pixel=px) for px in (None, pixel_size(pipe, 400))]
-    imgs = _tube_pictures(meshes, 400, lambda p: set_camera(p, pipe), (0.4, 0.75))
+    meshes = [
+        elliptic_tubes(lines, scale=scale, pixel=px) for px in (None, pixel_size(pipe.ctx, 400))
+    ]
+    imgs = _tube_pictures(meshes, 400, lambda p: set_camera(p, pipe.ctx), (0.4, 0.75))
     assert meshes[1].n_points < 0.5 * meshes[0].n_points
     assert _ink(imgs[0]) > 0.5
     assert _differ(*imgs) < 0.01
@@ -173,20 +178,49 @@ def test_out_of_plane_regions_are_shaded_under_the_lines():
     disk instead of leaving a gap that looks like a failed placement, and the lines stop
     at its edge."""
     from hyperseed_nb.field.eigen import IN_PLANE_MIN
-    from hyperseed_nb.pipeline import Pipeline
-    from hyperseed_nb.render.scene import OUT_OF_PLANE_COLOUR
+    from hyperseed_nb.pipeline import stages_of
+    from hyperseed_nb.render.planar import OUT_OF_PLANE_COLOUR
 
     ds, r, theta = _escaped_vortex()
-    part = Pipeline(ds).trace_field(0).in_plane_part()
+    part = stages_of(ds).trace_field(0).in_plane_part()
     np.testing.assert_allclose(part, np.sin(theta), atol=1e-9)
     radius = R1 + (R0 - R1) * np.arcsin(IN_PLANE_MIN) / (0.5 * np.pi)  # |n_xy| = 0.1
     lines = ds.hyperseed.hyperstreamlines(spacing=0.04)
     assert np.min(np.hypot(lines.points[:, 0] - 0.5, lines.points[:, 1] - 0.5)) > 0.8 * radius
     grey = tuple(int(OUT_OF_PLANE_COLOUR[i : i + 2], 16) for i in (1, 3, 5))
-    shaded = hs.plot(ds, window_size=(400, 400), show_defects=False)
-    plain = hs.plot(ds, window_size=(400, 400), show_defects=False, show_out_of_plane=False)
+    shaded = hs.plot(ds, window_size=(400, 400), show_defects=False).to_numpy()
+    plain = hs.plot(
+        ds, window_size=(400, 400), show_defects=False, show_out_of_plane=False
+    ).to_numpy()
     share = lambda im: np.mean(np.all(np.abs(im.astype(int) - grey) < 12, axis=-1))  # noqa: E731
     # the disk's share of the picture (the field fills 1 / 1.04 of its height)
     disk = np.pi * (radius / 1.04) ** 2
     assert 0.8 * disk < share(shaded) - share(plain) < 1.2 * disk
     assert share(plain) < 0.2 * disk  # (tube edges blended with white come near the grey)
+
+
+def test_a_figure_shows_itself_and_saves_by_extension(disk, tmp_path):
+    fig = hs.plot(disk, window_size=(240, 240))
+    png = fig._repr_png_()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and "Figure" in repr(fig)
+    assert fig.to_numpy().shape == (240, 240, 3) and fig.plotter is fig.plotter
+    for ext in ("png", "svg", "pdf", "html"):
+        assert fig.save(tmp_path / f"f.{ext}").stat().st_size > 1000
+    svg = (tmp_path / "f.svg").read_text()
+    assert svg.count("<path") > 300 and "<image" not in svg  # true vectors, no bitmap
+    assert (tmp_path / "f.pdf").read_bytes()[:4] == b"%PDF"
+    with pytest.raises(hs.ParameterError, match=r"\.png, \.svg, \.pdf or \.html"):
+        fig.save(tmp_path / "f.bmp")
+
+
+def test_plot_of_results_the_user_holds(disk, tmp_path):
+    lines = disk.hyperseed.hyperstreamlines(spacing=0.04)
+    assert lines.settings.spacing == 0.04 and lines.context.l_n == disk.attrs["l_n"]
+    alone = hs.plot(lines, window_size=(200, 200))
+    over = hs.plot([lines, disk.hyperseed.defects(), disk.hyperseed.template()],
+                   window_size=(200, 200))  # fmt: skip
+    assert _ink(alone.to_numpy()) > 0.02 and _ink(over.to_numpy()) >= _ink(alone.to_numpy())
+    over.save(tmp_path / "o.svg")
+    assert (tmp_path / "o.svg").read_text().count("<path") > 300
+    with pytest.raises(hs.FieldTypeError, match="Hyperstreamlines"):
+        hs.plot([1, 2])

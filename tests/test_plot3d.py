@@ -28,35 +28,37 @@ def pair():
 
 
 def test_wedge_pair_scene_colours_the_two_lines_apart(pair):
-    img = hs.plot(pair, window_size=(400, 400), slices={}, hyperstreamlines=False)
+    img = hs.plot(pair, window_size=(400, 400), slices={}, show_lines=False).to_numpy()
     assert img.shape == (400, 400, 3)
     # one line blue (+1/2, beta 0) and one red (-1/2, beta 180): both colours present
     assert _hue(img, "blue") > 0.003 and _hue(img, "red") > 0.003
     # without lines, neither colour is drawn
     bare = hs.plot(
-        pair, window_size=(400, 400), slices={}, show_lines=False, hyperstreamlines=False
-    )
+        pair, window_size=(400, 400), slices={}, show_defects=False, show_lines=False
+    ).to_numpy()
     assert _hue(bare, "blue") < 1e-4 and _hue(bare, "red") < 1e-4
     # the default scene adds the 3-D hyperstreamlines near the lines: much more ink
-    full = hs.plot(pair, window_size=(400, 400), slices={})
+    full = hs.plot(pair, window_size=(400, 400), slices={}).to_numpy()
     ink = lambda im: np.mean(np.any(np.abs(im.astype(int) - 255) > 30, axis=-1))  # noqa: E731
     assert ink(full) > 2 * ink(img)
 
 
 def test_slices_carry_the_planes_lines(pair):
-    off = {"show_lines": False, "hyperstreamlines": False}
-    none = hs.plot(pair, window_size=(300, 300), slices={}, **off)
-    with_planes = hs.plot(pair, window_size=(300, 300), **off)
+    off = {"show_defects": False, "show_lines": False}
+    none = hs.plot(pair, window_size=(300, 300), slices={}, **off).to_numpy()
+    with_planes = hs.plot(pair, window_size=(300, 300), **off).to_numpy()
     grey = (112, 128, 144)  # slategray: the planes' hyperstreamlines
     assert _share(with_planes, grey, 30) > 5 * max(_share(none, grey, 30), 1e-4)
-    glyphs = hs.plot(pair, window_size=(300, 300), slice_content="glyphs", **off)
+    glyphs = hs.plot(pair, window_size=(300, 300), slice_content="glyphs", **off).to_numpy()
     assert np.mean(np.abs(glyphs.astype(int) - with_planes.astype(int)) > 30) > 0.01
 
 
 def test_isosurface_and_bad_options(pair):
-    a = hs.plot(pair, window_size=(300, 300), slices={}, hyperstreamlines=False)
+    a = hs.plot(pair, window_size=(300, 300), slices={}, show_lines=False).to_numpy()
     # (S = 0.45: a sheath wider than the line tubes, which would hide a thinner one)
-    b = hs.plot(pair, window_size=(300, 300), slices={}, hyperstreamlines=False, isosurface=0.45)
+    b = hs.plot(
+        pair, window_size=(300, 300), slices={}, show_lines=False, isosurface=0.45
+    ).to_numpy()
     assert np.mean(np.abs(a.astype(int) - b.astype(int)) > 30) > 0.01
     with pytest.raises(TypeError, match="slices"):
         hs.plot(pair, slice=3)

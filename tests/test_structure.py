@@ -107,7 +107,8 @@ def test_tracer_knows_nothing_of_topology_or_seeding(graph):
 
 
 def test_lower_stages_do_not_import_higher_ones(graph):
-    order = ["field", "topology", "tracing", "seeding", "pipeline", "render", "widget"]
+    # the pipeline offers each field's scene, so it sits above the meshes it asks for
+    order = ["field", "topology", "tracing", "seeding", "render", "pipeline", "widget"]
     for name, deps in graph.items():
         own = name.split(".")[1] if "." in name else ""
         if own not in order:

@@ -206,8 +206,8 @@ def test_bad_inputs_and_outside_seeds():
     assert len(L) == 1 and L.seed.tolist() == [0]
     with pytest.raises(hs.ParameterError, match="outside the domain"):
         ds.hyperseed.hyperstreamlines(seeds, on_outside="raise")
-    with pytest.raises(hs.ParameterError, match="Give seeds"):
-        ds.hyperseed.hyperstreamlines()
+    default = ds.hyperseed.hyperstreamlines()  # no seeds: placed at the default l_s = 2 l_n
+    assert default.settings.spacing == pytest.approx(2 * ds.attrs["l_n"])
     with pytest.raises(hs.ParameterError, match="integrator"):
         ds.hyperseed.hyperstreamlines(seeds[:1], integrator="euler")
 
@@ -254,8 +254,9 @@ def test_property_rotating_field_and_seed_rotates_the_line(alpha):
 
 
 def test_defects_detected_once_and_evenly_stops_at_cores(monkeypatch):
-    import hyperseed_nb.pipeline as pmod
+    import hyperseed_nb.pipeline.planar as pmod
 
+    hs.pipeline.forget()  # (no field's stages kept from an earlier test)
     calls = []
     real = pmod.find_defects
     monkeypatch.setattr(pmod, "find_defects", lambda *a, **kw: calls.append(1) or real(*a, **kw))

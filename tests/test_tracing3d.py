@@ -7,8 +7,7 @@ from scipy.spatial import cKDTree
 
 import hyperseed_nb as hs
 from hyperseed_nb import datasets
-from hyperseed_nb.pipeline import Pipeline
-from hyperseed_nb.seeding import SeedSettings
+from hyperseed_nb.pipeline import stages_of
 from hyperseed_nb.seeding.region3d import Region
 from hyperseed_nb.sources.lines3d import _rebuild
 from hyperseed_nb.topology.distance import _dense as _dense_truth
@@ -109,17 +108,21 @@ def test_periodic_lines_stay_in_the_box_and_the_mask_is_respected():
 
 def test_regions_select_where_lines_go():
     ds = datasets.wedge_pair(n=32)
-    p = Pipeline(ds, allow_3d=True)
-    s = SeedSettings(p.ctx.default_spacing)
-    _, near = p.lines3d(0, s, Region.of("near-lines"))
+    p = stages_of(ds)
+
+    def placed(region):
+        f = p.frame(0, hs.Placement(region=region))
+        return f.template, f.lines
+
+    _, near = placed("near-lines")
     d = p.line_distance(0)
     idx = np.rint(near.points * 31).astype(int)
     assert (d[idx[:, 2], idx[:, 1], idx[:, 0]] <= 6 * ds.attrs["l_n"] + p.ctx.h).all()
-    _, slab = p.lines3d(0, s, Region.of(("slab", "z", 0.5, 0.2)))
+    _, slab = placed(("slab", "z", 0.5, 0.2))
     assert np.abs(slab.points[:, 2] - 0.5).max() <= 0.1 + p.ctx.h
-    _, box = p.lines3d(0, s, Region.of(("box", (0.1, 0.5), (0.2, 0.8), (0.3, 0.7))))
+    _, box = placed(("box", (0.1, 0.5), (0.2, 0.8), (0.3, 0.7)))
     assert box.points[:, 0].max() <= 0.5 + p.ctx.h and box.points[:, 2].min() >= 0.3 - p.ctx.h
-    tpl, planes = p.lines3d(0, s, Region.of("planes"))
+    tpl, planes = placed("planes")
     assert tpl is None and len(planes) > 10
     # every plane line lies in one of the three centre planes
     on = [np.abs(planes.points[:, a] - 0.5) < p.ctx.h for a in range(3)]
@@ -132,8 +135,8 @@ def test_regions_select_where_lines_go():
 
 def test_template_rings_and_segments():
     ds = datasets.wedge_pair(n=40)
-    p = Pipeline(ds, allow_3d=True)
-    tpl = p.template3d(0, SeedSettings(p.ctx.default_spacing))
+    p = stages_of(ds)
+    tpl = p.template(0)
     rv = 2.5 * ds.attrs["l_n"]
     assert len(tpl.rings) == 2 * round(1.0 / (2 * ds.attrs["l_n"]))
     assert len(tpl.segments) == 1  # the two lines are 0.4 apart: one joining segment
@@ -146,8 +149,8 @@ def test_template_rings_and_segments():
 
 def test_independent_tracing_of_explicit_seeds_and_bad_input():
     ds = datasets.twist_loop(n=32)
-    p = Pipeline(ds, allow_3d=True)
-    f = p.trace_field3d(0)
+    p = stages_of(ds)
+    f = p.trace_field(0)
     seeds = np.random.default_rng(0).uniform(0.1, 0.9, (50, 3))
     lines = trace3d(f, seeds, r_core=p.r_core())
     assert len(lines) > 40 and _reversals(lines) == 0

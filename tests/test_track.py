@@ -68,8 +68,8 @@ def test_track_needs_time():
 def test_trails_drawn_in_plots_and_the_explorer():
     pytest.importorskip("pyvista")
     ds = _moving_pair()
-    on = hs.plot(ds, time=5, window_size=(300, 300), show_trails=True, method="glyphs")
-    off = hs.plot(ds, time=5, window_size=(300, 300), method="glyphs")
+    on = hs.plot(ds, time=5, window_size=(300, 300), show_trails=True, method="glyphs").to_numpy()
+    off = hs.plot(ds, time=5, window_size=(300, 300), method="glyphs").to_numpy()
     assert np.mean(np.abs(on.astype(int) - off.astype(int)) > 40) > 0.0005
     pytest.importorskip("trame_pyvista")
     ex = hs.Explorer(ds, time=5, window_size=(200, 200), show_trails=True)

@@ -220,7 +220,7 @@ def test_compare_toggles_do_not_leak_plotters_and_bad_values_change_nothing(squa
         ex.set(compare="foo")
     with pytest.raises(hs.ParameterError, match="time must be a snapshot index"):
         ex.set(time=float("nan"))
-    with pytest.raises(TypeError, match="unknown view option"):
+    with pytest.raises(TypeError, match="unexpected keyword"):
         ex.set(spacnig=0.02)
     assert ex.options == options and ex.compare is None
     ex.set(spacing=0.02)  # still works after the refused changes
@@ -232,7 +232,7 @@ def test_compare_toggles_do_not_leak_plotters_and_bad_values_change_nothing(squa
 def test_one_private_wasm_folder_and_the_environment_left_as_it_was(square, monkeypatch):
     import stat
 
-    from hyperseed_nb.render import figures
+    from hyperseed_nb.render import figure
 
     monkeypatch.delenv("VTK_WASM_DIR_OVERRIDE", raising=False)
     before = dict(os.environ)
@@ -240,8 +240,8 @@ def test_one_private_wasm_folder_and_the_environment_left_as_it_was(square, monk
     b = Explorer(square, window_size=(100, 100))
     hs.plot(square, window_size=(100, 100))
     assert dict(os.environ) == before  # nothing added or changed
-    folder = figures._wasm_dir()
-    assert figures._wasm_dir() == folder  # one per process
+    folder = figure._wasm_dir()
+    assert figure._wasm_dir() == folder  # one per process
     assert stat.S_IMODE(os.stat(folder).st_mode) == 0o700
     a.close()
     b.close()

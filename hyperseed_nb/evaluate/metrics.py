@@ -38,7 +38,6 @@ from .._numba import HAVE_NUMBA, njit, parallel_for
 from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.eigen import eigh3
-from ..pipeline import Pipeline, shared_pipeline
 from .nearest import covered_fraction_2d, nearest_other_2d
 
 METRICS = (
@@ -373,47 +372,16 @@ def boundary_distance_of(x: np.ndarray, y: np.ndarray, mask: np.ndarray | None):
     return f
 
 
-def placement_metrics(
-    lines: Any, ds: Any, spacing: float, *, defects: Any = None
-) -> dict[str, float]:
-    """All the measures of :data:`METRICS` for lines traced on a 2-D field snapshot.
+def measure(lines: Any, pipeline: Any, k: int, spacing: float) -> dict[str, float]:
+    """The measures of :data:`METRICS` of lines traced on snapshot ``k`` of a 2-D field's
+    stages (:class:`~hyperseed_nb.pipeline.PlanarStages`), with their cached defects and
+    interpolation, at the target spacing l_s.
 
-    Parameters
-    ----------
-    lines : Hyperstreamlines
-    ds : xarray.Dataset
-        The field (one snapshot) the lines were traced on.
-    spacing : float
-        The target l_s.
-    defects : Defects, optional
-        Default: detected on ``ds``.
-
-    Notes
-    -----
-    A defect core is a disk of radius ``max(core_radius, l_n)``, where lines stop
-    (:meth:`hyperseed_nb.pipeline.Pipeline.cores`). A line end is "at a defect"
-    within the core, the template circle (``2.5 l_n``) and ``l_s / 2`` of a defect,
-    and "at the boundary" within ``l_s / 2`` of it; all other ends are interior
-    terminations.
+    A defect core is a disk of radius ``max(core_radius, l_n)``, where lines stop. A line
+    end is "at a defect" within the core, the template circle (``2.5 l_n``) and ``l_s / 2``
+    of a defect, and "at the boundary" within ``l_s / 2`` of it; all other ends are
+    interior terminations.
     """
-    # (defects of the caller's go to a pipeline of their own, not the shared one)
-    if defects is None:
-        pipe = shared_pipeline(ds, "placement_metrics()")
-    else:
-        pipe = Pipeline(ds, what="placement_metrics()")
-    if pipe.n_times != 1:
-        raise ParameterError(
-            f"placement_metrics measures one snapshot; the field has {pipe.n_times}. "
-            "Select one: ds.isel(t=k)."
-        )
-    if defects is not None:
-        pipe.use_defects(defects)
-    return measure(lines, pipe, 0, spacing)
-
-
-def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str, float]:
-    """:func:`placement_metrics` of lines traced on snapshot ``k`` of a pipeline, with its
-    cached defects and interpolation (the report and ``ds.hyperseed.metrics`` use this)."""
 
     spacing = check_positive(spacing, name="spacing")
     pipe = pipeline
@@ -457,3 +425,12 @@ def measure(lines: Any, pipeline: Pipeline, k: int, spacing: float) -> dict[str,
         "alignment_error": alignment_error(pts, off, n),
         "reversals": reversals(pts, off),
     }
+
+
+def __getattr__(name: str) -> Any:
+    if name == "placement_metrics":
+        raise AttributeError(
+            "hs.metrics.placement_metrics moved: the lines know their spacing now. Use "
+            "ds.hyperseed.metrics(lines), or hs.pipeline.placement_metrics(lines, ds)."
+        )
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -15,11 +15,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-import xarray as xr
-
-from ..pipeline import shared_pipeline
-from ..seeding import SeedSettings, default_fill
-from .metrics import METRICS, measure
+from .metrics import METRICS
 
 # the rows of the report: a label -> (method, fill)
 VARIANTS = {
@@ -46,53 +42,6 @@ _HEADERS = {
     "reversals": ("reversals", "{:d}"),
     "seconds": ("time s", "{:.2f}"),
 }
-
-
-def compare_methods(
-    ds: xr.Dataset,
-    *,
-    spacing: float | None = None,
-    methods: tuple[str, ...] = REPORT_METHODS,
-    time: int = -1,
-    rng: Any = 0,
-) -> list[dict[str, Any]]:
-    """One row of :data:`~hyperseed_nb.metrics.METRICS` per method on one snapshot.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        The field.
-    spacing : float, optional
-        l_s (default 2 l_n, as in the figures).
-    methods : tuple of str
-        Labels of :data:`VARIANTS` ("uniform", "boundary", "topological (paper)",
-        "topological + fill", "evenly", "random"), or method names (with their
-        default fill).
-    time : int
-        Snapshot index.
-    rng : int, Generator or None
-        For the random methods; an integer (the default, as in the figures) makes
-        the report reproducible, and lets it reuse the lines of a figure of the same
-        field.
-
-    Returns
-    -------
-    list of dict
-        ``{"method", "spacing", "seconds", **metrics}``; ``mean_spacing`` is in
-        units of l_s, ``seconds`` the time the lines took (defects and templates
-        once per field).
-    """
-    pipe = shared_pipeline(ds, "compare_methods()")
-    k = pipe.index_of(time)
-    settings = SeedSettings(spacing or pipe.ctx.default_spacing, rng=rng)
-    rows = []
-    for m in methods:
-        method, fill = VARIANTS.get(m, (m, default_fill(m)))
-        frame = pipe.frame(k, method, settings, fill=fill)
-        row = measure(frame.lines, pipe, k, settings.spacing)
-        row["mean_spacing"] = row["mean_spacing"] / settings.spacing
-        rows.append({"method": m, "spacing": settings.spacing, "seconds": frame.cost, **row})
-    return rows
 
 
 def format_table(rows: list[dict[str, Any]], *, case_key: str | None = "case") -> str:
@@ -195,3 +144,12 @@ def _html_table(rows: list[dict[str, Any]]) -> str:
         cells = "".join(f"<td>{html.escape(_fmt(r, c))}</td>" for c in cols)
         body.append(f"<tr{cls}>{cells}</tr>")
     return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def __getattr__(name: str):
+    if name == "compare_methods":
+        raise AttributeError(
+            "hs.report.compare_methods moved to hs.pipeline.compare_methods(ds, ...) (it runs "
+            "the stages; this module only formats their rows)."
+        )
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

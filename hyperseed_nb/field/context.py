@@ -182,6 +182,12 @@ class FieldContext:
         return float(self.x[0]), float(self.x[-1]), float(self.y[0]), float(self.y[-1])
 
     @property
+    def box(self) -> tuple[float, float, float, float, float, float]:
+        """(xmin, xmax, ymin, ymax, zmin, zmax); z 0 to 0 for a 2-D field."""
+        z0, z1 = (0.0, 0.0) if self.z is None else (float(self.z[0]), float(self.z[-1]))
+        return (*self.bounds, z0, z1)
+
+    @property
     def n_times(self) -> int:
         return len(self.times)
 
@@ -210,6 +216,9 @@ class FieldContext:
     def min_core_radius(self) -> float:
         """Lines stop within max(core radius, l_n) of a defect."""
         return self.l_n
+
+    def __deepcopy__(self, memo: dict) -> FieldContext:
+        return self  # immutable, and shared by every result of the field
 
     def __repr__(self) -> str:
         src = "" if self.l_n_given else f" (default: {L_N_DEFAULT_CELLS:g} cells)"

@@ -17,9 +17,9 @@ import xarray as xr
 
 from .._numba import HAVE_NUMBA, njit, parallel_for
 
-# fields kept: one 2-D snapshot in memory (a time series or a 3-D volume would hold
-# every snapshot's prepared arrays, often more than the field itself, after the call)
-MAX_CACHED_BYTES = 2**30
+# fields kept prepared: in memory and at most this large (their prepared arrays, kept
+# with them, are often larger than the field itself)
+MAX_CACHED_BYTES = 2**28
 
 
 PARTS = 64  # the words are summed in this many parts (any thread count: the same sum)
@@ -29,13 +29,16 @@ _FNV = 1099511628211
 @njit(cache=True)
 def _checksum_parts(words, acc, p0, p1):  # pragma: no cover - compiled
     """Parts p0 to p1 of :func:`_checksum` into ``acc``: an FNV-style position-dependent
-    64-bit sum of each part's words."""
+    64-bit hash of each part's words, with an xor-shift after each multiply."""
     n = words.shape[0]
     size = (n + PARTS - 1) // PARTS
     for p in range(p0, p1):
         h = np.uint64(1469598103934665603 + p)
         for i in range(p * size, min(n, (p + 1) * size)):
             h = (h ^ words[i]) * np.uint64(_FNV)
+            # fold the high half down: a product carries only upwards, so without this
+            # two flipped sign bits (Q_xy and Q_yx of a mirrored field) would cancel
+            h ^= h >> np.uint64(32)
         acc[p] = h
 
 
@@ -71,12 +74,9 @@ def _content(values: np.ndarray) -> int | str:
 def fingerprint(ds: xr.Dataset) -> tuple | None:
     """A hashable key of ``ds``'s variables, coordinates, attributes and data (by
     content, so equal keys mean equal fields); None when the field is not worth
-    keeping prepared (lazy dask data, a time series, 3-D, or larger than
+    keeping prepared (lazy dask data: hashing would compute it; or larger than
     ``MAX_CACHED_BYTES``)."""
     if not isinstance(ds, xr.Dataset) or "Q" not in ds.variables:
-        return None
-    q = ds.variables["Q"]
-    if q.chunks is not None or "z" in q.dims or ("t" in q.dims and q.sizes["t"] > 1):
         return None
     if ds.nbytes > MAX_CACHED_BYTES or any(v.chunks is not None for v in ds.variables.values()):
         return None

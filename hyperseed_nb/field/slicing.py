@@ -61,8 +61,9 @@ def plane(
     The plane's own axes become the 2-D field's ``x`` and ``y`` (for ``x=``: y and z;
     for ``y=``: x and z; for ``z=``: x and y), and Q is rotated into that frame, so
     the in-plane director and every 2-D stage see the plane as drawn. ``attrs``
-    record the cut (``plane``: e.g. ``"y=0.5"``; ``plane_axes``: the original names of
-    the new x and y).
+    record the cut: ``plane_axis`` (the normal's name), ``plane_position`` (the plane's
+    coordinate, a float), ``plane`` (both as text, e.g. ``"y=0.5"``, for display) and
+    ``plane_axes`` (the original names of the new x and y).
     """
     given = {k: v for k, v in (("x", x), ("y", y), ("z", z)) if v is not None}
     if len(given) != 1:
@@ -90,5 +91,8 @@ def plane(
         m = np.asarray(cut["mask"].transpose(b, a).values, bool)
         if not m.all():
             out["mask"] = (("y", "x"), m)
-    out.attrs = dict(ds.attrs, plane=f"{axis}={float(coord[k]):g}", plane_axes=a + b)
+    at = float(coord[k])
+    out.attrs = dict(
+        ds.attrs, plane=f"{axis}={at:g}", plane_axis=axis, plane_position=at, plane_axes=a + b
+    )
     return validate_field(out)

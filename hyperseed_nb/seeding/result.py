@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -44,6 +45,8 @@ class Seeds:
     method: str
     template: Template | None = None
     time: float | None = None
+    settings: Any = None
+    context: Any = None
 
     def __len__(self) -> int:
         return int(self.points.shape[0])

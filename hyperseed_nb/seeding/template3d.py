@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -39,6 +40,8 @@ class Template3D:
     rings: np.ndarray
     segments: np.ndarray
     radius: float
+    settings: Any = None
+    context: Any = None
 
     def __len__(self) -> int:
         return int(self.seeds.shape[0])

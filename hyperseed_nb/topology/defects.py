@@ -21,6 +21,7 @@ Method (no prior knowledge of the field):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -64,6 +65,8 @@ class Defects:
     strength: np.ndarray = field(default=None)  # type: ignore[assignment]
     c_p_max: np.ndarray = field(default=None)  # type: ignore[assignment]
     time: float | None = None
+    settings: Any = None
+    context: Any = None
 
     def __post_init__(self) -> None:
         pos = np.asarray(self.positions, dtype=float).reshape(-1, 2)
@@ -105,6 +108,25 @@ class Defects:
         if self.time is not None:
             ds = ds.assign_coords(t=self.time)
         return ds
+
+    def summary(self) -> dict:
+        """Plain numbers for a report: the count, the charges and their total."""
+        return {"defects": len(self), "charges": [float(c) for c in self.charges],
+                "total_charge": float(np.sum(self.charges))}  # fmt: skip
+
+    def describe(self) -> str:
+        """One line: the count and the charges, e.g. ``2 defects (2 x +0.5; total +1)``."""
+        c = np.asarray(self.charges, float)
+        if not c.size:
+            return "0 defects (none)"
+        vals, counts = np.unique(c, return_counts=True)
+        parts = ", ".join(f"{n} x {v:+g}" for v, n in zip(vals, counts))
+        return f"{len(self)} defects ({parts}; total {c.sum():+g})"
+
+    def table(self) -> dict:
+        """Rows of plain numbers, one per defect: ``x, y, charge``."""
+        rows = [[float(x), float(y), float(q)] for (x, y), q in zip(self.positions, self.charges)]
+        return {"columns": ["x", "y", "charge"], "rows": rows}
 
     def __repr__(self) -> str:
         q = ", ".join(f"{c:+g}" for c in self.charges[:8])

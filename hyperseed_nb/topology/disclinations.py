@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -62,6 +63,8 @@ class DisclinationLines:
     period: np.ndarray = field(default=None)  # type: ignore[assignment]
     origin: np.ndarray = field(default=None)  # type: ignore[assignment]
     time: float | None = None
+    settings: Any = None
+    context: Any = None
 
     def __post_init__(self) -> None:
         pts = np.asarray(self.points, dtype=float).reshape(-1, 3)
@@ -174,6 +177,26 @@ class DisclinationLines:
             coords={"xyz": ["x", "y", "z"], "line": np.arange(len(self))},
             attrs={"time": np.nan if self.time is None else self.time, "bulk_c_l": self.bulk_c_l},
         )
+
+    def summary(self) -> dict:
+        """Plain values for a report: the count, kinds, lengths and mean beta per line."""
+        return {"lines": len(self), "kinds": [str(k) for k in self.kind],
+                "lengths": [float(v) for v in self.lengths],
+                "mean_beta": [float(v) for v in self.mean_beta]}  # fmt: skip
+
+    def describe(self) -> str:
+        """One line: the lines' kinds and beta, and their total length."""
+        kinds = ", ".join(f"{k} {b:.0f} deg" for k, b in zip(self.kind, self.mean_beta))
+        return f"{len(self)} lines ({kinds or 'none'}), length {self.total_length:.4g}"
+
+    def table(self) -> dict:
+        """Rows of plain values, one per line: its centroid, length, kind and mean beta."""
+        rows = []
+        for i in range(len(self)):
+            c = self.line(i).mean(axis=0)
+            rows.append([*map(float, c), float(self.lengths[i]), str(self.kind[i]),
+                         float(self.mean_beta[i])])  # fmt: skip
+        return {"columns": ["x", "y", "z", "length", "kind", "beta"], "rows": rows}
 
     def __repr__(self) -> str:
         kinds = {k: int(np.sum(self.kind == k)) for k in KINDS if np.any(self.kind == k)}

@@ -139,6 +139,8 @@ class Template:
     curves: list
     vertex_radius: float
     domain: Domain
+    settings: Any = None
+    context: Any = None
 
     def curves_of(self, kind: str) -> list[Curve]:
         """The curves of one kind."""

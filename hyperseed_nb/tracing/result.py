@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -47,6 +48,8 @@ class Hyperstreamlines:
     stop_end: np.ndarray
     step: float = 0.0
     time: float | None = None
+    settings: Any = None
+    context: Any = None
 
     def __len__(self) -> int:
         return int(self.offsets.size - 1)
@@ -71,6 +74,7 @@ class Hyperstreamlines:
         return Hyperstreamlines(
             self.points, self.offsets, self.eigenvalues, self.n, self.m, self.l,
             np.asarray(index)[self.seed], self.stop_start, self.stop_end, self.step, self.time,
+            self.settings, self.context,
         )  # fmt: skip
 
     def _kept_rows(
@@ -96,8 +100,9 @@ class Hyperstreamlines:
         arrays = [self.points, self.eigenvalues, self.n, self.m, self.l]
         offsets, (pts, lam, n, m, l) = self._kept_rows(keep, new_counts, arrays)
         return Hyperstreamlines(
-            pts, offsets, lam, n, m, l, self.seed, self.stop_start, self.stop_end, step, self.time
-        )
+            pts, offsets, lam, n, m, l, self.seed, self.stop_start, self.stop_end, step, self.time,
+            self.settings, self.context,
+        )  # fmt: skip
 
     def simplified(
         self,
@@ -190,7 +195,15 @@ class Hyperstreamlines:
             attrs={"step": self.step, "stop_reasons": ",".join(STOP_REASONS)},
         )
 
+    def _made(self) -> str:
+        """How the lines were placed, for the repr (nothing when not known)."""
+        p = self.settings
+        if p is None or getattr(p, "spacing", None) is None:
+            return ""
+        return f", {p.method}{' + fill' if p.fill else ''}, l_s={p.spacing:.4g}"
+
     def __repr__(self) -> str:
         return (
-            f"Hyperstreamlines(lines={len(self)}, points={self.n_points}, stops={self.reasons()})"
+            f"Hyperstreamlines(lines={len(self)}, points={self.n_points}{self._made()}, "
+            f"stops={self.reasons()})"
         )

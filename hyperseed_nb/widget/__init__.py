@@ -1,6 +1,5 @@
 """The notebook explorer (pyvista + trame server-side rendering, ipywidgets controls)."""
 
-from .explorer import Explorer, explore, proxy_settings
-from .explorer3d import Explorer3D
+from .explorer import Explorer, Explorer3D, explore, explorer_of, proxy_settings
 
-__all__ = ["Explorer", "Explorer3D", "explore", "proxy_settings"]
+__all__ = ["Explorer", "Explorer3D", "explore", "explorer_of", "proxy_settings"]

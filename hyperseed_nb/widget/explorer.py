@@ -6,17 +6,18 @@ Binder/JupyterHub (only the 3-D view is an iframe served by the kernel's trame
 server), they are scriptable from Python (``explorer.set(spacing=...)``), and the
 same code runs in a test without a browser.
 
-A control change recomputes only what it affects: per time step the field
-arrays, defects and templates are cached (:class:`~hyperseed_nb.pipeline.Pipeline`);
-seeds, lines and meshes are rebuilt; actors are replaced in place by name, the
-scene is never rebuilt.
+One class serves 2-D and 3-D fields: the scene comes from the field's stages
+(:meth:`~hyperseed_nb.pipeline.Stages.scene`), which cache what a change does not
+affect (defects, templates, placed lines, the planes' meshes); the controls are the
+view options the field draws. Actors are replaced in place by name, the scene is never
+rebuilt.
 """
 
 from __future__ import annotations
 
 import os
 import time as _time
-from dataclasses import asdict, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -24,32 +25,20 @@ import xarray as xr
 
 from .._validation import check_window_size, require
 from ..errors import MissingDependencyError, ParameterError
-from ..pipeline import Pipeline
-from ..render.figures import add_frame, render_environment, set_camera
-from ..render.scene import COLOR_BY, ViewOptions, view_methods
+from ..pipeline import stages_of
+from ..render.figure import add_meshes, render_environment
+from ..render.view import View
+from .controls import build_controls
 from .view import TrameView, proxy_settings, server_key
-
-_TOGGLES = {
-    "show_defects": "defects",
-    "show_template": "template graph",
-    "show_seeds": "seed points",
-    "show_outline": "domain outline",
-    "show_out_of_plane": "n out of the plane (shaded)",
-    "glyph_overlay": "glyph overlay",
-    "show_trails": "defect trails",
-}
 
 
 class Explorer(TrameView):
-    """Interactive view of a field: hyperstreamlines (or glyphs) with controls.
+    """Interactive view of a field, 2-D or 3-D: hyperstreamlines, defects and overlays.
 
     Parameters
     ----------
     ds : xarray.Dataset
-        The field (with or without a ``t`` dim).
-    method : str
-        Seeding method: "topological", "uniform", "boundary", "random", "evenly",
-        or "glyphs" (the tensor-glyph view).
+        The field (2-D or 3-D, with or without a ``t`` dim).
     compare : str, optional
         A second method shown side by side with a linked camera.
     time : int
@@ -59,17 +48,15 @@ class Explorer(TrameView):
     server_proxy : bool, str or None
         See :func:`proxy_settings`.
     **options
-        Fields of :class:`~hyperseed_nb.render.ViewOptions`: fill (default: on for
-        topological, off for the baselines), spacing (l_s, units of x),
-        vertex_radius, edge_ratio, tube_scale, color_by, show_defects,
-        show_template, show_seeds, show_outline, show_out_of_plane, glyph_overlay.
+        Fields of :class:`~hyperseed_nb.render.View` (method, spacing, fill, tube_scale,
+        color_by, show_defects, show_template, ...; in 3-D slices, slice_content,
+        isosurface, region, near).
     """
 
     def __init__(
         self,
         ds: xr.Dataset,
         *,
-        method: str = "topological",
         compare: str | None = None,
         time: int = 0,
         window_size: tuple[int, int] = (640, 640),
@@ -78,84 +65,102 @@ class Explorer(TrameView):
     ) -> None:
         self._pv = require("pyvista", extra="viz", purpose="The explorer")
         server_key()  # before anything (an HTML export, the view) starts the server
-        self.pipeline = Pipeline(ds, what="The explorer")
-        self.options = ViewOptions(method=method, **options).checked()
+        self.pipeline = stages_of(ds, what="The explorer")
+        self.options = self._checked(View.of(**options), compare)
         self.compare = compare
-        if compare is not None and compare not in view_methods():
-            raise ParameterError(f"compare must be one of {view_methods()}; got {compare!r}.")
-        self.time_index = int(time) % self.pipeline.n_times
+        self.time_index = self.pipeline.index_of(time)
         self.window_size = check_window_size(window_size)
         self.server_proxy = proxy_settings(server_proxy)
         self.timings: dict[str, float] = {}
         self.frames: list = []
-        self._viewer = None
-        self._widget = None
+        self.meshes: list[dict] = []
         self._controls: dict[str, Any] = {}
         self._syncing = False
-        self._closed = False
         self._make_plotter()
         self.update()
         self._reset_camera()
 
     @property
+    def stages(self):
+        """The field's stages (the same object as ``pipeline``)."""
+        return self.pipeline
+
+    @property
     def _columns(self) -> int:
         return 2 if self.compare else 1
+
+    @property
+    def _shown(self) -> dict[str, Any]:
+        """The first panel's meshes on screen, by name."""
+        return self.meshes[0] if self.meshes else {}
+
+    def _checked(self, view: View, compare: str | None) -> View:
+        """The view, refused where it asks what the field does not draw."""
+        self.pipeline.check_view(view)
+        if compare is not None:
+            if compare not in self.pipeline.view_methods:
+                raise ParameterError(
+                    f"compare must be one of {self.pipeline.view_methods} or None; got {compare!r}."
+                )
+        return view
 
     # ---------------------------------------------------------------- scene
     def _make_plotter(self) -> None:
         pv = self._pv
-        cols = 2 if self.compare else 1
+        cols = self._columns
         with render_environment():
             self.plotter = pv.Plotter(
-                notebook=True,
-                off_screen=True,
-                shape=(1, cols),
+                notebook=True, off_screen=True, shape=(1, cols),
                 window_size=[self.window_size[0] * cols, self.window_size[1]],
-            )
+            )  # fmt: skip
         self.plotter.set_background("white")
         # server-side rendering on a CPU: no MSAA (measured: 6x faster renders)
         self.plotter.disable_anti_aliasing()
         if cols == 2:
             self.plotter.link_views()
         self._styles: dict[int, dict] = {}  # per panel: how its actors were added
+        self.meshes = []
 
     def _reset_camera(self) -> None:
         for i in range(len(self.plotter.renderers)):
             self.plotter.subplot(0, i)
-            set_camera(self.plotter, self.pipeline)
+            self.pipeline.camera(self.plotter)
 
     def update(self) -> dict[str, float]:
-        """Recompute the stages of the current options/time and replace the actors."""
+        """Recompute the stages of the current options and time; replace the actors."""
         t0 = _time.perf_counter()
-        methods = [self.options.method] + ([self.compare] if self.compare else [])
-        self.frames = []
-        self.meshes = []
-        timings: dict[str, float] = {}
-        for i, m in enumerate(methods):
+        views = [self.options]
+        if self.compare:
+            views.append(replace(self.options, method=self.compare))
+        frames, shown, timings = [], [], {}
+        for i, view in enumerate(views):
             self.plotter.subplot(0, i)
-            frame, shown = add_frame(
-                self.plotter,
-                self.pipeline,
-                self.time_index,
-                replace(self.options, method=m),
-                styles=self._styles.setdefault(i, {}),
-            )
-            self.frames.append(frame)
-            self.meshes.append(shown)
-            for k, v in frame.timings.items():
+            meshes, frame = self.pipeline.scene(self.time_index, view)
+            before = self.meshes[i] if i < len(self.meshes) else {}
+            shown.append(add_meshes(self.plotter, meshes, self._styles.setdefault(i, {}), before))
+            frames.append(frame)
+            for k, v in (frame.timings if frame is not None else {}).items():
                 timings[k] = timings.get(k, 0.0) + v
+        self.frames, self.meshes = frames, shown
+        timings["scene"] = _time.perf_counter() - t0 - sum(timings.values())
         self._render(timings)
         timings["total"] = _time.perf_counter() - t0
         if "fill" in self._controls:  # show the fill in force (the method's default or set)
             self._syncing = True
             try:
-                self._controls["fill"].value = self.options.resolved(self.pipeline).fill
+                self._controls["fill"].value = self.placement.fill
             finally:
                 self._syncing = False
         return timings
 
+    @property
+    def placement(self):
+        """The placement the current view's lines use (the field's defaults filled in)."""
+        return self.pipeline.placement(self.options.placement())
+
     def set(self, **changes: Any) -> dict[str, float]:
-        """Change options (and/or ``time``, ``compare``) and update; returns stage timings.
+        """Change view options, ``time``, ``compare`` and slice positions (``x=``, ``y=``,
+        ``z=``: a coordinate, or None to hide that plane); update. Returns stage timings.
 
         Everything is checked before anything changes: a bad value raises and leaves
         the explorer as it was.
@@ -164,15 +169,12 @@ class Explorer(TrameView):
             raise ParameterError("This explorer is closed; make a new one with hs.Explorer(ds).")
         time = changes.pop("time", None)
         compare = changes.pop("compare", self.compare)
-        if compare is not None and compare not in view_methods():
-            raise ParameterError(
-                f"compare must be one of {view_methods()} or None; got {compare!r}."
-            )
-        options = ViewOptions.of(**{**asdict(self.options), **changes}) if changes else None
-        if time is not None:
-            self.time_index = self._time_of(time)
-        if options is not None:
-            self.options = options
+        planes = {a: changes.pop(a) for a in "xyz" if a in changes}
+        if planes:
+            changes["slices"] = self._moved_planes(planes)
+        options = self._checked(self.options.changed(**changes), compare)
+        k = self.time_index if time is None else self._time_of(time)
+        self.time_index, self.options = k, options  # (all checked: now change)
         if compare != self.compare:
             self.compare = compare
             self.plotter.close()  # one plotter at a time: the old one's memory goes with it
@@ -183,127 +185,73 @@ class Explorer(TrameView):
             self._attach_viewer()
         return out
 
+    def _moved_planes(self, planes: dict[str, Any]) -> dict[str, float]:
+        """The slices after moving or hiding planes, each position checked."""
+        from ..render.volume import planes as shown_planes
+
+        ctx = self.pipeline.ctx
+        out = shown_planes(self.options, ctx)
+        coords = {"x": ctx.x, "y": ctx.y, "z": ctx.z}
+        for axis, v in planes.items():
+            if v is None:
+                out.pop(axis, None)
+                continue
+            c = coords[axis]
+            v = float(v)
+            if c is None or not c[0] - 1e-9 <= v <= c[-1] + 1e-9:
+                span = "no such axis" if c is None else f"{axis} in [{c[0]:g}, {c[-1]:g}]"
+                raise ParameterError(f"{axis}={v:g} is outside the field ({span}).")
+            out[axis] = v
+        return out
+
     @property
     def status(self) -> str:
         """One line: lines, defects, time per stage."""
-        f = self.frames[0]
-        nl = len(f.lines) if f.lines is not None else 0
-        ng = 0 if f.glyph_points is None else len(f.glyph_points)
+        f = self.frames[0] if self.frames else None
         t = self.pipeline.times[self.time_index]
         when = "" if t is None else f"t = {t:g}, "
-        what = f"{ng} glyphs" if self.options.method == "glyphs" else f"{nl} lines"
+        if f is not None and f.glyph_points is not None:
+            what = f"{len(f.glyph_points)} glyphs"
+        else:
+            what = f"{0 if f is None or f.lines is None else len(f.lines)} lines"
+        d = self.pipeline.defects(self.time_index)
         stages = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in self.timings.items())
-        return f"{when}{what}, {len(f.defects)} defects | {stages}"
+        return f"{when}{what}, {d!r} | {stages}"
 
     def export_vtk(self, folder: str | os.PathLike) -> list[Path]:
-        """The current meshes as .vtp files (tubes, glyphs, defects, ...)."""
-        folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
-        out = []
+        """The current meshes as .vtp files (tubes, glyphs, defects, ...), and the defects."""
+        from ..io.writers import write_vtk
+
+        items: dict[str, Any] = {}
         for i, shown in enumerate(self.meshes):
-            for name, mesh in shown.items():
-                p = folder / f"{name}{'' if i == 0 else '_compare'}.vtp"
-                mesh.save(str(p))
-                out.append(p)
-        return out
+            items.update({f"{n}{'' if i == 0 else '_compare'}": m for n, m in shown.items()})
+        d = self.pipeline.defects(self.time_index)
+        if type(d).__name__ == "DisclinationLines":  # (points have their markers' mesh)
+            items["disclination_lines"] = d
+        return write_vtk(items, folder)
 
     # ---------------------------------------------------------------- widgets
     def widget(self):
-        """The ipywidgets layout: the 3-D view and the controls."""
+        """The ipywidgets layout: the view and its controls."""
         if self._widget is not None:
             return self._widget
         w = self._widget_modules()
-        ctx = self.pipeline.ctx
-        ln = ctx.l_n
-        unit = "l_n" if ctx.l_n_given else f"{ctx.l_n / ctx.h:g}h"  # l_n by default: 2 cells
-        o = self.options.resolved(self.pipeline)
-        c = self._controls
-        c["method"] = w.Dropdown(options=list(view_methods()), value=o.method, description="method")
-        c["compare"] = w.Dropdown(
-            options=["none"] + list(view_methods()),
-            value=self.compare or "none",
-            description="compare",
-        )
-        c["spacing"] = w.FloatSlider(
-            value=o.spacing / ln,
-            min=0.5,
-            max=10.0,
-            step=0.25,
-            description=f"l_s / {unit}",
-            continuous_update=False,
-        )
-        c["vertex_radius"] = w.FloatSlider(
-            value=o.vertex_radius / ln,
-            min=0.5,
-            max=8.0,
-            step=0.25,
-            description=f"r_v / {unit}",
-            continuous_update=False,
-        )
-        c["edge_ratio"] = w.FloatSlider(
-            value=o.edge_ratio,
-            min=0.5,
-            max=5.0,
-            step=0.25,
-            description="edge ratio",
-            continuous_update=False,
-        )
-        c["tube_scale"] = w.FloatSlider(
-            value=o.tube_scale,
-            min=0.2,
-            max=2.0,
-            step=0.1,
-            description="tube scale",
-            continuous_update=False,
-        )
-        c["color_by"] = w.Dropdown(
-            options=list(COLOR_BY), value=o.color_by, description="colour by"
-        )
-        for key, label in _TOGGLES.items():
-            c[key] = w.Checkbox(value=getattr(o, key), description=label, indent=False)
-        rows = [
-            c["method"],
-            c["compare"],
-            c["spacing"],
-            c["vertex_radius"],
-            c["edge_ratio"],
-            c["tube_scale"],
-            c["color_by"],
-        ]
+        rows = build_controls(self, w)
         rows += self._time_rows(w, 1500)
-        c["fill"] = w.Checkbox(value=o.fill, description="fill the gaps (l_s apart)", indent=False)
-        rows += [c["fill"]] + [c[k] for k in _TOGGLES]
         rows += self._export_rows(w)
+        return self._layout(w, rows, "360px")
 
-        def on(name, convert=lambda v: v):
-            def handler(change):
-                if self._syncing:
-                    return
-                try:
-                    self.set(**{name: convert(change["new"])})
-                except Exception as exc:  # show it in the status line, keep the widget alive
-                    c["status"].value = f"<b>error:</b> {exc}"
 
-            return handler
+Explorer3D = Explorer  # the name before one explorer served 2-D and 3-D fields
 
-        c["method"].observe(on("method"), "value")
-        c["compare"].observe(on("compare", lambda v: None if v == "none" else v), "value")
-        c["spacing"].observe(on("spacing", lambda v: v * ln), "value")
-        c["vertex_radius"].observe(on("vertex_radius", lambda v: v * ln), "value")
-        c["edge_ratio"].observe(on("edge_ratio"), "value")
-        c["tube_scale"].observe(on("tube_scale"), "value")
-        c["color_by"].observe(on("color_by"), "value")
-        for key in _TOGGLES:
-            c[key].observe(on(key), "value")
-        c["fill"].observe(on("fill"), "value")
-        if "time" in c:
-            c["time"].observe(on("time"), "value")
-        return self._layout(w, rows, "330px")
+
+def explorer_of(ds: xr.Dataset, **options: Any) -> Explorer:
+    """The explorer of a field (kept for callers of the former dispatch)."""
+    return Explorer(ds, **options)
 
 
 def explore(ds: xr.Dataset, *, static: bool = False, **options: Any):
-    """Open the explorer (for a 3-D field, :class:`~hyperseed_nb.widget.explorer3d.Explorer3D`);
-    with ``static=True`` (or without the widget extras) a PNG.
+    """Open the explorer; with ``static=True`` (or without the widget extras) a PNG.
 
     Returns
     -------
@@ -315,12 +263,7 @@ def explore(ds: xr.Dataset, *, static: bool = False, **options: Any):
     except MissingDependencyError as exc:
         print(f"hyperseed_nb explorer unavailable: {exc}")
         return None
-    if isinstance(ds, xr.Dataset) and "Q" in ds and "z" in ds["Q"].dims:
-        from .explorer3d import Explorer3D
-
-        ex: Any = Explorer3D(ds, **options)
-    else:
-        ex = Explorer(ds, **options)
+    ex = Explorer(ds, **options)
     if static:
         from IPython.display import Image
 
@@ -334,3 +277,6 @@ def explore(ds: xr.Dataset, *, static: bool = False, **options: Any):
 
         return Image(data=ex.png())
     return ex
+
+
+__all__ = ["Explorer", "Explorer3D", "explore", "explorer_of", "proxy_settings"]

@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from .._validation import require
-from ..errors import MissingDependencyError, ParameterError
-from ..render.figures import render_environment
+from ..errors import MissingDependencyError
+from ..render.figure import render_environment
 
 
 def proxy_settings(server_proxy: bool | str | None = None) -> tuple[bool, str | None]:
@@ -97,13 +97,7 @@ class TrameView:
 
     def _time_of(self, time: Any) -> int:
         """A snapshot index, checked (negative counts from the end)."""
-        try:
-            k = int(time)
-        except (TypeError, ValueError, OverflowError):
-            raise ParameterError(
-                f"time must be a snapshot index (0..{self.pipeline.n_times - 1}); got {time!r}."
-            ) from None
-        return k % self.pipeline.n_times
+        return self.pipeline.index_of(time)
 
     # ---------------------------------------------------------------- shared controls
     @staticmethod

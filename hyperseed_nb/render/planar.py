@@ -1,42 +1,36 @@
-"""What a view shows and how it looks: view options, colours, and the meshes of a frame.
+"""The scene of a 2-D field: its frame's lines, glyphs and overlays as named pyvista meshes
+with their ``add_mesh`` styling, for the figures and the explorer alike.
 
-The computing happens in :class:`~hyperseed_nb.pipeline.Pipeline`; this module turns
-a :class:`~hyperseed_nb.pipeline.Frame` into named pyvista meshes with their
-``add_mesh`` styling, for the figures and the explorer alike.
+The computing happens in the field's stages (:class:`~hyperseed_nb.pipeline.Stages`);
+this module only turns a frame into meshes.
 """
 
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 
-from .._validation import check_choice, check_positive, require
+from .._validation import require
 from ..field.eigen import (
     IN_PLANE_MIN,
     biaxiality_from_eigenvalues,
     eigh3,
     westin_from_eigenvalues,
 )
-from ..pipeline import Frame, Pipeline
-from ..seeding import METHODS, SeedSettings, default_fill
 from ..seeding.baselines import lattice_points, random_points
 from .convert import outline_to_pyvista, paths_to_pyvista, template_to_pyvista
 from .geometry import box_glyphs, defect_markers, elliptic_tubes, seed_markers, tube_scale
+from .view import GLYPHS, VOLUME_ONLY, View
 
-GLYPHS = "glyphs"  # the tensor-glyph view (not a seeding method)
+Frame = Any  # hyperseed_nb.pipeline.Frame (the render layer reads it, never imports it)
+Stages = Any  # hyperseed_nb.pipeline.PlanarStages
 
-
-def view_methods() -> tuple[str, ...]:
-    """The seeding methods of the registry, and the glyph view."""
-    return (*METHODS, GLYPHS)
-
-
-COLOR_BY = ("lambda1", "S", "c_l", "c_p", "biaxiality")
 _LABELS = {
     "lambda1": "major eigenvalue of D",
+    "lambda2": "lambda2 of D",
+    "lambda3": "lambda3 of D",
     "S": "S",
     "c_l": "c_l",
     "c_p": "c_p",
@@ -44,71 +38,10 @@ _LABELS = {
 }
 
 
-@dataclass(frozen=True)
-class ViewOptions:
-    """What to show. Lengths in units of x; ``spacing`` None means 2 l_n; ``fill`` None
-    means the method's default (the topological method fills the gaps, baselines do not).
-    ``show_out_of_plane`` shades, under the lines, the regions where n points out of the
-    plane (within about 6 degrees of z): no in-plane line exists there."""
-
-    method: str = "topological"
-    fill: bool | None = None
-    spacing: float | None = None
-    vertex_radius: float | None = None
-    edge_ratio: float = 2.0
-    tube_scale: float = 1.0
-    color_by: str = "lambda1"
-    show_defects: bool = True
-    show_template: bool = False
-    show_seeds: bool = False
-    show_outline: bool = True
-    show_out_of_plane: bool = True
-    glyph_overlay: bool = False
-    show_trails: bool = False
-    sides: int = 12
-    rng: int = 0
-
-    def checked(self) -> ViewOptions:
-        """The options, validated (an error names the bad one)."""
-        check_choice(self.method, view_methods(), name="method")
-        check_choice(self.color_by, COLOR_BY, name="color_by")
-        check_positive(self.edge_ratio, name="edge_ratio")
-        check_positive(self.tube_scale, name="tube_scale")
-        check_positive(self.spacing, name="spacing", allow_none=True)
-        check_positive(self.vertex_radius, name="vertex_radius", allow_none=True)
-        return self
-
-    @classmethod
-    def of(cls, **options: Any) -> ViewOptions:
-        """Options from keywords; an unknown keyword is a TypeError listing the valid ones."""
-        names = {f.name for f in fields(cls)}
-        unknown = set(options) - names
-        if unknown:
-            raise TypeError(f"unknown view option(s) {sorted(unknown)}; valid: {sorted(names)}")
-        return cls(**options).checked()
-
-    def resolved(self, pipeline: Pipeline) -> ViewOptions:
-        """The options with the field's default spacing and circle radius filled in."""
-        opts = self.checked()
-        ctx = pipeline.ctx
-        return replace(
-            opts,
-            fill=default_fill(opts.method) if opts.fill is None else bool(opts.fill),
-            spacing=opts.spacing or ctx.default_spacing,
-            vertex_radius=opts.vertex_radius or ctx.default_vertex_radius,
-        )
-
-    def seed_settings(self) -> SeedSettings:
-        """The seeding part (of resolved options)."""
-        return SeedSettings(
-            self.spacing, vertex_radius=self.vertex_radius, edge_ratio=self.edge_ratio, rng=self.rng
-        )
-
-
 def scalars_of(lam_d: np.ndarray, name: str) -> np.ndarray:
     """Per-point colour values from eigenvalues of D (decreasing)."""
-    if name == "lambda1":
-        return lam_d[:, 0]
+    if name in ("lambda1", "lambda2", "lambda3"):
+        return lam_d[:, int(name[-1]) - 1]
     if name == "S":
         return 1.5 * (lam_d[:, 0] - 1.0 / 3.0)
     if name == "biaxiality":
@@ -143,22 +76,22 @@ def _bar_args(title: str, values: np.ndarray) -> dict:
     return dict(title=title, n_labels=2 if narrow else 3, fmt="%.4g" if narrow else "%.3g")
 
 
-def compute_frame(pipeline: Pipeline, k: int, opts: ViewOptions) -> Frame:
+def compute_frame(pipeline: Stages, k: int, opts: View) -> Frame:
     """The stages a view of snapshot k needs (lines, or glyph positions for the glyph view)."""
-    opts = opts.resolved(pipeline)
+    p = pipeline.placement(opts.placement())
     if opts.method != GLYPHS:
-        return pipeline.frame(k, opts.method, opts.seed_settings(), fill=opts.fill)
+        return pipeline.frame(k, p)
     t0 = _time.perf_counter()
     d = pipeline.defects(k)
-    tpl = pipeline.template(k, opts.vertex_radius)
+    tpl = pipeline.template(k, p)
     t1 = _time.perf_counter()
     ctx = pipeline.ctx
     x0, x1, y0, y1 = ctx.bounds
     area = (x1 - x0) * (y1 - y0) * (np.mean(ctx.mask) if ctx.mask is not None else 1)
-    count = int(np.clip(area / (1.5 * opts.spacing) ** 2, 4, 20000))
+    count = int(np.clip(area / (1.5 * p.spacing) ** 2, 4, 20000))
     glyphs = random_points(pipeline.domain, count, opts.rng)
     timings = {"defects+template": t1 - t0, "seeds": _time.perf_counter() - t1}
-    return Frame(
+    return pipeline.Frame(
         d, tpl, None, None, pipeline.index_of(k), glyphs, timings, cost=sum(timings.values())
     )
 
@@ -171,18 +104,18 @@ def _styled(mesh: Any, label: str, values: np.ndarray, **extra: Any) -> tuple[An
 
 
 def frame_meshes(
-    pipeline: Pipeline, frame: Frame, opts: ViewOptions, pixel: float | None = None
+    pipeline: Stages, frame: Frame, opts: View, pixel: float | None = None
 ) -> dict[str, tuple]:
     """pyvista meshes of a frame: name -> (mesh or None, add_mesh keyword arguments);
     ``pixel`` (world size of a screen pixel) for a figure whose zoom is fixed."""
-    opts = opts.resolved(pipeline)
+    spacing = pipeline.placement(opts.placement()).spacing
     t0 = _time.perf_counter()
     out: dict[str, tuple[Any, dict]] = {}
     label = _LABELS[opts.color_by]
     L = frame.lines
     out["tubes"] = (None, {})
-    if L is not None and len(L):
-        scale = opts.tube_scale * tube_scale(L, opts.spacing)
+    if opts.show_lines and L is not None and len(L):
+        scale = opts.tube_scale * tube_scale(L, spacing)
         # rings are placed adaptively (dense at bends and cores, sparse where straight)
         tubes = elliptic_tubes(
             L,
@@ -194,21 +127,21 @@ def frame_meshes(
         out["tubes"] = _styled(tubes, label, tubes.point_data.pop("scalars"), smooth_shading=True)
     where = frame.glyph_points
     if where is None and opts.glyph_overlay:
-        where = lattice_points(pipeline.domain, 2 * opts.spacing)
+        where = lattice_points(pipeline.domain, 2 * spacing)
     out["glyphs"] = (None, {})
     if where is not None and len(where):
         Qp = pipeline.trace_field(frame.index).tensor(where)
         lam_d = eigh3(Qp)[0] + 1.0 / 3.0
-        size = 0.4 * opts.spacing * opts.tube_scale / float(lam_d[:, 0].max())
+        size = 0.4 * spacing * opts.tube_scale / float(lam_d[:, 0].max())
         g = box_glyphs(where, Qp, scale=size)
         vals = np.repeat(scalars_of(lam_d, opts.color_by), 24)  # 24 vertices per box
         out["glyphs"] = _styled(g, label, vals, show_scalar_bar=L is None)
-    out.update(_overlays(pipeline, frame, opts))
+    out.update(_overlays(pipeline, frame, opts, spacing))
     frame.timings["meshes"] = _time.perf_counter() - t0
     return out
 
 
-def tracks_of(pipeline: Pipeline):
+def tracks_of(pipeline: Stages):
     """The defect trajectories of a pipeline's field, computed once per pipeline."""
     from ..evaluate.track import track_defects
 
@@ -217,7 +150,7 @@ def tracks_of(pipeline: Pipeline):
     )
 
 
-def _trails(pipeline: Pipeline, k: int) -> tuple[Any, dict]:
+def _trails(pipeline: Stages, k: int) -> tuple[Any, dict]:
     """The defect trajectories up to snapshot k, as polylines coloured by charge (broken
     where a periodic field wraps), drawn above the tubes."""
     tracks = tracks_of(pipeline)
@@ -236,7 +169,7 @@ def _trails(pipeline: Pipeline, k: int) -> tuple[Any, dict]:
 OUT_OF_PLANE_COLOUR = "#d5dbe3"
 
 
-def _out_of_plane(pipeline: Pipeline, k: int, spacing: float) -> tuple[Any, dict]:
+def _out_of_plane(pipeline: Stages, k: int, spacing: float) -> tuple[Any, dict]:
     """The cells around nodes whose director points out of the plane, shaded flat under
     the tubes: there no in-plane line exists, and an empty patch would look like a gap
     in the placement (a 2-D quench's escaped regions). None when there are none."""
@@ -267,7 +200,7 @@ def _out_of_plane(pipeline: Pipeline, k: int, spacing: float) -> tuple[Any, dict
     return mesh, style
 
 
-def _overlays(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[str, tuple]:
+def _overlays(pipeline: Stages, frame: Frame, opts: View, spacing: float) -> dict[str, tuple]:
     """Defects, template, seeds and the domain outline (each None when hidden)."""
     d = frame.defects
     r_mark = 0.6 * pipeline.ctx.l_n
@@ -275,7 +208,7 @@ def _overlays(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[str, 
         k: (None, {}) for k in ("defects", "template", "seeds", "outline", "trails", "out_of_plane")
     }
     if opts.show_out_of_plane and opts.method != GLYPHS:
-        out["out_of_plane"] = _out_of_plane(pipeline, frame.index, opts.spacing)
+        out["out_of_plane"] = _out_of_plane(pipeline, frame.index, spacing)
     if opts.show_trails and pipeline.n_times > 1:
         out["trails"] = _trails(pipeline, frame.index)
     if opts.show_defects and len(d):
@@ -288,3 +221,61 @@ def _overlays(pipeline: Pipeline, frame: Frame, opts: ViewOptions) -> dict[str, 
     if opts.show_outline:
         out["outline"] = (outline_to_pyvista(pipeline.domain), dict(color="gray", line_width=1))
     return out
+
+
+def scene_meshes(
+    pipeline: Stages, k: int, opts: View, height: int | None = None
+) -> tuple[dict[str, tuple], Frame]:
+    """The meshes of a view of snapshot ``k`` of a 2-D field, and the frame they show;
+    ``height``: the picture's height in pixels when its zoom is fixed (a figure)."""
+    opts.refuse(VOLUME_ONLY, "2-D")
+    frame = compute_frame(pipeline, k, opts)
+    pixel = None if height is None else pixel_size(pipeline.ctx, height)
+    return frame_meshes(pipeline, frame, opts, pixel), frame
+
+
+def vector_items(pipeline: Stages, frame: Frame, opts: View) -> list[dict]:
+    """The frame as vector shapes: ribbons, defect markers, template, seeds, outline."""
+    from . import vector
+
+    spacing = pipeline.placement(opts.placement()).spacing
+    items = []
+    L = frame.lines
+    if opts.show_outline:
+        items.append(vector.curves(pipeline.domain.boundary_curves(), "gray", 0.6))
+    if opts.show_lines and L is not None and len(L):
+        scale = opts.tube_scale * tube_scale(L, spacing)
+        values = scalars_of(L.eigenvalues, opts.color_by)
+        items.append(vector.ribbons(L, scale, values, _LABELS[opts.color_by]))
+    if opts.show_template and frame.template is not None:
+        paths = [(c.points, c.closed) for c in frame.template.curves]
+        items.append(vector.curves(paths, "orange", 1.0))
+    d = frame.defects
+    if opts.show_defects and len(d):
+        items.append(vector.markers(d.positions, d.charges, 0.6 * pipeline.ctx.l_n))
+    if opts.show_seeds and frame.seeds is not None and len(frame.seeds):
+        s = frame.seeds.points
+        items.append({"kind": "markers", "xy": s, "sign": np.zeros(len(s)),
+                      "radius": 0.3 * pipeline.ctx.l_n})  # fmt: skip
+    return items
+
+
+_HALF_VIEW = 0.52  # half the view's height, in units of the field's larger side
+
+
+def set_camera(plotter: Any, ctx: Any) -> None:
+    """Look down on the field's rectangle (parallel projection, a small margin)."""
+    plotter.view_xy()
+    plotter.enable_parallel_projection()
+    x0, x1, y0, y1 = ctx.bounds
+    plotter.reset_camera()
+    plotter.camera.focal_point = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0)
+    plotter.camera.position = (0.5 * (x0 + x1), 0.5 * (y0 + y1), 10.0 * max(x1 - x0, y1 - y0))
+    plotter.camera.parallel_scale = _HALF_VIEW * max(x1 - x0, y1 - y0)
+    plotter.reset_camera_clipping_range()
+
+
+def pixel_size(ctx: Any, height_px: int) -> float:
+    """The world size of one pixel in a figure ``height_px`` high framed by set_camera."""
+    x0, x1, y0, y1 = ctx.bounds
+    return 2.0 * _HALF_VIEW * max(x1 - x0, y1 - y0) / height_px
