@@ -333,15 +333,19 @@ def superquadric_glyphs(
 
 
 def defect_markers(defects: Any, *, radius: float) -> Any:
-    """Discs at the defects (z slightly above the plane) with a ``charge`` array."""
+    """Discs at the defects (z slightly above the plane) with a ``charge`` array, sized by
+    their confidence (a doubtful one half the size)."""
     pv = _pv()
     pos = np.asarray(defects.positions, float).reshape(-1, 2)
     if not len(pos):
         return pv.PolyData()
     cloud = pv.PolyData(np.column_stack([pos, np.full(len(pos), 0.0)]))
     cloud.point_data["charge"] = np.asarray(defects.charges, float)
+    # a doubtful defect is drawn smaller: half the size at confidence 0
+    sure = np.asarray(getattr(defects, "confidence", np.ones(len(pos))), float)
+    cloud.point_data["size"] = 0.5 + 0.5 * np.clip(sure, 0.0, 1.0)
     sphere = pv.Sphere(radius=radius, theta_resolution=16, phi_resolution=12)
-    return cloud.glyph(geom=sphere, scale=False, orient=False)
+    return cloud.glyph(geom=sphere, scale="size", orient=False)
 
 
 def seed_markers(seeds: Any, *, radius: float) -> Any:

@@ -252,7 +252,7 @@ def vector_items(pipeline: Stages, frame: Frame, opts: View) -> list[dict]:
         items.append(vector.curves(paths, "orange", 1.0))
     d = frame.defects
     if opts.show_defects and len(d):
-        items.append(vector.markers(d.positions, d.charges, 0.6 * pipeline.ctx.l_n))
+        items.append(vector.markers(d.positions, d.charges, 0.6 * pipeline.ctx.l_n, d.confidence))
     if opts.show_seeds and frame.seeds is not None and len(frame.seeds):
         s = frame.seeds.points
         items.append({"kind": "markers", "xy": s, "sign": np.zeros(len(s)),

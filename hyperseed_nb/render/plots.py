@@ -97,7 +97,7 @@ def results_figure(obj: Any, view: View, *, window_size=(800, 800),
             style = dict(scalars="charge", cmap=["#3b4cc0", "#b40426"], clim=[-0.5, 0.5],
                          show_scalar_bar=False)  # fmt: skip
             meshes[name] = (defect_markers(item, radius=r), style)
-            shapes.append(vector.markers(item.positions, item.charges, r))
+            shapes.append(vector.markers(item.positions, item.charges, r, item.confidence))
         elif kind == "DisclinationLines":
             if len(item):
                 r = 0.6 * (l_n or 0.01 * _extent(ctx))

@@ -35,10 +35,13 @@ def ribbons(lines: Any, scale: float, values: np.ndarray, label: str) -> dict:
     return {"kind": "ribbons", "polys": polys, "values": np.asarray(vals), "label": label}
 
 
-def markers(positions: np.ndarray, charges: np.ndarray, radius: float) -> dict:
-    """Defects as discs coloured by the sign of their charge."""
+def markers(positions: np.ndarray, charges: np.ndarray, radius: float, confidence=None) -> dict:
+    """Defects as discs coloured by the sign of their charge, sized by their confidence."""
+    k = len(np.asarray(charges))
+    sure = np.ones(k) if confidence is None else np.clip(np.asarray(confidence, float), 0, 1)
     return {"kind": "markers", "xy": np.asarray(positions, float).reshape(-1, 2),
-            "sign": np.sign(np.asarray(charges, float)), "radius": radius}  # fmt: skip
+            "sign": np.sign(np.asarray(charges, float)),
+            "radius": radius * (0.5 + 0.5 * sure)}  # fmt: skip
 
 
 def curves(paths: list[tuple[np.ndarray, bool]], color: str, width: float) -> dict:
@@ -78,7 +81,8 @@ def save_vector(figure: Any, path: Path, **options: Any) -> None:
                 bar.solids.set_rasterized(False)  # (matplotlib embeds a bitmap by default)
                 bar.solids.set_edgecolor("face")
             elif kind == "markers" and len(item["xy"]):
-                discs = [Circle(tuple(p), item["radius"]) for p in item["xy"]]
+                r = np.broadcast_to(item["radius"], (len(item["xy"]),))
+                discs = [Circle(tuple(p), float(ri)) for p, ri in zip(item["xy"], r)]
                 colours = [CHARGE_COLOURS.get(int(s), "black") for s in item["sign"]]
                 ax.add_collection(PatchCollection(discs, facecolors=colours, zorder=3))
             elif kind == "curves":

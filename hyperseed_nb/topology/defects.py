@@ -30,6 +30,7 @@ from .._validation import check_positive
 from ..errors import ParameterError
 from ..field.context import FieldContext
 from ..field.eigen import eigh3, westin_from_eigenvalues
+from .confidence import defect_confidence
 from .winding import (
     _wrapped_diff,
     assign_nearest,
@@ -55,6 +56,10 @@ class Defects:
         Depth of the core, ``1 - min(c_l) / bulk c_l`` in [0, 1] (1: fully degenerate).
     c_p_max : ndarray (k,)
         Largest planar (biaxial) Westin metric in the core.
+    confidence : ndarray (k,)
+        How sure the detection is, in [0, 1]: a winding stable over several loop radii
+        and a depleted core (:mod:`hyperseed_nb.topology.confidence`); 1 for defects
+        given by hand.
     time : float or None
         The snapshot time, if the field had one.
     """
@@ -64,6 +69,7 @@ class Defects:
     core_radius: np.ndarray = field(default=None)  # type: ignore[assignment]
     strength: np.ndarray = field(default=None)  # type: ignore[assignment]
     c_p_max: np.ndarray = field(default=None)  # type: ignore[assignment]
+    confidence: np.ndarray = field(default=None)  # type: ignore[assignment]
     time: float | None = None
     settings: Any = None
     context: Any = None
@@ -83,6 +89,14 @@ class Defects:
             v = getattr(self, name)
             v = np.full(k, np.nan) if v is None else np.asarray(v, dtype=float).reshape(-1)
             object.__setattr__(self, name, v)
+        c = np.ones(k) if self.confidence is None else np.asarray(self.confidence, float)
+        object.__setattr__(self, "confidence", c.reshape(-1))
+        for name in ("core_radius", "strength", "c_p_max", "confidence"):
+            if getattr(self, name).shape[0] != k:
+                raise ParameterError(
+                    f"Defects need one {name} per position; got {getattr(self, name).shape[0]} "
+                    f"for {k} positions."
+                )
 
     def __len__(self) -> int:
         return int(self.positions.shape[0])
@@ -93,7 +107,8 @@ class Defects:
         return float(self.charges.sum())
 
     def to_xarray(self) -> xr.Dataset:
-        """A Dataset with dim ``defect``: x, y, charge, core_radius, strength, c_p_max."""
+        """A Dataset with dim ``defect``: x, y, charge, core_radius, strength, c_p_max,
+        confidence."""
         ds = xr.Dataset(
             {
                 "x": ("defect", self.positions[:, 0]),
@@ -102,6 +117,7 @@ class Defects:
                 "core_radius": ("defect", self.core_radius),
                 "strength": ("defect", self.strength),
                 "c_p_max": ("defect", self.c_p_max),
+                "confidence": ("defect", self.confidence),
             },
             coords={"defect": np.arange(len(self))},
         )
@@ -112,7 +128,8 @@ class Defects:
     def summary(self) -> dict:
         """Plain numbers for a report: the count, the charges and their total."""
         return {"defects": len(self), "charges": [float(c) for c in self.charges],
-                "total_charge": float(np.sum(self.charges))}  # fmt: skip
+                "total_charge": float(np.sum(self.charges)),
+                "confidence": [round(float(c), 3) for c in self.confidence]}  # fmt: skip
 
     def describe(self) -> str:
         """One line: the count and the charges, e.g. ``2 defects (2 x +0.5; total +1)``."""
@@ -124,14 +141,25 @@ class Defects:
         return f"{len(self)} defects ({parts}; total {c.sum():+g})"
 
     def table(self) -> dict:
-        """Rows of plain numbers, one per defect: ``x, y, charge``."""
-        rows = [[float(x), float(y), float(q)] for (x, y), q in zip(self.positions, self.charges)]
-        return {"columns": ["x", "y", "charge"], "rows": rows}
+        """Rows of plain numbers, one per defect: ``x, y, charge, confidence``."""
+        rows = [
+            [float(x), float(y), float(q), float(c)]
+            for (x, y), q, c in zip(self.positions, self.charges, self.confidence)
+        ]
+        return {"columns": ["x", "y", "charge", "confidence"], "rows": rows}
 
     def __repr__(self) -> str:
         q = ", ".join(f"{c:+g}" for c in self.charges[:8])
         more = ", ..." if len(self) > 8 else ""
-        return f"Defects(k={len(self)}, charges=[{q}{more}], total={self.total_charge:+g})"
+        sure = ""
+        if len(self) and np.any(self.confidence < 1):
+            sure = f", confidence {self.confidence.min():.2f}-{self.confidence.max():.2f}"
+        return f"Defects(k={len(self)}, charges=[{q}{more}], total={self.total_charge:+g}{sure})"
+
+
+MIN_CONFIDENCE = 0.5
+"""The detector's default ``min_confidence``: a defect whose winding holds on at least half
+its loops, or on all of them without a depleted core."""
 
 
 @dataclass(frozen=True)
@@ -149,18 +177,24 @@ class DefectSettings:
     reach : float
         A defect's core is its low-c_l cells within ``reach * l_n`` (plus a cell) of its
         winding: position, core radius and strength are measured there.
+    min_confidence : float
+        Drop defects whose confidence (winding stability and core depletion, in [0, 1])
+        is below this. The default keeps out the windings that noise makes in pairs.
     """
 
     threshold: float = 0.5
     loop_cells: float = 2.5
     min_strength: float = 0.0
     reach: float = 2.0
+    min_confidence: float = MIN_CONFIDENCE
 
     def __post_init__(self) -> None:
         if not 0.0 < float(self.threshold) < 1.0:
             raise ParameterError(f"threshold must lie in (0, 1); got {self.threshold}.")
         check_positive(self.loop_cells, name="loop_cells")
         check_positive(self.reach, name="reach")
+        if not 0.0 <= float(self.min_confidence) <= 1.0:
+            raise ParameterError(f"min_confidence must lie in [0, 1]; got {self.min_confidence!r}.")
 
 
 @dataclass(frozen=True)
@@ -377,7 +411,11 @@ def find_defects(
             sub = core if core.any() else part
             strength = float(np.clip(1.0 - c_l[sl][sub].min() / bulk, 0.0, 1.0))
             rows.append((cx, cy, qk, int(core.sum()), strength, float(c_p[sl][sub].max())))
-    return _assemble(rows, ctx, s.min_strength, time) if rows else empty
+    if not rows:
+        return empty
+    a = np.asarray(rows, dtype=float)
+    sure = defect_confidence(Q, ctx, a[:, :2], a[:, 2])
+    return _assemble(rows, sure, ctx, s, time)
 
 
 def _clusters_by_core(plab, pcharge, grown, box_p) -> dict[int, list[int]]:
@@ -394,20 +432,21 @@ def _clusters_by_core(plab, pcharge, grown, box_p) -> dict[int, list[int]]:
     return clusters_of
 
 
-def _assemble(rows: list[tuple], ctx: FieldContext, min_strength: float, time) -> Defects:
-    """Defects in field coordinates, sorted by (y, x), shallow ones dropped."""
+def _assemble(rows: list[tuple], sure, ctx: FieldContext, s: DefectSettings, time) -> Defects:
+    """Defects in field coordinates, sorted by (y, x), shallow and doubtful ones dropped."""
     a = np.asarray(rows, dtype=float)
     dx, dy = ctx.dx, ctx.dy
     pos = np.column_stack([ctx.x[0] + a[:, 0] * dx, ctx.y[0] + a[:, 1] * dy])
     radius = np.sqrt(a[:, 3] * dx * dy / np.pi)
     order = np.lexsort((pos[:, 0], pos[:, 1]))
     strength = a[order, 4]
-    keep = strength >= min_strength
+    keep = (strength >= s.min_strength) & (sure[order] >= s.min_confidence)
     return Defects(
         pos[order][keep],
         a[order, 2][keep],
         core_radius=radius[order][keep],
         strength=strength[keep],
         c_p_max=a[order, 5][keep],
+        confidence=sure[order][keep],
         time=time,
     )
