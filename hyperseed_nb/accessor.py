@@ -274,6 +274,62 @@ class HyperseedAccessor:
             fig.save(filename)
         return fig
 
+    def pom(
+        self, thickness: float, *, wavelength: float = 550.0, n_o: float = 1.5,
+        n_e: float = 1.7, polarizer: float = 0.0, analyzer: float = 90.0,
+        waveplate: str | None = None, color: bool = False, axis: str = "z",
+    ) -> xr.DataArray:  # fmt: skip
+        """The view between crossed polarisers (Jones calculus; see
+        :mod:`hyperseed_nb.render.optics`).
+
+        Parameters
+        ----------
+        thickness : float
+            The sample's thickness in micrometres (a 2-D field: the film; a 3-D field: the
+            sample along ``axis``, each node one layer).
+        wavelength : float
+            In nm (ignored with ``color``).
+        n_o, n_e : float
+            Ordinary and extraordinary indices; the birefringence scales with S / S_eq
+            (``attrs["S_eq"]``, else the median S inside the mask).
+        polarizer, analyzer : float
+            Angles in degrees from x of the picture.
+        waveplate : {None, "full"}
+            "full" adds a 530 nm plate at 45 degrees (tells the sign of splay and bend).
+        color : bool
+            A (..., rgb) image of the Michel-Levy colours instead of one wavelength.
+        axis : {"z", "y", "x"}
+            The light's direction through a 3-D field.
+
+        Returns
+        -------
+        xarray.DataArray
+            Transmitted intensity (1: all the light the polariser passes), NaN outside the
+            mask; dims of the picture (with ``t`` for a time series, and ``rgb``).
+        """
+        from .render.optics import Optics, pom_image
+
+        optics = Optics(thickness, wavelength, n_o, n_e, polarizer, analyzer, waveplate)
+        st = self.stages()
+        s_eq = st.ds.attrs.get("S_eq")
+
+        def one(k):
+            Q, inside, axes, dims = st.optical_stack(k, axis)
+            img = pom_image(Q, inside, axes, optics, color=color, s_eq=s_eq)
+            coords = {d: st.ds[d].values for d in dims}
+            return xr.DataArray(img, dims=dims + (("rgb",) if color else ()), coords=coords)
+
+        out = st.each(one)
+        if isinstance(out, list):
+            out = xr.concat(out, dim="t").assign_coords(t=st.ds["t"].values)
+        out.attrs = {
+            "thickness_um": float(thickness), "wavelength_nm": float(wavelength),
+            "n_o": n_o, "n_e": n_e, "polarizer_deg": polarizer, "analyzer_deg": analyzer,
+            "waveplate": str(waveplate), "axis": axis,
+        }  # fmt: skip
+        out.name = "pom"
+        return out
+
     def explore(self, **options: Any):
         """The interactive explorer widget; see :class:`hyperseed_nb.widget.Explorer`."""
         from .widget import explore

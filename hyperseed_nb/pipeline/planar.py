@@ -201,6 +201,16 @@ class PlanarStages(Stages):
         return self.stamped(lines, replace(p, fill=False))
 
     # ------------------------------------------------------------ pictures and measures
+    def optical_stack(self, k: int, axis: str = "z"):
+        """(Q (1, ny, nx, 3, 3), inside, director axes (light, x, y), picture dims): a 2-D
+        field is one layer seen along z."""
+        if axis != "z":
+            raise ParameterError(
+                f"a 2-D field is seen along z (the light crosses the film); got axis={axis!r}."
+            )
+        Q = snapshot(self.ds, self.index_of(k))
+        return Q[None], self.ctx.inside[None], (2, 0, 1), ("y", "x")
+
     def scene(self, k: int, view: Any, *, height: int | None = None) -> tuple[dict, Frame]:
         from ..render.planar import scene_meshes
 

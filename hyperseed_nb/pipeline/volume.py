@@ -191,6 +191,21 @@ class VolumeStages(Stages):
         return concatenate(parts, self.times[k], p.trace.step)
 
     # ------------------------------------------------------------ pictures and measures
+    def optical_stack(self, k: int, axis: str = "z"):
+        """(Q (L, A, B, 3, 3), inside, director axes (light, x, y), picture dims): the nodes
+        along ``axis`` are the layers the light crosses."""
+        if axis not in ("x", "y", "z"):
+            raise ParameterError(f"axis must be 'x', 'y' or 'z'; got {axis!r}.")
+        spatial = {"z": 0, "y": 1, "x": 2}[axis]  # (nz, ny, nx)
+        Q = np.moveaxis(snapshot(self.ds, self.index_of(k)), spatial, 0)
+        inside = np.moveaxis(self.ctx.inside, spatial, 0)
+        return (
+            Q,
+            inside,
+            {"z": (2, 0, 1), "y": (1, 0, 2), "x": (0, 1, 2)}[axis],
+            {"z": ("y", "x"), "y": ("z", "x"), "x": ("z", "y")}[axis],
+        )
+
     def scene(self, k: int, view: Any, *, height: int | None = None) -> tuple[dict, Frame]:
         from ..render.volume import scene_meshes
 
