@@ -1,7 +1,10 @@
-"""Crossed polarisers on a 128^3 field: ds.hyperseed.pom against a plain numpy Jones
+"""Crossed polarisers on a 128^3 field, and LIC on 1024^2.
+
+ds.hyperseed.pom against a plain numpy Jones
 product (explicit 2x2 matrices per voxel, np.linalg.eigh for the director; the tests'
 independent reference), in alternating rounds. Target (issue 30): at least 5x. Prints
 the per-round times and ratios, and the largest difference between the two pictures.
+Then ds.hyperseed.lic() on a 1024^2 two-defect field (target: under 0.5 s), per round.
 Run by hand:
 
     python benchmarks/bench_optics.py [--n 128] [--rounds 3]
@@ -16,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hyperseed_nb.sources.datasets import analytic_defects
 from hyperseed_nb.sources.lines3d import wedge_pair
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
@@ -46,6 +50,14 @@ def main() -> None:
     print("numpy: " + " ".join(f"{t:.2f}" for t in plain) + " s")
     print(f"ratio {min(ratios):.1f}-{max(ratios):.1f}x, median {np.median(ratios):.1f}x "
           f"(target >= 5x); largest difference {np.nanmax(np.abs(img - ref)):.2e}")  # fmt: skip
+    big = analytic_defects([(0.3, 0.5), (0.7, 0.5)], [0.5, -0.5], n=1024, l_n=0.003)
+    big.hyperseed.lic()  # compiles, warms up
+    times = []
+    for _ in range(args.rounds):
+        t0 = time.perf_counter()
+        big.hyperseed.lic()
+        times.append(time.perf_counter() - t0)
+    print("lic 1024^2: " + " ".join(f"{t:.2f}" for t in times) + " s (target < 0.5 s)")
 
 
 if __name__ == "__main__":

@@ -330,6 +330,26 @@ class HyperseedAccessor:
         out.name = "pom"
         return out
 
+    def lic(self, length: float | None = None, *, seed: int = 0) -> xr.DataArray:
+        """A line-integral-convolution texture of the director, in [0, 1] and NaN outside
+        the mask (orientation-aware: n = -n leaves no seams; see
+        :mod:`hyperseed_nb.render.lic`). ``length``: the convolution length along the
+        lines, in units of x (default 2 l_s, at least 16 grid cells); ``seed``: the noise
+        texture's."""
+        st = self.stages()
+
+        def one(k):
+            img = st.lic(k, length, seed)
+            return xr.DataArray(img, dims=("y", "x"), coords={"x": st.ctx.x, "y": st.ctx.y})
+
+        out = st.each(one)
+        if isinstance(out, list):
+            out = xr.concat(out, dim="t").assign_coords(t=st.ds["t"].values)
+        out.name = "lic"
+        default = max(2.0 * st.ctx.default_spacing, 16.0 * st.ctx.h)
+        out.attrs = {"length": float(default if length is None else length), "seed": int(seed)}
+        return out
+
     def explore(self, **options: Any):
         """The interactive explorer widget; see :class:`hyperseed_nb.widget.Explorer`."""
         from .widget import explore

@@ -201,6 +201,22 @@ class PlanarStages(Stages):
         return self.stamped(lines, replace(p, fill=False))
 
     # ------------------------------------------------------------ pictures and measures
+    def lic(self, k: int, length: float | None = None, seed: int = 0) -> np.ndarray:
+        """The LIC texture (ny, nx) of snapshot k's in-plane director, convolved over
+        ``length`` (units of x; default 2 l_s, at least 16 cells: shorter streaks show no
+        direction) along the lines."""
+        from ..render.lic import lic_texture
+        from ..render.optics import directors
+
+        Q = snapshot(self.ds, self.index_of(k))
+        n, _ = directors(Q)
+        if length is None:
+            length = max(2.0 * self.ctx.default_spacing, 16.0 * self.ctx.h)
+        return lic_texture(
+            n[..., :2], self.ctx.inside, length / self.ctx.h, periodic=self.ctx.periodic,
+            seed=seed,
+        )  # fmt: skip
+
     def optical_stack(self, k: int, axis: str = "z"):
         """(Q (1, ny, nx, 3, 3), inside, director axes (light, x, y), picture dims): a 2-D
         field is one layer seen along z."""

@@ -191,6 +191,13 @@ class VolumeStages(Stages):
         return concatenate(parts, self.times[k], p.trace.step)
 
     # ------------------------------------------------------------ pictures and measures
+    def lic(self, k: int, length: float | None = None, seed: int = 0):
+        """A volume has no single texture: a plane of it has (its slice planes show one)."""
+        raise ParameterError(
+            "lic() draws a plane's director; take one first: ds.hyperseed.slice(z=...)."
+            "hyperseed.lic() (3-D pictures show it on their slice planes)."
+        )
+
     def optical_stack(self, k: int, axis: str = "z"):
         """(Q (L, A, B, 3, 3), inside, director axes (light, x, y), picture dims): the nodes
         along ``axis`` are the layers the light crosses."""
