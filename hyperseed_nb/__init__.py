@@ -41,7 +41,7 @@ from .render import Figure, View
 from .render.template_plot import plot_template as _plot_template
 from .seeding import Seeds
 from .seeding.placement import Placement
-from .sources import datasets, simulate
+from .sources import datasets, from_image, from_particles, from_polscope, simulate
 from .topology import Curve, Defects, DisclinationLines, Template
 from .tracing import STOP_REASONS, Hyperstreamlines, StopReason, TraceSettings
 
@@ -122,6 +122,9 @@ __all__ = [
     "from_arrays",
     "from_components",
     "from_director",
+    "from_image",
+    "from_particles",
+    "from_polscope",
     "io",
     "metrics",
     "open_field",

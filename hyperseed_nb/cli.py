@@ -232,7 +232,7 @@ def _render(args: argparse.Namespace) -> int:
     stages = stages_of(ds, what="render")  # prepared once for all snapshots
     view = View.of(
         method=args.method, fill=args.fill, spacing=args.spacing, color_by=args.color_by,
-        show_template=args.template, **_volume_view(args),
+        show_template=args.template, **_volume_view(args), **_underlay(args),
     )  # fmt: skip
     for k, png in progress(
         zip(ks, targets), total=len(ks), desc="snapshots", enabled=many and not args.quiet
@@ -247,6 +247,15 @@ def _render(args: argparse.Namespace) -> int:
     if many:
         print(f"wrote {len(targets)} images: {targets[0]} ... {targets[-1]}")
     return 0
+
+
+def _underlay(args: argparse.Namespace) -> dict:
+    """The picture under the lines: crossed polarisers (--pom THICKNESS) or LIC (--lic)."""
+    if args.pom is not None and args.lic:
+        raise ParameterError("--pom and --lic both draw under the lines; choose one.")
+    if args.pom is not None:
+        return {"underlay": "pom", "thickness": args.pom, "polarizer": args.polarizer}
+    return {"underlay": "lic"} if args.lic else {}
 
 
 def _volume_view(args: argparse.Namespace) -> dict:
@@ -381,6 +390,16 @@ def build_parser() -> argparse.ArgumentParser:
         default=True,
         help="3-D: the three wall planes with their 2-D hyperstreamlines (default on)",
     )
+    render.add_argument(
+        "--pom", type=float, default=None, metavar="UM",
+        help="draw the view between crossed polarisers under the lines: a sample this many "
+        "micrometres thick (1.375: a half-wave film at 550 nm for n_e - n_o = 0.2)",
+    )  # fmt: skip
+    render.add_argument(
+        "--polarizer", type=float, default=0.0, metavar="DEG",
+        help="with --pom: the polariser's angle (the analyser crossed with it)",
+    )  # fmt: skip
+    render.add_argument("--lic", action="store_true", help="draw a LIC texture under the lines")
     render.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
     info = sub.add_parser(

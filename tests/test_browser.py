@@ -2,7 +2,8 @@
 
 Opens notebooks/01_quickstart.ipynb, runs all cells, waits for the explorer's 3-D
 view, checks it shows a rendered scene, moves the spacing control, checks the
-picture changed and that no cell printed an error. Once directly, once through
+picture changed, turns on the crossed-polariser view and turns the polarisers (each
+changes the picture), and checks that no cell printed an error. Once directly, once through
 jupyter-server-proxy. Skipped without chromium unless HYPERSEED_REQUIRE_BROWSER=1.
 """
 
@@ -170,6 +171,32 @@ def _run_quickstart(tmp: Path, env_extra: dict) -> dict:
                 if now.shape == first.shape:
                     changed = float(np.mean(np.abs(now - first) > 40) * 100)
             result["changed_percent"] = changed
+
+            def changed_after(act) -> float:
+                """Percent of the view's pixels that change within 60 s of ``act()``."""
+                before = _png_array(frame_el.screenshot())
+                act()
+                deadline = time.time() + 60
+                moved = 0.0
+                while time.time() < deadline and moved < 1.0:
+                    time.sleep(2)
+                    now = _png_array(frame_el.screenshot())
+                    if now.shape == before.shape:
+                        moved = float(np.mean(np.abs(now - before) > 40) * 100)
+                return moved
+
+            # the crossed-polariser view under the lines, then the polarisers turned
+            under = page.locator(".widget-dropdown", has_text="under lines").locator("select")
+            result["pom_percent"] = changed_after(lambda: under.select_option("pom"))
+
+            def turn():
+                box = page.locator(".widget-slider", has_text="polarisers").first
+                box.locator(".widget-readout").click()
+                page.keyboard.press("Control+A")
+                page.keyboard.type("45")
+                page.keyboard.press("Enter")
+
+            result["turn_percent"] = changed_after(turn)
             _wait_idle(page, 120_000)
             outputs = page.locator(".jp-OutputArea-output").all_inner_texts()
             result["errors"] = [t for t in outputs if "Traceback" in t or "Error:" in t]
@@ -190,6 +217,7 @@ def test_quickstart_in_jupyterlab(tmp_path, proxy):
     print({k: v for k, v in r.items() if k != "log"})
     assert r["std"] > 10, r  # a rendered scene, not a blank canvas
     assert r["changed_percent"] > 1.0, r  # moving l_s changed the picture
+    assert r["pom_percent"] > 1.0 and r["turn_percent"] > 1.0, r  # the POM view reacts
     assert r["errors"] == [], r
     if proxy:
         assert "/proxy/" in r["src"], r["src"]

@@ -104,3 +104,22 @@ def test_a_time_series_gives_a_movie_stack():
     series = datasets.many_defect_square()
     img = series.hyperseed.pom(HALF_WAVE_UM)
     assert img.dims == ("t", "y", "x") and img.sizes["t"] == series.sizes["t"]
+
+
+def test_pom_and_lic_under_the_lines(tmp_path):
+    pytest.importorskip("pyvista")
+    ds = datasets.two_defect_disk().isel(t=-1)
+    plain = hs.plot(ds, window_size=(160, 160)).to_numpy().astype(int)
+    pom = hs.plot(ds, underlay="pom", window_size=(160, 160))
+    assert "underlay" in pom.meshes and np.mean(np.abs(pom.to_numpy() - plain) > 40) > 0.05
+    lic = hs.plot(datasets.wedge_pair(n=24), underlay="lic", show_lines=False,
+                  window_size=(160, 160))  # fmt: skip
+    assert {"underlay_x", "underlay_y", "underlay_z"} <= set(lic.meshes)  # on the planes
+    from hyperseed_nb.cli import main
+
+    ds.to_netcdf(tmp_path / "f.nc")
+    assert main(["render", str(tmp_path / "f.nc"), "-o", str(tmp_path / "p.png"), "--pom",
+                 "1.375", "--polarizer", "30", "--size", "120"]) == 0  # fmt: skip
+    assert (tmp_path / "p.png").stat().st_size > 1000
+    with pytest.raises(hs.ParameterError, match="underlay"):
+        hs.plot(ds, underlay="dic")

@@ -6,6 +6,7 @@ import sys
 import textwrap
 import time
 
+import numpy as np
 import pytest
 
 import hyperseed_nb as hs
@@ -294,3 +295,22 @@ def test_view_server_refuses_the_public_default_key():
     assert out["KEY"] != "wslink-secret" and len(out["KEY"]) >= 24
     assert "Authentication failed" in out["DEFAULT"]
     assert "clientID" in out["OWN"]
+
+
+def test_the_pom_view_and_its_microscope_controls(square):
+    ex = Explorer(square, time=-1, window_size=(200, 200))
+    ex.widget()
+    c = ex.controls
+    assert {"underlay", "polarizer", "thickness", "wavelength"} <= set(c)
+    c["underlay"].value = "pom"
+    first = ex._shown["underlay"].point_data["underlay"].copy()
+    c["polarizer"].value = 45.0  # the crossed polarisers turned together
+    turned = ex._shown["underlay"].point_data["underlay"]
+    assert ex.options.polarizer == 45.0 and np.nanmax(np.abs(turned - first)) > 0.1
+    c["thickness"].value = 3.0
+    assert ex.options.thickness == 3.0
+    c["underlay"].value = "lic"
+    assert "underlay" in ex.plotter.renderer.actors
+    c["underlay"].value = "none"
+    assert "underlay" not in ex.plotter.renderer.actors
+    ex.close()

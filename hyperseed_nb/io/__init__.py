@@ -43,6 +43,7 @@ from .backends import (
 from .formats import FORMATS, format_of, resolve
 from .netcdf import read_netcdf, read_zarr
 from .openqmin import write_openqmin
+from .particles import ParticleFrames, gsd_field, lammps_dump_field, read_gsd, read_lammps_dump
 from .vtk import read_vtk, read_vtk_series
 from .writers import write_field, write_vtk, write_vtp
 
@@ -120,12 +121,17 @@ open_field = open
 __all__ = [
     "FORMATS",
     "OpenQminBackendEntrypoint",
+    "ParticleFrames",
     "VtkBackendEntrypoint",
     "decode_attrs",
     "encode_attrs",
     "format_of",
+    "gsd_field",
+    "lammps_dump_field",
     "open",
     "open_field",
+    "read_gsd",
+    "read_lammps_dump",
     "read_netcdf",
     "read_openqmin",
     "read_vtk",

@@ -200,6 +200,37 @@ def _out_of_plane(pipeline: Stages, k: int, spacing: float) -> tuple[Any, dict]:
     return mesh, style
 
 
+def underlay_image(pipeline: Stages, k: int, opts: View) -> np.ndarray | None:
+    """The picture (ny, nx) under the lines: crossed polarisers or LIC (None for none)."""
+    if opts.underlay is None:
+        return None
+    if opts.underlay == "lic":
+        return pipeline.memo(("lic", k), lambda: pipeline.lic(k))
+    from .optics import Optics, pom_image
+
+    optics = Optics(opts.thickness, opts.wavelength, polarizer=opts.polarizer,
+                    analyzer=opts.polarizer + 90.0)  # fmt: skip
+    Q, inside, axes, _ = pipeline.optical_stack(k)
+    return pom_image(Q, inside, axes, optics, s_eq=pipeline.ds.attrs.get("S_eq"))
+
+
+def _underlay(pipeline: Stages, k: int, opts: View, spacing: float) -> tuple[Any, dict]:
+    """The underlay as a flat image under the tubes, grey, blank outside the mask."""
+    img = underlay_image(pipeline, k, opts)
+    if img is None:
+        return None, {}
+    pv = require("pyvista", extra="viz", purpose="Rendering")
+    ctx = pipeline.ctx
+    grid = pv.ImageData(
+        dimensions=(ctx.nx, ctx.ny, 1), spacing=(ctx.dx, ctx.dy, 1.0),
+        origin=(ctx.x[0], ctx.y[0], -0.6 * spacing),
+    )  # fmt: skip
+    grid.point_data["underlay"] = np.asarray(img, float).ravel()  # x fastest, as (ny, nx)
+    style = dict(scalars="underlay", cmap="gray", clim=[0.0, 1.0], show_scalar_bar=False,
+                 lighting=False, nan_opacity=0.0)  # fmt: skip
+    return grid.extract_surface(algorithm="dataset_surface"), style
+
+
 def _overlays(pipeline: Stages, frame: Frame, opts: View, spacing: float) -> dict[str, tuple]:
     """Defects, template, seeds and the domain outline (each None when hidden)."""
     d = frame.defects
@@ -209,6 +240,7 @@ def _overlays(pipeline: Stages, frame: Frame, opts: View, spacing: float) -> dic
     }
     if opts.show_out_of_plane and opts.method != GLYPHS:
         out["out_of_plane"] = _out_of_plane(pipeline, frame.index, spacing)
+    out["underlay"] = _underlay(pipeline, frame.index, opts, spacing)
     if opts.show_trails and pipeline.n_times > 1:
         out["trails"] = _trails(pipeline, frame.index)
     if opts.show_defects and len(d):

@@ -19,6 +19,7 @@ from ..seeding.region3d import Region
 GLYPHS = "glyphs"  # the tensor-glyph view (not a seeding method)
 COLOR_BY = ("lambda1", "lambda2", "lambda3", "S", "c_l", "c_p", "biaxiality")
 SLICE_CONTENT = ("lines", "glyphs", "none")
+UNDERLAYS = (None, "pom", "lic")
 PLANE_ONLY = ("show_out_of_plane", "glyph_overlay")
 VOLUME_ONLY = ("slices", "slice_content", "isosurface", "tube_radius", "region", "near")
 
@@ -66,6 +67,14 @@ class View:
         3-D: the disclination tubes' radius (default 0.6 l_n).
     region, near
         3-D: where the hyperstreamlines go (:class:`~hyperseed_nb.seeding.region3d.Region`).
+    underlay : {None, "pom", "lic"}
+        A picture under the lines (on a 3-D view's slice planes): the view between crossed
+        polarisers, or a LIC texture of the director.
+    thickness, wavelength, polarizer : float
+        The crossed-polariser picture's sample thickness (micrometres; the default is a
+        half-wave film at 550 nm for n_e - n_o = 0.2), wavelength (nm), and the angle of
+        the polariser (degrees; the analyser crossed with it: rotating both together, as
+        a microscope's stage does).
     """
 
     method: str = "topological"
@@ -85,6 +94,10 @@ class View:
     sides: int = 12
     show_out_of_plane: bool = True
     glyph_overlay: bool = False
+    underlay: str | None = None
+    thickness: float = 1.375
+    wavelength: float = 550.0
+    polarizer: float = 0.0
     slices: dict | None = None
     slice_content: str = "lines"
     isosurface: float | None = None
@@ -102,6 +115,9 @@ class View:
         check_positive(self.vertex_radius, name="vertex_radius", allow_none=True)
         check_positive(self.isosurface, name="isosurface", allow_none=True)
         check_positive(self.tube_radius, name="tube_radius", allow_none=True)
+        check_choice(self.underlay, UNDERLAYS, name="underlay")
+        check_positive(self.thickness, name="thickness (micrometres)")
+        check_positive(self.wavelength, name="wavelength (nm)")
         if self.slices is not None and (
             not isinstance(self.slices, dict) or set(self.slices) - {"x", "y", "z"}
         ):

@@ -63,13 +63,18 @@ def plane_meshes(pipeline: Stages, k: int, axis: str, value: float, opts: View) 
         show_outline=False,
         show_out_of_plane=False,
         tube_scale=0.5 * opts.tube_scale,
+        underlay=opts.underlay,
+        thickness=opts.thickness,
+        wavelength=opts.wavelength,
+        polarizer=opts.polarizer,
     )
     frame = compute_frame(sub, 0, view)
-    for name, (mesh, _) in frame_meshes(sub, frame, view).items():
-        if mesh is None or mesh.n_points == 0 or name not in ("tubes", "glyphs"):
+    for name, (mesh, kw) in frame_meshes(sub, frame, view).items():
+        if mesh is None or mesh.n_points == 0 or name not in ("tubes", "glyphs", "underlay"):
             continue
         # one muted colour: the planes give context, the lines' beta colours stand out
-        out[f"{name}_{axis}"] = (_to_3d(mesh, axis, actual), {"color": "slategray"})
+        style = kw if name == "underlay" else {"color": "slategray"}
+        out[f"{name}_{axis}"] = (_to_3d(mesh, axis, actual), style)
     return out
 
 
@@ -79,7 +84,8 @@ def slice_meshes(pipeline: Stages, k: int, opts: View) -> dict[str, tuple]:
     # what a plane's meshes depend on (moving another plane, or the 3-D lines, does not
     # change them)
     view = _fields(opts, "slice_content", "method", "spacing", "fill", "tube_scale",
-                   "vertex_radius", "edge_ratio", "rng")  # fmt: skip
+                   "vertex_radius", "edge_ratio", "rng", "underlay", "thickness",
+                   "wavelength", "polarizer")  # fmt: skip
     for axis, value in planes(opts, pipeline.ctx).items():
         key = ("plane meshes", k, axis, value, view)
         make = lambda a=axis, v=value: plane_meshes(pipeline, k, a, v, opts)  # noqa: E731
@@ -242,6 +248,7 @@ def scene_meshes(pipeline: Stages, k: int, opts: View) -> tuple[dict[str, tuple]
 
 
 SCENE_ACTORS = (
+    "underlay_",
     "objects",
     "trails",
     "plane_",

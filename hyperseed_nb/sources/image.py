@@ -396,7 +396,7 @@ def from_image(
         ``(y, x)``, True inside the domain; the structure tensor is a normalised
         convolution over it, and S = 0 outside.
     l_n : float, optional
-        The defect-core size; stored as ``attrs["l_n"]`` and, unless ``rho`` is given,
+        The defect-core size; stored as the field's ``l_n`` attribute and, unless ``rho`` is given,
         the integration scale ``rho = l_n``.
     sigma : float, optional
         The derivative (noise) scale: the image is smoothed by a Gaussian of ``sigma``

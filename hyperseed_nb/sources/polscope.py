@@ -117,7 +117,7 @@ def from_polscope(
     mask : array_like of bool, optional
         ``(y, x)``, True inside the domain (S = 0 outside).
     l_n : float, optional
-        The defect-core size in the units of x, stored as ``attrs["l_n"]``.
+        The defect-core size in the units of x, stored as the field's ``l_n`` attribute.
     degrees : bool
         The azimuth is in degrees, [0, 180).
     unit : {"nm", "waves", "rad"}, optional

@@ -93,6 +93,31 @@ def build_controls(ex: Any, w: Any) -> list:
         rows.append(w.HBox([c["iso"], c["isosurface"]]))
     if "region" in drawn:
         rows += _region_rows(ex, w, apply)
+    if "underlay" in drawn:
+        rows += _underlay_rows(ex, w, apply)
+    return rows
+
+
+def _underlay_rows(ex: Any, w: Any, apply) -> list:
+    """The picture under the lines, and the microscope's controls: the crossed polarisers
+    turned together (as a microscope's stage), the sample's thickness, the wavelength."""
+    c, o = ex._controls, ex.options
+    c["underlay"] = w.Dropdown(options=["none", "pom", "lic"], value=o.underlay or "none",
+                               description="under lines")  # fmt: skip
+    c["underlay"].observe(
+        lambda ch: apply(underlay=None if ch["new"] == "none" else ch["new"]), "value"
+    )
+    specs = (
+        ("polarizer", o.polarizer, 0.0, 180.0, 5.0, "polarisers"),
+        ("thickness", o.thickness, 0.1, 10.0, 0.05, "thickness um"),
+        ("wavelength", o.wavelength, 400.0, 700.0, 10.0, "lambda nm"),
+    )
+    rows = [c["underlay"]]
+    for name, value, lo, hi, step, label in specs:
+        c[name] = w.FloatSlider(value=value, min=lo, max=hi, step=step, description=label,
+                                continuous_update=False)  # fmt: skip
+        c[name].observe(lambda ch, name=name: apply(**{name: ch["new"]}), "value")
+        rows.append(c[name])
     return rows
 
 
