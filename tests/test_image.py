@@ -230,3 +230,24 @@ def test_texture_scales_track_the_filaments():
         assert not capped
         assert w == pytest.approx(blur, rel=0.35)
     assert lengths[1] > 1.3 * lengths[0]
+
+
+def test_the_command_line_reads_images(tmp_path, capsys):
+    """hyperseed-nb info and render take a microscope image (a TIFF stack too)."""
+    import json
+
+    import tifffile
+
+    from hyperseed_nb.cli import main
+
+    from .textures import filament_texture, truth_field
+
+    truth = truth_field(n=192, l_n=8.0)
+    frames = np.stack([filament_texture(truth, rng=s) for s in (0, 1)]).astype(np.float32)
+    tifffile.imwrite(tmp_path / "stack.tif", frames)
+    assert main(["info", str(tmp_path / "stack.tif"), "--l-n", "8", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert [s["defects"] for s in info["snapshots"]] == [4, 4]
+    assert main(["render", str(tmp_path / "stack.tif"), "--l-n", "8", "--time", "0",
+                 "-o", str(tmp_path / "f.png"), "--size", "160"]) == 0  # fmt: skip
+    assert (tmp_path / "f.png").stat().st_size > 1000

@@ -58,6 +58,13 @@ def _vtk_series(p: Path) -> list[Path]:
     return matches if matches and all(format_of(m) == "vtk" for m in matches) else []
 
 
+def _read_image(path: Path, **options: Any) -> xr.Dataset:
+    """A microscope image (or TIFF stack) as a field: :func:`hyperseed_nb.from_image`."""
+    from ..sources.image import from_image
+
+    return from_image(path, **options)
+
+
 @check_keywords("hs.open")
 def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) -> xr.Dataset:  # noqa: A001
     """Open a field file, dispatching on its format.
@@ -82,7 +89,8 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
         it is now ``lattice_spacing=``); ``drop_variables`` (open-Qmin, VTK); ``chunks``
         (netCDF, zarr, an open-Qmin or VTK series: ``chunks={"t": 1}`` opens it lazily,
         dask-backed, one snapshot per chunk, each read when computed). A glob matching
-        several VTK files is a series (one snapshot per file).
+        several VTK files is a series (one snapshot per file). Images (.tif stacks, .png,
+        ...) go to :func:`hyperseed_nb.from_image` with its options (l_n, sigma, rho, ...).
 
     Returns
     -------
@@ -92,7 +100,7 @@ def open(path: str | os.PathLike, *, format: str | None = None, **options: Any) 
     p = Path(path)
     series = _vtk_series(p) if format in (None, "vtk") else []
     fmt = "vtk" if len(series) > 1 else format_of(p) if format is None else format
-    readers = {"netcdf": read_netcdf, "zarr": read_zarr}
+    readers = {"netcdf": read_netcdf, "zarr": read_zarr, "image": _read_image}
     if fmt not in {*readers, *_ENGINES}:
         raise ParameterError(f"format must be one of {sorted({*readers, *_ENGINES})}; got {fmt!r}.")
     if len(series) <= 1:

@@ -12,8 +12,9 @@ from .openqmin import rank_files
 FORMATS: dict[str, tuple[str, ...]] = {
     "netcdf": (".nc", ".nc4", ".cdf", ".h5", ".netcdf"),
     "zarr": (".zarr",),
-    "vtk": (".vti", ".vtr", ".vtk"),
+    "vtk": (".vti", ".vtr", ".vts", ".vtk"),
     "openqmin": (".txt", ".dat"),
+    "image": (".tif", ".tiff", ".png", ".jpg", ".jpeg", ".bmp"),
 }
 
 
@@ -73,5 +74,5 @@ def format_of(path: str | os.PathLike) -> str:
     raise FieldError(
         f"{p}: unknown field file type {ext or '(no extension)'!r}. Supported formats: "
         f"{_supported()}. Rename the file, or call the reader directly "
-        "(hs.io.read_netcdf, read_zarr, read_vtk, read_openqmin)."
+        "(hs.io.read_netcdf, read_zarr, read_vtk, read_openqmin, hs.from_image)."
     )
