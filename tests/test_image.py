@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import hyperseed_nb  # noqa: F401  (registers ds.hyperseed)
+import hyperseed_nb as hs
 from hyperseed_nb.errors import FieldError, ParameterError
 from hyperseed_nb.sources.image import from_image, texture_scales
 
@@ -251,3 +252,18 @@ def test_the_command_line_reads_images(tmp_path, capsys):
     assert main(["render", str(tmp_path / "stack.tif"), "--l-n", "8", "--time", "0",
                  "-o", str(tmp_path / "f.png"), "--size", "160"]) == 0  # fmt: skip
     assert (tmp_path / "f.png").stat().st_size > 1000
+
+
+def test_filament_images_of_a_field_read_back():
+    """hs.datasets.filament_image draws a field's director as a texture that the image
+    reader turns back into the same defects."""
+    ds = hs.datasets.analytic_defects(
+        [(0.3, 0.3), (0.7, 0.32), (0.32, 0.7), (0.68, 0.68)], [0.5, -0.5, -0.5, 0.5],
+        n=192, l_n=0.03,
+    )  # fmt: skip
+    img = hs.datasets.filament_image(ds, rng=1)
+    assert img.shape == (192, 192) and img.dtype == np.uint16
+    d = hs.from_image(img, x=ds.x.values, y=ds.y.values).hyperseed.defects()
+    assert sorted(d.charges.tolist()) == [-0.5, -0.5, 0.5, 0.5]
+    with pytest.raises(hs.FieldError, match="one snapshot"):
+        hs.datasets.filament_image(hs.datasets.two_defect_disk())

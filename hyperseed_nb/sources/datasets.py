@@ -31,6 +31,7 @@ from .lines3d import (  # noqa: F401  (the 3-D analytic datasets, in hs.datasets
 from .simulate import simulate
 from .simulate3d import quench3d as _quench3d
 from .simulate3d import saturn_ring as _saturn_ring
+from .textures import filament_image  # noqa: F401  (hs.datasets.filament_image)
 
 CORES = ("melted", "biaxial", "none")
 
