@@ -32,6 +32,19 @@ def add_commands(sub: Any, file_options: Callable[[argparse.ArgumentParser], Non
     file_options(movie)
     movie.add_argument("-o", "--output", required=True, help="run.mp4 or run.gif")
     movie.add_argument("--fps", type=float, default=4.0, help="frames per second (4)")
+    movie.add_argument(
+        "--pom", type=float, default=None, metavar="UM",
+        help="a movie of the view between crossed polarisers of a sample this many "
+        "micrometres thick, instead of the lines",
+    )  # fmt: skip
+    movie.add_argument(
+        "--polarizer",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="with --pom: the polariser's angle (the analyser crossed)",
+    )
+    movie.add_argument("--color", action="store_true", help="with --pom: Michel-Levy colours")
     distributed_options(movie)
 
 
@@ -82,8 +95,30 @@ def movie_command(ds: Any, args: argparse.Namespace) -> int:
     if out.suffix.lower() not in (".mp4", ".gif"):
         raise ParameterError(f"-o {out}: a movie is .mp4 or .gif.")
     with tempfile.TemporaryDirectory() as tmp:
-        frames = render_distributed(ds, Path(tmp), args)
+        if getattr(args, "pom", None) is not None:
+            frames = _pom_frames(ds, Path(tmp), args)
+        else:
+            frames = render_distributed(ds, Path(tmp), args)
         out.parent.mkdir(parents=True, exist_ok=True)
         path = frames_to_movie(frames, out, fps=args.fps)
     print(f"wrote {path} ({len(frames)} frames)")
     return 0
+
+
+def _pom_frames(ds: Any, folder: Path, args: argparse.Namespace) -> list[Path]:
+    """Every snapshot's crossed-polariser picture as a PNG (dark outside the sample)."""
+    import numpy as np
+
+    from ._validation import require
+
+    imageio = require("imageio.v2", extra="batch", purpose="Movies")
+    pom = ds.hyperseed.pom(args.pom, polarizer=args.polarizer,
+                           analyzer=args.polarizer + 90.0, color=args.color)  # fmt: skip
+    stack = pom.values if "t" in pom.dims else pom.values[None]
+    frames = []
+    for k, img in enumerate(stack):
+        px = (255 * np.clip(np.nan_to_num(img[::-1], nan=0.0), 0.0, 1.0)).astype(np.uint8)
+        path = folder / f"frame_{k:04d}.png"
+        imageio.imwrite(path, px)  # (rows flipped: y up, as the figures draw it)
+        frames.append(path)
+    return frames

@@ -123,3 +123,16 @@ def test_pom_and_lic_under_the_lines(tmp_path):
     assert (tmp_path / "p.png").stat().st_size > 1000
     with pytest.raises(hs.ParameterError, match="underlay"):
         hs.plot(ds, underlay="dic")
+
+
+def test_a_crossed_polariser_movie(tmp_path):
+    pytest.importorskip("imageio")
+    from hyperseed_nb.cli import main
+
+    datasets.many_defect_square().to_netcdf(tmp_path / "sq.nc")
+    out = tmp_path / "pom.gif"
+    assert main(["movie", str(tmp_path / "sq.nc"), "-o", str(out), "--pom", "1.375"]) == 0
+    import imageio.v2 as imageio
+
+    frames = imageio.mimread(out)
+    assert len(frames) == 4 and np.ptp(np.asarray(frames[0], float)) > 100

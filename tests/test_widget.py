@@ -311,6 +311,8 @@ def test_the_pom_view_and_its_microscope_controls(square):
     assert ex.options.thickness == 3.0
     c["underlay"].value = "lic"
     assert "underlay" in ex.plotter.renderer.actors
+    c["underlay_color"].value = "S"  # the texture coloured by the order
+    assert ex._shown["underlay"].point_data["underlay"].shape[1] == 3
     c["underlay"].value = "none"
     assert "underlay" not in ex.plotter.renderer.actors
     ex.close()

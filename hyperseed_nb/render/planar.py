@@ -225,10 +225,32 @@ def _underlay(pipeline: Stages, k: int, opts: View, spacing: float) -> tuple[Any
         dimensions=(ctx.nx, ctx.ny, 1), spacing=(ctx.dx, ctx.dy, 1.0),
         origin=(ctx.x[0], ctx.y[0], -0.6 * spacing),
     )  # fmt: skip
-    grid.point_data["underlay"] = np.asarray(img, float).ravel()  # x fastest, as (ny, nx)
-    style = dict(scalars="underlay", cmap="gray", clim=[0.0, 1.0], show_scalar_bar=False,
-                 lighting=False, nan_opacity=0.0)  # fmt: skip
+    if opts.underlay == "lic" and opts.underlay_color is not None:
+        grid.point_data["underlay"] = _coloured(pipeline, k, img, opts.underlay_color)
+        style = dict(scalars="underlay", rgb=True, show_scalar_bar=False, lighting=False)
+    else:
+        grid.point_data["underlay"] = np.asarray(img, float).ravel()  # x fastest: (ny, nx)
+        style = dict(scalars="underlay", cmap="gray", clim=[0.0, 1.0], show_scalar_bar=False,
+                     lighting=False, nan_opacity=0.0)  # fmt: skip
     return grid.extract_surface(algorithm="dataset_surface"), style
+
+
+def _coloured(pipeline: Stages, k: int, texture: np.ndarray, by: str) -> np.ndarray:
+    """RGB (N, 3) uint8: viridis of S or lambda1 with the LIC texture as brightness, white
+    outside the domain."""
+    from matplotlib import colormaps
+
+    from ..field.context import snapshot
+    from .optics import directors
+
+    _, S = directors(snapshot(pipeline.ds, k))
+    value = S if by == "S" else S / 1.5 + 1.0 / 3.0  # lambda1 of D = Q + I/3
+    inside = np.isfinite(texture)
+    lo, hi = np.percentile(value[inside], [1, 99]) if inside.any() else (0.0, 1.0)
+    rgb = colormaps["viridis"](np.clip((value - lo) / max(hi - lo, 1e-12), 0, 1))[..., :3]
+    rgb = rgb * (0.35 + 0.65 * np.nan_to_num(texture))[..., None]
+    rgb[~inside] = 1.0
+    return (255 * rgb).astype(np.uint8).reshape(-1, 3)
 
 
 def _overlays(pipeline: Stages, frame: Frame, opts: View, spacing: float) -> dict[str, tuple]:

@@ -20,6 +20,7 @@ GLYPHS = "glyphs"  # the tensor-glyph view (not a seeding method)
 COLOR_BY = ("lambda1", "lambda2", "lambda3", "S", "c_l", "c_p", "biaxiality")
 SLICE_CONTENT = ("lines", "glyphs", "none")
 UNDERLAYS = (None, "pom", "lic")
+UNDERLAY_COLORS = (None, "S", "lambda1")
 PLANE_ONLY = ("show_out_of_plane", "glyph_overlay")
 VOLUME_ONLY = ("slices", "slice_content", "isosurface", "tube_radius", "region", "near")
 
@@ -70,6 +71,9 @@ class View:
     underlay : {None, "pom", "lic"}
         A picture under the lines (on a 3-D view's slice planes): the view between crossed
         polarisers, or a LIC texture of the director.
+    underlay_color : {None, "S", "lambda1"}
+        A LIC underlay coloured by the order S or the major eigenvalue of D (viridis, the
+        texture as brightness); grey by default.
     thickness, wavelength, polarizer : float
         The crossed-polariser picture's sample thickness (micrometres; the default is a
         half-wave film at 550 nm for n_e - n_o = 0.2), wavelength (nm), and the angle of
@@ -95,6 +99,7 @@ class View:
     show_out_of_plane: bool = True
     glyph_overlay: bool = False
     underlay: str | None = None
+    underlay_color: str | None = None
     thickness: float = 1.375
     wavelength: float = 550.0
     polarizer: float = 0.0
@@ -116,6 +121,7 @@ class View:
         check_positive(self.isosurface, name="isosurface", allow_none=True)
         check_positive(self.tube_radius, name="tube_radius", allow_none=True)
         check_choice(self.underlay, UNDERLAYS, name="underlay")
+        check_choice(self.underlay_color, UNDERLAY_COLORS, name="underlay_color")
         check_positive(self.thickness, name="thickness (micrometres)")
         check_positive(self.wavelength, name="wavelength (nm)")
         if self.slices is not None and (

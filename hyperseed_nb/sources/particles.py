@@ -35,7 +35,6 @@ from typing import Any
 
 import numpy as np
 import xarray as xr
-from scipy.ndimage import gaussian_filter
 
 from .._validation import check_choice, check_nonnegative, check_positive
 from ..errors import FieldError, ParameterError
@@ -230,6 +229,8 @@ def _flat_index(
 def _smooth(arr: np.ndarray, sigma: list, per: tuple, pad: list, truncate: float) -> np.ndarray:
     """Gaussian-filtered ``arr`` (padded grid, dims (z,) y, x), cropped to the grid."""
     s, modes = sigma[::-1], ["wrap" if f else "constant" for f in per[::-1]]
+    from scipy.ndimage import gaussian_filter  # (at first use: import hyperseed_nb stays light)
+
     out = gaussian_filter(arr, s, mode=modes, truncate=truncate) if max(s) > 0 else arr
     crop = tuple(slice(p, out.shape[d] - p) for d, p in enumerate(pad[::-1]))
     return out[crop]

@@ -107,12 +107,18 @@ def _underlay_rows(ex: Any, w: Any, apply) -> list:
     c["underlay"].observe(
         lambda ch: apply(underlay=None if ch["new"] == "none" else ch["new"]), "value"
     )
+    c["underlay_color"] = w.Dropdown(options=["grey", "S", "lambda1"],
+                                     value=o.underlay_color or "grey",
+                                     description="LIC colour")  # fmt: skip
+    c["underlay_color"].observe(
+        lambda ch: apply(underlay_color=None if ch["new"] == "grey" else ch["new"]), "value"
+    )
     specs = (
         ("polarizer", o.polarizer, 0.0, 180.0, 5.0, "polarisers"),
         ("thickness", o.thickness, 0.1, 10.0, 0.05, "thickness um"),
         ("wavelength", o.wavelength, 400.0, 700.0, 10.0, "lambda nm"),
     )
-    rows = [c["underlay"]]
+    rows = [c["underlay"], c["underlay_color"]]
     for name, value, lo, hi, step, label in specs:
         c[name] = w.FloatSlider(value=value, min=lo, max=hi, step=step, description=label,
                                 continuous_update=False)  # fmt: skip
