@@ -12,22 +12,27 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import xarray as xr
 
 from ._validation import require
-from .errors import ParameterError
+from .errors import HyperseedWarning, ParameterError
 
 STEPS = ("defects", "lines", "metrics", "render")
 
 
-def run_snapshot(snap: xr.Dataset, k: int, steps: Sequence[str], out: str | None, spacing):
+def run_snapshot(
+    snap: xr.Dataset, k: int, steps: Sequence[str], out: str | None, spacing, key: str = ""
+):
     """The pipeline of one snapshot (the task): its defect rows, after writing the steps'
     files under ``out`` (``lines_<k>.zarr`` and ``.vtp``, ``frame_<k>.png``,
-    ``metrics_<k>.json``) and its record ``done/<k>.json``."""
+    ``metrics_<k>.json``) and its record ``done/<k>.json`` (with ``key``, the snapshot's
+    fingerprint, the steps and the spacing: what a restart may reuse)."""
     from .pipeline import stages_of
     from .seeding.placement import Placement
 
@@ -64,7 +69,9 @@ def run_snapshot(snap: xr.Dataset, k: int, steps: Sequence[str], out: str | None
         done = folder / "done"
         done.mkdir(exist_ok=True)
         tmp = done / f"{k:04d}.json.tmp"
-        tmp.write_text(json.dumps({"t": t, "rows": rows, "columns": ["t", *table["columns"]]}))
+        record = {"t": t, "rows": rows, "columns": ["t", *table["columns"]], "key": key,
+                  "steps": sorted(steps), "spacing": spacing}  # fmt: skip
+        tmp.write_text(json.dumps(record))
         tmp.replace(done / f"{k:04d}.json")  # last: a record means the snapshot is complete
     return {"t": t, "rows": rows, "columns": ["t", *table["columns"]]}
 
@@ -75,10 +82,17 @@ def _client(client: Any, workers: int | None):
     if client is not None:
         return client, None
     distributed = require("distributed", extra="batch", purpose="hs.process")
-    n = int(workers or max(1, min(4, os.cpu_count() or 1)))
-    if n < 1:
-        raise ParameterError(f"workers must be >= 1; got {workers!r}.")
-    threads = max(1, (os.cpu_count() or 1) // n)
+    cores = os.cpu_count() or 1
+    n = max(1, min(4, cores)) if workers is None else workers
+    if n > cores:
+        warnings.warn(
+            f"workers={n} is more than this machine's {cores} cores; starting {cores} "
+            "(pass a client= of your own to run more).",
+            HyperseedWarning,
+            stacklevel=3,
+        )
+        n = cores
+    threads = max(1, cores // n)
     saved = os.environ.get("NUMBA_NUM_THREADS")
     os.environ["NUMBA_NUM_THREADS"] = str(threads)  # the worker processes inherit it
     try:
@@ -116,10 +130,13 @@ def process(
         Use the caller's client (a real cluster, or a LocalCluster of their own).
     workers : int, optional
         Without a client: start a LocalCluster of this many worker processes (default:
-        the cores, at most 4), closed at the end.
+        the cores, at most 4; more than the cores is capped there, with a warning),
+        closed at the end.
     out : path, optional
-        The results folder; with it, snapshots already done (``done/<k>.json``) are
-        skipped on a restart.
+        The results folder; with it, a restart reuses a snapshot's saved record
+        (``done/<k>.json``) only when its fingerprint (the snapshot's content), steps and
+        spacing match this call; the others are computed again, with a warning naming the
+        folder and the difference.
     spacing : float, optional
         l_s of the lines (default 2 l_n).
     progress : bool
@@ -130,12 +147,15 @@ def process(
     Returns
     -------
     pandas.DataFrame
-        One row per defect and snapshot: ``t, x, y, charge`` (2-D) or ``t, x, y, z,
-        length, kind, beta`` per line (3-D, its centroid).
+        One row per defect and snapshot: ``t, x, y, charge, confidence`` (2-D) or ``t, x,
+        y, z, length, kind, beta`` per line (3-D, its centroid).
     """
     from .field.validation import validate_field
 
     pd = require("pandas", extra="batch", purpose="hs.process")
+    steps = (steps,) if isinstance(steps, str) else tuple(steps)  # ("defects", not letters)
+    _check_count(workers, "workers", minimum=1, allow_none=True)
+    _check_count(retries, "retries", minimum=0)
     bad = [s for s in steps if s not in STEPS]
     if bad or not steps:
         raise ParameterError(f"steps must be a non-empty subset of {STEPS}; got {tuple(steps)}.")
@@ -150,12 +170,25 @@ def process(
     nt = ds.sizes["t"]
     results: dict[int, dict] = {}
     todo = []
+    keys = [_snapshot_key(ds.isel(t=k)) for k in range(nt)] if folder is not None else []
+    stale: list[str] = []
     for k in range(nt):
         rec = folder / "done" / f"{k:04d}.json" if folder is not None else None
-        if rec is not None and rec.exists():
-            results[k] = json.loads(rec.read_text())
+        old = json.loads(rec.read_text()) if rec is not None and rec.exists() else None
+        why = _why_not_reuse(old, keys[k], steps, spacing) if old is not None else "new"
+        if why is None:
+            results[k] = old
         else:
             todo.append(k)
+            if why != "new":
+                stale.append(f"snapshot {k}: {why}")
+    if stale:
+        warnings.warn(
+            f"{folder}: {len(stale)} saved result(s) do not match this call and are computed "
+            f"again ({'; '.join(stale[:3])}{'; ...' if len(stale) > 3 else ''}).",
+            HyperseedWarning,
+            stacklevel=2,
+        )
     if todo:
         cl, cluster = _client(client, workers)
         try:
@@ -167,6 +200,7 @@ def process(
                     tuple(steps),
                     None if folder is None else str(folder),
                     spacing,
+                    keys[k] if keys else "",
                     retries=retries,
                     pure=False,
                 )  # fmt: skip
@@ -188,6 +222,38 @@ def process(
     frame.attrs["snapshots"] = nt
     frame.attrs["computed"] = len(todo)
     return frame
+
+
+def _snapshot_key(snap: xr.Dataset) -> str:
+    """A fingerprint of one snapshot's content (dask's tokenize: the data's bytes for numpy,
+    the graph for a lazy field, so a file-backed series is not loaded to check it)."""
+    from dask.base import tokenize
+
+    return tokenize(snap)
+
+
+def _why_not_reuse(old: dict, key: str, steps: Sequence[str], spacing) -> str | None:
+    """Why a saved record cannot stand for this call's snapshot (None: it can)."""
+    if old.get("key") != key:
+        return "a different field" if old.get("key") else "saved without a fingerprint"
+    missing = sorted(set(steps) - set(old.get("steps", ())) - {"defects"})  # (rows: always)
+    if missing:
+        return f"steps {missing} were not run"
+    if set(steps) & {"lines", "metrics", "render"} and old.get("spacing") != spacing:
+        return f"spacing {old.get('spacing')!r} then, {spacing!r} now"
+    return None
+
+
+def _check_count(value: Any, name: str, *, minimum: int, allow_none: bool = False) -> None:
+    """A whole number >= minimum (not a bool, float or string), or a ParameterError."""
+    if value is None and allow_none:
+        return
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+    if not ok or value < minimum:
+        raise ParameterError(
+            f"{name} must be a whole number >= {minimum}"
+            f"{' or None' if allow_none else ''}; got {value!r}."
+        )
 
 
 def frames_to_movie(pngs: Sequence[Path], path: str | os.PathLike, fps: float = 4.0) -> Path:

@@ -25,7 +25,7 @@ def _expected(ds):
 def test_process_cluster_writes_results_and_restarts(square, tmp_path):
     df = hs.process(square, steps=("defects", "lines", "metrics"), workers=2, out=tmp_path,
                     progress=False)  # fmt: skip
-    assert list(df.columns) == ["t", "x", "y", "charge"]
+    assert list(df.columns) == ["t", "x", "y", "charge", "confidence"]
     assert len(df) == _expected(square) and df.attrs["computed"] == 3
     first = square.isel(t=0).hyperseed.defects()
     got = df[df["t"] == 10.0][["x", "y"]].to_numpy()

@@ -95,8 +95,10 @@ class Explorer(TrameView):
         return self.meshes[0] if self.meshes else {}
 
     def _checked(self, view: View, compare: str | None) -> View:
-        """The view, refused where it asks what the field does not draw."""
+        """The view, refused where it asks what the field does not draw, or a placement the
+        field cannot take (resolved here, before anything changes)."""
         self.pipeline.check_view(view)
+        self.pipeline.placement(view.placement())
         if compare is not None:
             if compare not in self.pipeline.view_methods:
                 raise ParameterError(
