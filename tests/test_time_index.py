@@ -28,3 +28,13 @@ def test_the_explorer_refuses_it_and_keeps_its_state():
         ex.set(spacing=30.0)  # larger than the domain: refused ...
     assert ex.set(time=2)["total"] >= 0 and ex.time_index == 2  # ... and nothing sticks
     ex.close()
+
+
+def test_a_dask_chunk_wholly_outside_the_mask_is_fine():
+    """Issue 33, item 4: chunks of a disk's corners hold no point inside the mask."""
+    pytest.importorskip("dask.array")
+    import numpy as np
+
+    ds = datasets.two_defect_disk().isel(t=-1)
+    lazy = ds.chunk({"x": 40, "y": 40}).hyperseed.defects()
+    np.testing.assert_allclose(lazy.positions, ds.hyperseed.defects().positions)

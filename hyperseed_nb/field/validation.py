@@ -209,6 +209,8 @@ def _check_values(
             "the units of the file."
         )
     scale = max(peak, 1e-300)
+    if not inside.size:  # (a dask chunk wholly outside the mask: nothing to check)
+        return None
     asym = float(np.max(np.abs(inside - np.swapaxes(inside, -1, -2)))) / scale
     trace = float(np.max(np.abs(np.trace(inside, axis1=-2, axis2=-1)))) / scale
     if project and asym > PROJECT_ASYMMETRY:
