@@ -74,6 +74,11 @@ def plane(
         raise ParameterError("slice() cuts 3-D fields; this field is already 2-D (no z axis).")
     ((axis, value),) = given.items()
     coord = ds[axis].values
+    if np.ndim(value) != 0 or isinstance(value, (str, bool)):
+        raise ParameterError(
+            f"{axis}= takes one coordinate (a number) of the plane; got {value!r}. For several "
+            f"planes, call slice once per plane, or use ds.sel({axis}=[...])."
+        )
     value = float(value)
     lo, hi = float(coord[0]), float(coord[-1])
     if not lo - 1e-9 * (hi - lo) <= value <= hi + 1e-9 * (hi - lo):

@@ -166,11 +166,17 @@ def validate_field(ds: Any, *, project: bool = False, tol: float = DEFAULT_TOL) 
     if Q.chunks is not None:  # lazy data: the values are checked block by block on compute
         return _lazily_checked(ds, mask, tol, project)
     q = np.asarray(Q.values)
+    native = q.dtype == np.float64 and q.dtype.isnative
+    if not native:
+        # big-endian or narrow floats become native float64 (the kernels take nothing
+        # else), and a narrow float's own round-off is not a trace
+        tol = max(tol, 8.0 * float(np.finfo(q.dtype).eps))
+        q = q.astype(np.float64)
     fixed = _check_values(q, mask, tol, project, stacklevel=3)
-    if fixed is None:
+    if fixed is None and native:
         return ds
     out = ds.copy()
-    out["Q"] = (Q.dims, fixed)
+    out["Q"] = (Q.dims, q if fixed is None else fixed)
     return out
 
 
