@@ -92,6 +92,10 @@ def track_command(ds: Any, args: argparse.Namespace) -> int:
 
 def movie_command(ds: Any, args: argparse.Namespace) -> int:
     out = Path(args.output)
+    if out.is_dir():
+        raise ParameterError(
+            f"-o {out} is a folder; give the movie's file name, e.g. {out}/run.mp4."
+        )
     if out.suffix.lower() not in (".mp4", ".gif"):
         raise ParameterError(f"-o {out}: a movie is .mp4 or .gif.")
     with tempfile.TemporaryDirectory() as tmp:
@@ -100,7 +104,12 @@ def movie_command(ds: Any, args: argparse.Namespace) -> int:
         else:
             frames = render_distributed(ds, Path(tmp), args)
         out.parent.mkdir(parents=True, exist_ok=True)
-        path = frames_to_movie(frames, out, fps=args.fps)
+        try:
+            path = frames_to_movie(frames, out, fps=args.fps)
+        except (OSError, ValueError, RuntimeError) as e:  # (imageio's, for a bad target)
+            raise OSError(f"could not write {out}: {e}") from e
+    if not path.is_file() or path.stat().st_size == 0:
+        raise OSError(f"{path} was not written (check the folder's permissions and space).")
     print(f"wrote {path} ({len(frames)} frames)")
     return 0
 

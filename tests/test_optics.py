@@ -136,3 +136,17 @@ def test_a_crossed_polariser_movie(tmp_path):
 
     frames = imageio.mimread(out)
     assert len(frames) == 4 and np.ptp(np.asarray(frames[0], float)) > 100
+
+
+def test_a_movie_into_a_folder_or_an_unwritable_place_is_an_error(tmp_path, capsys):
+    pytest.importorskip("imageio")
+    from hyperseed_nb.cli import main
+
+    datasets.many_defect_square().to_netcdf(tmp_path / "sq.nc")
+    (tmp_path / "dir").mkdir()
+    for target in (tmp_path / "dir", tmp_path / "dir.gif", "/proc/nope/run.gif"):
+        if str(target).endswith("dir.gif"):
+            target.mkdir()
+        rc = main(["movie", str(tmp_path / "sq.nc"), "-o", str(target), "--pom", "1.375"])
+        err = capsys.readouterr()
+        assert rc == 2 and "wrote" not in err.out and "error" in err.err
