@@ -91,3 +91,18 @@ def test_periodic_lines_are_folded_into_the_box():
     for k in range(poly.n_cells):
         seg = np.diff(poly.get_cell(k).points, axis=0)
         assert np.abs(seg).max() < 0.25 * lines.period.max()
+
+
+def test_walls_outside_the_mask_are_drawn_without_lines():
+    """Issue 33, item 5: the default slice planes (the back walls) hold no material here;
+    the scene still draws, those planes without lines, the others with theirs."""
+    pair = datasets.wedge_pair(n=24)
+    inside = np.ones((24, 24, 24), bool)
+    inside[0], inside[:, 0], inside[:, :, 0] = False, False, False
+    walled = pair.assign(mask=(("z", "y", "x"), inside))
+    fig = hs.plot(walled, window_size=(120, 120))
+    assert {"plane_x", "plane_y", "plane_z", "disclinations"} <= set(fig.meshes)
+    assert not any(k.startswith("tubes_") for k in fig.meshes)
+    moved = hs.plot(walled, window_size=(120, 120), slices={"z": 0.5})
+    assert "tubes_z" in moved.meshes
+    assert len(walled.hyperseed.hyperstreamlines(region="planes")) > 10

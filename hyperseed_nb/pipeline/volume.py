@@ -170,9 +170,14 @@ class VolumeStages(Stages):
         lines = lines if idx.size == len(pts) else lines.renumbered(idx)
         return self.stamped(lines, replace(p, fill=False))
 
-    def plane_stages(self, k: int, axis: str, value: float) -> PlanarStages:
-        """The 2-D stages of the grid plane nearest ``axis = value`` of snapshot k."""
+    def plane_stages(self, k: int, axis: str, value: float) -> PlanarStages | None:
+        """The 2-D stages of the grid plane nearest ``axis = value`` of snapshot k; None
+        when that plane holds no material (a wall outside the mask)."""
         k = self.index_of(k)
+        coord = {"x": self.ctx.x, "y": self.ctx.y, "z": self.ctx.z}[axis]
+        at = int(np.argmin(np.abs(coord - float(value))))
+        if not np.take(self.ctx.inside, at, axis={"z": 0, "y": 1, "x": 2}[axis]).any():
+            return None
 
         def make():
             snap = self.ds.isel(t=k) if self.ctx.has_time else self.ds
@@ -185,6 +190,8 @@ class VolumeStages(Stages):
         parts = []
         for axis, value in p.region.plane_positions(self.ctx).items():
             sub = self.plane_stages(k, axis, value)
+            if sub is None:  # a plane outside the mask: no lines there
+                continue
             flat = Placement(spacing=p.spacing, fill=p.fill, trace=p.trace)
             lines = sub.lines(0, flat)
             parts.append(moved(lines, axis, float(sub.ds.attrs["plane_position"])))

@@ -14,6 +14,7 @@ import contextlib
 import os
 import shutil
 import tempfile
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,15 @@ from ..errors import ParameterError
 from .planar import tidy_scalar_bars
 
 _WASM_DIR: str | None = None
+_OPEN: weakref.WeakSet = weakref.WeakSet()  # figures holding a plotter
+
+
+@atexit.register
+def _close_open_figures() -> None:
+    """Close the plotters of figures still alive at exit, while VTK is still loaded (a
+    plotter collected during shutdown prints pyvista's destructor errors)."""
+    for fig in list(_OPEN):
+        fig.close()
 
 
 def _wasm_dir() -> str:
@@ -195,6 +205,7 @@ class Figure:
             if n > 1:
                 pl.link_views()
             self._plotter = pl
+            _OPEN.add(self)
         return self._plotter
 
     def to_numpy(self) -> np.ndarray:

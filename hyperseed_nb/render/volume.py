@@ -44,16 +44,18 @@ def plane_meshes(pipeline: Stages, k: int, axis: str, value: float, opts: View) 
     by the field (:meth:`~hyperseed_nb.pipeline.VolumeStages.plane_stages`)."""
     pv = require("pyvista", extra="viz", purpose="3-D scenes")
     sub = pipeline.plane_stages(k, axis, value)
-    cut = sub.ds
-    actual = float(cut.attrs["plane_position"])
-    x, y = cut.x.values, cut.y.values
+    ctx = pipeline.ctx
+    coords = {"x": ctx.x, "y": ctx.y, "z": ctx.z}
+    a, b, _ = _FRAMES[axis]
+    x, y = coords[a], coords[b]
+    actual = float(coords[axis][np.argmin(np.abs(coords[axis] - float(value)))])
     patch = pv.Plane(
         center=(0.5 * (x[0] + x[-1]), 0.5 * (y[0] + y[-1]), 0.0),
         i_size=x[-1] - x[0],
         j_size=y[-1] - y[0],
     )
     out = {f"plane_{axis}": (_to_3d(patch, axis, actual), {"color": "lightgrey", "opacity": 0.25})}
-    if opts.slice_content == "none":
+    if opts.slice_content == "none" or sub is None:  # (a plane outside the mask: no lines)
         return out
     view = View(
         method=GLYPHS if opts.slice_content == "glyphs" else opts.placement().method,
