@@ -227,8 +227,9 @@ class HyperseedAccessor:
         """Placement measures (coverage, clutter, ...) of ``lines`` at the spacing they were
         placed at (``lines.settings``), placing them first (with ``options``, as
         :meth:`hyperstreamlines`) when none are given. One snapshot only."""
+        defects = options.pop("defects", None)
         placing, detect = _split(options)
-        st = self._with("metrics()", detect, options.pop("defects", None))
+        st = self._with("metrics()", detect, defects)
         if st.ctx.has_time:
             raise FieldError(
                 f"metrics() measures one snapshot; this field has {st.n_times} (dim 't'). "

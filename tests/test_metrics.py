@@ -425,3 +425,11 @@ def test_kept_frames_hold_a_bounded_amount_of_data(monkeypatch):
     pipe = stages_of(datasets.two_defect_disk().isel(t=-1))
     g = pipe.frame(0, placement())
     assert not pipe._kept and pipe.frame(0, placement()).lines is not g.lines
+
+
+def test_accessor_metrics_takes_defects_of_the_callers():
+    ds = datasets.two_defect_disk().isel(t=-1)
+    lines = ds.hyperseed.hyperstreamlines(spacing=0.04)
+    none = hs.Defects(np.zeros((0, 2)), np.zeros(0))
+    m = ds.hyperseed.metrics(lines, defects=none)  # (it was sent to the detector: TypeError)
+    assert m["lines_in_cores"] == 0 and m == hs.placement_metrics(lines, ds, defects=none)

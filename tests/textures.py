@@ -18,6 +18,7 @@ from scipy import ndimage
 from scipy.optimize import linear_sum_assignment
 
 from hyperseed_nb import datasets
+from hyperseed_nb.sources.textures import _splat  # the package's own splatting
 
 # a few-defect layout (fractions of the image side) with charges
 FOUR = (((0.3, 0.3), 0.5), ((0.7, 0.32), -0.5), ((0.32, 0.7), -0.5), ((0.68, 0.68), 0.5))
@@ -126,17 +127,6 @@ def filament_texture(
     img = ndimage.gaussian_filter(img, blur)
     peak = float(np.percentile(img, 99)) or 1.0
     return gen.poisson(photons * (background + img / peak)).astype(np.uint16)
-
-
-def _splat(img: np.ndarray, p: np.ndarray) -> None:
-    ny, nx = img.shape
-    ok = (p[:, 0] >= 0) & (p[:, 0] < nx - 1) & (p[:, 1] >= 0) & (p[:, 1] < ny - 1)
-    x, y = p[ok, 0], p[ok, 1]
-    i, j = np.floor(y).astype(int), np.floor(x).astype(int)
-    fy, fx = y - i, x - j
-    for di, dj, w in ((0, 0, (1 - fy) * (1 - fx)), (0, 1, (1 - fy) * fx),
-                      (1, 0, fy * (1 - fx)), (1, 1, fy * fx)):  # fmt: skip
-        np.add.at(img, (i + di, j + dj), w)
 
 
 def polscope_images(

@@ -24,7 +24,7 @@ import xarray as xr
 from ..errors import FieldError, ParameterError
 from ..field.context import l_n_of
 from ..field.validation import DEFAULT_TOL, _check_values, validate_field
-from .lattice import field_3d
+from .lattice import field_3d, site_types
 
 open_text = builtins.open  # (the package's own open() reads fields)
 
@@ -443,7 +443,7 @@ def write_openqmin(
         inside = np.broadcast_to(ds["mask"].values, (nz, ny, nx))
     else:
         inside = np.ones((nz, ny, nx), bool)
-    types = _site_types(ds, inside)
+    types = site_types(ds, inside)
     lam = np.linalg.eigvalsh(Q)[..., -1]
     K, J, I = np.meshgrid(kk, jj, ii, indexing="ij")
     cols = np.column_stack(
@@ -474,21 +474,3 @@ def write_openqmin(
                 np.savetxt(f, cols[rows], fmt=fmt, header=header, comments="")
                 out.append(f)
     return out
-
-
-def _site_types(ds: xr.Dataset, inside: np.ndarray) -> np.ndarray:
-    """open-Qmin site types of a (nz, ny, nx) lattice: the Dataset's own when they agree
-    with its mask, else objects (1) outside the mask and their LC neighbours -1."""
-    if "site_type" in ds:
-        given = np.broadcast_to(np.asarray(ds["site_type"].values), inside.shape)
-        if np.array_equal(given <= 0, inside):
-            return given.astype(np.int64)
-    types = np.where(inside, 0, 1)
-    obj = ~inside
-    near = np.zeros_like(obj)
-    for axis in range(3):
-        if obj.shape[axis] > 1:
-            for shift in (-1, 1):
-                near |= np.roll(obj, shift, axis=axis)
-    types[near & inside] = -1
-    return types
