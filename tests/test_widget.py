@@ -99,7 +99,7 @@ def test_methods_toggles_and_compare(square):
     ex.close()
 
 
-def test_exports_and_static_fallback(square, tmp_path):
+def test_exports_and_static_fallback(square, tmp_path, monkeypatch):
     ex = Explorer(square, time=-1, window_size=(300, 300))
     img = ex.screenshot(tmp_path / "v.png")
     assert (tmp_path / "v.png").exists() and img.std() > 10  # not blank
@@ -107,8 +107,18 @@ def test_exports_and_static_fallback(square, tmp_path):
     assert html.stat().st_size > 10_000 and "vtk" in html.read_text()[:200000].lower()
     files = ex.export_vtk(tmp_path / "vtk")
     assert any(f.name == "tubes.vtp" for f in files)
-    bundle = ex._repr_mimebundle_()
-    assert "image/png" in bundle and "application/vnd.jupyter.widget-view+json" in bundle
+    # a cell shows the live widget and its saved copy: a kernel-free scene and a PNG
+    shown = []
+    monkeypatch.setattr("IPython.display.display", lambda obj, **kw: shown.append((obj, kw)))
+    ex._ipython_display_()
+    assert shown[0][0] is ex.widget()
+    kept, how = shown[1]
+    assert how == {"raw": True, "display_id": True}
+    assert kept["image/png"] and "<iframe srcdoc=" in kept["text/html"]
+    assert f"hyperseed-kept-{ex._uid}" in kept["text/html"]
+    assert f"hyperseed-live-{ex._uid}" in ex.widget()._dom_classes
+    ex._show_live()  # a browser connected: the widget shows, the saved copy hides
+    assert f".hyperseed-kept-{ex._uid}{{display:none" in ex._beacon.value
     static = explore(square, static=True, time=-1, window_size=(200, 200))
     assert static.data[:8] == b"\x89PNG\r\n\x1a\n"
     ex.close()

@@ -233,8 +233,9 @@ class Figure:
 
         ``.png``: the rendered picture. ``.svg``, ``.pdf``: vector shapes of a 2-D
         picture (tubes as filled ribbons in their colours, defects as markers, the colour
-        bar and labels as text); ``options`` go to matplotlib's ``savefig``. ``.html``: a
-        self-contained interactive scene (vtk.js), which opens offline.
+        bar and labels as text); ``options`` go to matplotlib's ``savefig``. ``.html``: one
+        self-contained interactive page (vtk.js: drag to turn), framed as the figure,
+        which opens from disk with no network (see :mod:`hyperseed_nb.render.scene_html`).
         """
         path = Path(path)
         ext = path.suffix.lower()
@@ -250,8 +251,12 @@ class Figure:
                 )
             save_vector(self, path, **options)
         elif ext == ".html":
-            with render_environment():
-                self.plotter.export_html(str(path))
+            from .scene_html import write_scene_html
+
+            n = len(self.panels)
+            size = (self.window_size[0] * n, self.window_size[1])
+            title = "hyperseed_nb: " + ", ".join(p.label for p in self.panels)
+            write_scene_html(self.plotter, path, title=title, size=size)
         else:
             raise ParameterError(
                 f"{path.name}: unknown figure format {ext or '(no extension)'!r}; use .png, "

@@ -118,10 +118,11 @@ def line_meshes(pipeline: Stages, k: int, opts: View) -> dict[str, tuple]:
                     "title": "beta (deg)",
                     "n_labels": 3,
                     "fmt": "%.0f",
-                    "position_x": 0.12,
+                    # bottom left; the lines' bar is bottom right, the box above both
+                    "position_x": 0.04,
                     "position_y": 0.01,
-                    "width": 0.6,
-                    "height": 0.13,
+                    "width": 0.42,
+                    "height": 0.1,
                 },
             },
         )
@@ -212,13 +213,12 @@ def stream_meshes(pipeline: Stages, k: int, opts: View) -> dict[str, tuple]:
                 "smooth_shading": True,
                 "scalar_bar_args": {
                     "title": opts.color_by,
-                    "vertical": True,
                     "n_labels": 3,
                     "fmt": "%.3g",
-                    "position_x": 0.86,
-                    "position_y": 0.25,
-                    "width": 0.1,
-                    "height": 0.5,
+                    "position_x": 0.54,
+                    "position_y": 0.01,
+                    "width": 0.42,
+                    "height": 0.1,
                 },
             },
         )
@@ -283,7 +283,13 @@ def show_meshes(
 
 
 def set_camera(plotter: Any, ctx: Any) -> None:
-    """An oblique view of the whole box."""
+    """An oblique view of the whole box, raised to clear the colour bars along the
+    bottom (a bar's title over the box hides lines)."""
     plotter.view_isometric()
     plotter.reset_camera()
-    plotter.camera.zoom(1.1)
+    cam = plotter.camera
+    fp, pos, up = (np.asarray(v, float) for v in (cam.focal_point, cam.position, cam.up))
+    half = np.linalg.norm(pos - fp) * np.tan(np.radians(cam.view_angle) / 2)
+    shift = 0.12 * half * up / np.linalg.norm(up)  # the box moves up by 6 % of the view
+    cam.focal_point, cam.position = tuple(fp - shift), tuple(pos - shift)
+    cam.zoom(1.0)

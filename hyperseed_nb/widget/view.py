@@ -4,10 +4,13 @@ served pyvista scene, exports and the static PNG fallback."""
 from __future__ import annotations
 
 import base64
+import contextlib
+import io
 import os
 import secrets
 import time as _time
 import warnings
+import weakref
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +43,24 @@ def proxy_settings(server_proxy: bool | str | None = None) -> tuple[bool, str | 
 
 
 _KEY: str | None = None
+# Whether a browser has opened a view from this kernel's trame server (a live front
+# end), and the views to tell when one does (see TrameView._show_live).
+_LIVE: dict[str, Any] = {"connected": False, "views": weakref.WeakSet()}
+
+
+def _presence_protocol():
+    """A wslink protocol that notes a browser's connection: only a live front end loads
+    the view's page from this kernel (nbconvert, nbviewer and a reopened notebook never
+    do), so a connection is what tells the live widget from its saved copy."""
+    from wslink.websocket import LinkProtocol
+
+    class Presence(LinkProtocol):
+        def onConnect(self, request, client_id):  # noqa: N802 - wslink's name
+            _LIVE["connected"] = True
+            for view in list(_LIVE["views"]):
+                view._show_live()
+
+    return Presence()
 
 
 def server_key() -> str | None:
@@ -63,6 +84,9 @@ def server_key() -> str | None:
         # the server reads --authKey from its command line at start: default it to ours
         server.cli.set_defaults(authKey=_KEY)
         CoreServer.authentication_token = _KEY
+        server.add_protocol_to_configure(
+            lambda root: root.registerLinkProtocol(_presence_protocol())
+        )
     return _KEY if CoreServer.authentication_token == _KEY else None
 
 
@@ -94,6 +118,7 @@ class TrameView:
         self.timings = timings
         if "status" in self._controls:
             self._controls["status"].value = self.status
+        self._refresh_kept()
 
     def _time_of(self, time: Any) -> int:
         """A snapshot index, checked (negative counts from the end)."""
@@ -134,12 +159,37 @@ class TrameView:
         return [c["prefix"], w.HBox(buttons)]
 
     def _layout(self, w, rows: list, width: str):
-        """The view beside the control panel, the status line below."""
+        """The view beside the control panel, the status line below; and the beacon, a
+        style that shows this live widget and hides its saved copy once a browser has
+        connected (see :meth:`_ipython_display_`)."""
         panel = w.VBox(rows, layout=w.Layout(width=width))
+        self._beacon = w.HTML(layout=w.Layout(width="0px", height="0px"))
         self._widget = w.VBox([w.HTML(), panel, self._controls["status"]])
+        self._widget.add_class(f"hyperseed-live-{self._uid}")
         self._attach_viewer()
-        self._widget.children = (w.HBox([self._viewer, panel]), self._controls["status"])
+        self._widget.children = (
+            w.HBox([self._viewer, panel]), self._controls["status"], self._beacon
+        )  # fmt: skip
+        _LIVE["views"].add(self)
+        if _LIVE["connected"]:
+            self._show_live()
         return self._widget
+
+    @property
+    def _uid(self) -> str:
+        if "_uid_value" not in self.__dict__:
+            self._uid_value = secrets.token_hex(6)
+        return self._uid_value
+
+    def _show_live(self) -> None:
+        """Show the live widget, hide the saved copy (a browser is connected)."""
+        beacon = getattr(self, "_beacon", None)
+        if beacon is not None and not beacon.value:
+            u = self._uid
+            beacon.value = (
+                f"<style>.hyperseed-live-{u}{{display:flex !important}}"
+                f".hyperseed-kept-{u}{{display:none !important}}</style>"
+            )
 
     @property
     def controls(self) -> dict[str, Any]:
@@ -158,14 +208,16 @@ class TrameView:
         return self.plotter.screenshot(filename, return_img=True)
 
     def export_html(self, filename: str | os.PathLike) -> Path:
-        """A standalone HTML page of the current scene (vtk.js, works offline)."""
-        path = Path(filename)
-        trame = getattr(self.plotter, "trame", None)
-        if trame is not None and hasattr(trame, "export_html"):
-            trame.export_html(str(path))
-        else:  # pragma: no cover - older pyvista
-            self.plotter.export_html(str(path))
-        return path
+        """One self-contained HTML page of the current view (vtk.js: drag to turn),
+        framed as the live view (camera, size); it opens from disk with no network and
+        starts no server."""
+        from ..render.scene_html import write_scene_html
+
+        return write_scene_html(self.plotter, filename, size=self._size)
+
+    @property
+    def _size(self) -> tuple[int, int]:
+        return (self.window_size[0] * self._columns, self.window_size[1])
 
     def _attach_viewer(self) -> None:
         enabled, prefix = self.server_proxy
@@ -183,9 +235,11 @@ class TrameView:
                 src = f"{src}{'&' if '?' in src else '?'}secret={key}" if key else src
                 return Widget(viewer, src, iframe_attrs=iframe_attrs, **options)
 
-            self._viewer = show_trame(
-                self.plotter, mode="server", collapse_menu=True, handler=page, **kw
-            )
+            # (trame-vtklocal prints its wasm folder when the server starts: not in a cell)
+            with contextlib.redirect_stdout(io.StringIO()):
+                self._viewer = show_trame(
+                    self.plotter, mode="server", collapse_menu=True, handler=page, **kw
+                )
         self._viewer.layout.width = f"{self.window_size[0] * self._columns + 20}px"
         self._viewer.layout.height = f"{self.window_size[1] + 20}px"
         if self._widget is not None:
@@ -212,18 +266,65 @@ class TrameView:
         Image.fromarray(self.screenshot()).save(buf, format="PNG")
         return buf.getvalue()
 
-    def _repr_mimebundle_(self, include=None, exclude=None):
-        """The live widget, with a PNG of the view as the fallback for static renderers
-        (nbconvert, nbviewer, CI logs) that cannot run the widget."""
-        bundle = {
+    def kept_scene(self) -> dict[str, str]:
+        """The saved copy of the current view, as a notebook output bundle: the
+        interactive scene (``text/html``: vtk.js in an ``<iframe srcdoc>``, no network),
+        a PNG, and a line of text. It is what a notebook shows once the kernel is gone
+        (nbconvert HTML, nbviewer, docs pages, a reopened notebook)."""
+        from ..render.scene_html import scene_html, scene_iframe
+
+        u = self._uid
+        page = scene_html(self.plotter, title="hyperseed_nb explorer", size=self._size)
+        note = (
+            '<div style="font:12px sans-serif;color:#555;margin-top:2px">'
+            f"Saved view of the explorer: drag to turn. {self.status}</div>"
+        )
+        html = (
+            f'<div class="hyperseed-kept-{u}"><style>.hyperseed-live-{u}{{display:none}}'
+            f"</style>{scene_iframe(page, self._size)}{note}</div>"
+        )
+        return {
+            "text/html": html,
             "image/png": base64.b64encode(self.png()).decode("ascii"),
             "text/plain": f"<hyperseed_nb Explorer: {self.status}>",
         }
+
+    def _ipython_display_(self) -> None:
+        """Two outputs: the live widget, and its saved copy (:meth:`kept_scene`), kept up
+        to date after each change. Until a browser connects to the view, the saved copy
+        shows and the widget hides; then the other way round. So a live notebook shows
+        the widget, and the same notebook without its kernel shows the scene, still
+        turning on a drag."""
+        from IPython.display import display
+
         try:
-            bundle.update(self.widget()._repr_mimebundle_(include=include, exclude=exclude))
-        except MissingDependencyError:
-            pass
-        return bundle
+            display(self.widget())
+        except MissingDependencyError as exc:
+            print(f"hyperseed_nb: showing the saved view only; {exc}")
+        self._kept = display(self.kept_scene(), raw=True, display_id=True)
+
+    def _refresh_kept(self) -> None:
+        """Bring the saved copy up to the current view, once changes pause (a scene
+        export costs a few tenths of a second: not on every slider step)."""
+        if getattr(self, "_kept", None) is None or self._closed:
+            return
+        try:
+            import asyncio
+
+            loop = asyncio.get_event_loop()
+        except RuntimeError:  # no loop (a script): now
+            self._kept.update(self.kept_scene(), raw=True)
+            return
+        handle = getattr(self, "_kept_timer", None)
+        if handle is not None:
+            handle.cancel()
+
+        def refresh() -> None:
+            self._kept_timer = None
+            if not self._closed:
+                self._kept.update(self.kept_scene(), raw=True)
+
+        self._kept_timer = loop.call_later(1.5, refresh)
 
     def close(self) -> None:
         """Release the plotter (the trame server lives and dies with the kernel)."""
