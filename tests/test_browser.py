@@ -149,11 +149,18 @@ def _run_quickstart(tmp: Path, env_extra: dict) -> dict:
             _wait_idle(page, 120_000)
             page.click("div.lm-MenuBar-itemLabel:text-is('Run')")
             page.click("li.lm-Menu-item:has-text('Run All Cells')")
-            frame_el = page.wait_for_selector(".jp-OutputArea iframe", timeout=240_000)
+            # the live view (served by the kernel), not the kept copy (an iframe srcdoc)
+            frame_el = page.wait_for_selector(
+                ".jp-OutputArea iframe:not([srcdoc])", timeout=240_000
+            )
             result["src"] = frame_el.get_attribute("src")
             frame = frame_el.content_frame()
             frame.wait_for_selector("canvas, img", timeout=120_000)
             time.sleep(4)
+            # live: the widget shows, its saved copy hides (only one view on the page)
+            kept = page.locator(".jp-OutputArea iframe[srcdoc]")
+            result["kept_copies"] = kept.count()
+            result["kept_visible"] = sum(kept.nth(i).is_visible() for i in range(kept.count()))
             first = _png_array(frame_el.screenshot())
             result["std"] = float(first.std())
             # move the spacing control: type into its readout
@@ -219,6 +226,7 @@ def test_quickstart_in_jupyterlab(tmp_path, proxy):
     assert r["changed_percent"] > 1.0, r  # moving l_s changed the picture
     assert r["pom_percent"] > 1.0 and r["turn_percent"] > 1.0, r  # the POM view reacts
     assert r["errors"] == [], r
+    assert r["kept_copies"] >= 1 and r["kept_visible"] == 0, r
     if proxy:
         assert "/proxy/" in r["src"], r["src"]
     else:
