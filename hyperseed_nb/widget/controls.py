@@ -81,9 +81,10 @@ def build_controls(ex: Any, w: Any) -> list:
         rows.append(c["slice_content"])
     if "isosurface" in drawn:
         c["iso"] = w.Checkbox(value=o.isosurface is not None, description="S surface",
-                              indent=False)  # fmt: skip
+                              indent=False, layout=_BESIDE)  # fmt: skip
         c["isosurface"] = w.FloatSlider(value=o.isosurface or 0.3, min=0.05, max=0.6, step=0.05,
-                                        description="S =", continuous_update=False)  # fmt: skip
+                                        description="S =", continuous_update=False,
+                                        **_narrow(w))  # fmt: skip
         c["iso"].observe(
             lambda ch: apply(isosurface=c["isosurface"].value if ch["new"] else None), "value"
         )
@@ -127,6 +128,18 @@ def _underlay_rows(ex: Any, w: Any, apply) -> list:
     return rows
 
 
+# A checkbox and a slider share a row of the 360 px panel. Left to flexbox, the slider
+# (300 px by default, with an 80 px description) shrinks its track to 0 px: it could
+# only be typed into. Both get fixed widths that fit.
+_BESIDE = {"width": "90px", "flex": "0 0 auto"}
+
+
+def _narrow(w: Any) -> dict:
+    """A slider's layout beside a checkbox: a short description, a track that stays."""
+    return {"layout": w.Layout(width="255px", flex="0 0 auto"),
+            "style": {"description_width": "30px"}}  # fmt: skip
+
+
 def _plane_rows(ex: Any, w: Any, apply) -> list:
     """A checkbox and a position slider per slice plane."""
     from ..render.volume import planes
@@ -136,11 +149,11 @@ def _plane_rows(ex: Any, w: Any, apply) -> list:
     rows = []
     for axis, coord in (("x", ctx.x), ("y", ctx.y), ("z", ctx.z)):
         c[f"show_{axis}"] = w.Checkbox(value=axis in shown, description=f"{axis} plane",
-                                       indent=False)  # fmt: skip
+                                       indent=False, layout=_BESIDE)  # fmt: skip
         c[axis] = w.FloatSlider(
             value=shown.get(axis, float(coord[0])), min=float(coord[0]), max=float(coord[-1]),
             step=float(coord[1] - coord[0]), description=axis, continuous_update=False,
-            readout_format=".3g",
+            readout_format=".3g", **_narrow(w),
         )  # fmt: skip
         c[axis].observe(
             lambda ch, a=axis: apply(**{a: ch["new"]}) if c[f"show_{a}"].value else None, "value"

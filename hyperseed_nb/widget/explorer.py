@@ -29,7 +29,7 @@ from ..pipeline import stages_of
 from ..render.figure import add_meshes, render_environment
 from ..render.view import View
 from .controls import build_controls
-from .view import TrameView, proxy_settings, server_key
+from .view import TrameView, check_rendering, proxy_settings, server_key
 
 
 class Explorer(TrameView):
@@ -47,6 +47,9 @@ class Explorer(TrameView):
         Render size of one panel in pixels.
     server_proxy : bool, str or None
         See :func:`proxy_settings`.
+    rendering : {None, "client", "server"}
+        Where frames are drawn (see :attr:`render_mode`): "client" turns the scene in
+        the browser (vtk.js), "server" (and None) renders each frame in the kernel.
     **options
         Fields of :class:`~hyperseed_nb.render.View` (method, spacing, fill, tube_scale,
         color_by, show_defects, show_template, ...; in 3-D slices, slice_content,
@@ -61,6 +64,7 @@ class Explorer(TrameView):
         time: int = 0,
         window_size: tuple[int, int] = (640, 640),
         server_proxy: bool | str | None = None,
+        rendering: str | None = None,
         **options: Any,
     ) -> None:
         self._pv = require("pyvista", extra="viz", purpose="The explorer")
@@ -71,6 +75,7 @@ class Explorer(TrameView):
         self.time_index = self.pipeline.index_of(time)
         self.window_size = check_window_size(window_size)
         self.server_proxy = proxy_settings(server_proxy)
+        self.rendering = check_rendering(rendering)
         self.timings: dict[str, float] = {}
         self.frames: list = []
         self.meshes: list[dict] = []

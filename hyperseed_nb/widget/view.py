@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .._validation import require
-from ..errors import MissingDependencyError
+from ..errors import MissingDependencyError, ParameterError
 from ..render.figure import render_environment
 
 
@@ -90,6 +90,40 @@ def server_key() -> str | None:
     return _KEY if CoreServer.authentication_token == _KEY else None
 
 
+def _with_session_url(src: str) -> str:
+    """The view's URL, telling the trame client where its websocket is.
+
+    Without ``sessionURL`` the client first POSTs to a ParaView launcher
+    (``<page>/paraview/``), which a kernel's server answers with 405 (a console error in
+    every explorer), and only then falls back to ``<page's folder>/ws``. Given that same
+    address, it connects at once. ``USE_HOST`` is the client's placeholder for the host
+    the browser sees (it also picks ws: or wss: from the page), so the address holds behind
+    jupyter-server-proxy and on https hubs.
+    """
+    from urllib.parse import quote, urlsplit
+
+    folder = urlsplit(src).path.rsplit("/", 1)[0]
+    session = quote(f"ws://USE_HOST{folder}/ws", safe="")
+    return f"{src}{'&' if '?' in src else '?'}sessionURL={session}"
+
+
+RENDER_MODES = ("client", "server")
+# Above this many cells a scene stays on the server by default: shipping it to the
+# browser (tens of MB through a proxy on every change) costs more than its frames.
+CLIENT_CELLS_MAX = 3_000_000
+
+
+def check_rendering(rendering: str | None) -> str | None:
+    """``rendering=`` checked: None (choose), "client" or "server"."""
+    if rendering is not None and rendering not in RENDER_MODES:
+        raise ParameterError(
+            f"rendering must be 'client' (vtk.js turns the scene in the browser), 'server' "
+            f"(the kernel renders each frame) or None (the server); "
+            f"got {rendering!r}."
+        )
+    return rendering
+
+
 class TrameView:
     """A pyvista plotter served to the notebook by trame, with ipywidgets controls.
 
@@ -99,6 +133,8 @@ class TrameView:
     """
 
     _columns = 1
+    rendering: str | None = None
+    _attached_mode: str | None = None
     _viewer: Any = None
     _widget: Any = None
     _closed = False
@@ -139,10 +175,14 @@ class TrameView:
         if n < 1:
             return []
         c = self._controls
+        # fixed widths: beside the play button, flexbox would shrink the track to ~60 px
         c["time"] = w.IntSlider(
-            value=self.time_index, min=0, max=n, description="time", continuous_update=False
-        )
-        c["play"] = w.Play(value=self.time_index, min=0, max=n, interval=interval)
+            value=self.time_index, min=0, max=n, description="time", continuous_update=False,
+            layout=w.Layout(width="255px", flex="0 0 auto"),
+            style={"description_width": "40px"},
+        )  # fmt: skip
+        c["play"] = w.Play(value=self.time_index, min=0, max=n, interval=interval,
+                           layout=w.Layout(width="95px", flex="0 0 auto"))  # fmt: skip
         w.jslink((c["play"], "value"), (c["time"], "value"))
         return [w.HBox([c["play"], c["time"]])]
 
@@ -205,7 +245,19 @@ class TrameView:
     # ---------------------------------------------------------------- export
     def screenshot(self, filename: str | os.PathLike | None = None):
         """The current view as an image array (and a PNG file when given)."""
-        return self.plotter.screenshot(filename, return_img=True)
+        pl = self.plotter
+        if self._viewer is not None and self._attached_mode == "client":
+            # the browser draws a client-side view, and the kernel's window is left
+            # stale (rendering suppressed): draw it now, offscreen
+            suppressed, pl.suppress_rendering = pl.suppress_rendering, False
+            try:
+                with render_environment():
+                    if pl._first_time:
+                        pl.show(auto_close=False, jupyter_backend="none")
+                    pl.render()
+            finally:
+                pl.suppress_rendering = suppressed
+        return pl.screenshot(filename, return_img=True)
 
     def export_html(self, filename: str | os.PathLike) -> Path:
         """One self-contained HTML page of the current view (vtk.js: drag to turn),
@@ -218,6 +270,24 @@ class TrameView:
     @property
     def _size(self) -> tuple[int, int]:
         return (self.window_size[0] * self._columns, self.window_size[1])
+
+    @property
+    def render_mode(self) -> str:
+        """Where frames are drawn: "server" (the kernel renders each frame offscreen and
+        sends it) or "client" (vtk.js turns the scene in the browser: a drag makes no
+        round trip; each change ships the geometry).
+
+        ``rendering=None`` means server. Client-side is not the default yet: measured in
+        JupyterLab behind jupyter-server-proxy on a machine without a GPU (the browser's
+        WebGL in software), its frames came later than the server's (see
+        ``benchmarks/bench_latency.py``); with a GPU in the browser it is the faster one.
+        Scenes over ``CLIENT_CELLS_MAX`` cells stay on the server even when asked."""
+        if self._viewer is not None and self._attached_mode is not None:
+            return self._attached_mode
+        if self.rendering != "client":
+            return "server"
+        cells = sum(m.n_cells for shown in self.meshes for m in shown.values())
+        return "client" if cells <= CLIENT_CELLS_MAX else "server"
 
     def _attach_viewer(self) -> None:
         enabled, prefix = self.server_proxy
@@ -233,13 +303,16 @@ class TrameView:
             def page(viewer, src, iframe_attrs=None, **options):
                 # only this page learns the key: the trame client sends it in its hello
                 src = f"{src}{'&' if '?' in src else '?'}secret={key}" if key else src
-                return Widget(viewer, src, iframe_attrs=iframe_attrs, **options)
+                return Widget(viewer, _with_session_url(src), iframe_attrs=iframe_attrs,
+                              **options)  # fmt: skip
 
             # (trame-vtklocal prints its wasm folder when the server starts: not in a cell)
             with contextlib.redirect_stdout(io.StringIO()):
+                self._attached_mode = self.render_mode  # (fixed for this viewer)
                 self._viewer = show_trame(
-                    self.plotter, mode="server", collapse_menu=True, handler=page, **kw
-                )
+                    self.plotter, mode=self._attached_mode, collapse_menu=True, handler=page,
+                    **kw,
+                )  # fmt: skip
         self._viewer.layout.width = f"{self.window_size[0] * self._columns + 20}px"
         self._viewer.layout.height = f"{self.window_size[1] + 20}px"
         if self._widget is not None:
