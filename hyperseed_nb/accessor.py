@@ -175,7 +175,7 @@ class HyperseedAccessor:
             Trace independent lines from these (3-D fields take (x, y, z) points); or
             leave None and the lines are placed by ``method`` at ``spacing``.
         spacing : float, optional
-            l_s of the placement (default 2 l_n).
+            The spacing l_s of the placement (default 2 l_n).
         method : str
             A name of :data:`~hyperseed_nb.seeding.METHODS` ("topological", "uniform",
             "boundary", "random", "evenly"); 3-D fields place from their template.

@@ -138,7 +138,7 @@ def process(
         spacing match this call; the others are computed again, with a warning naming the
         folder and the difference.
     spacing : float, optional
-        l_s of the lines (default 2 l_n).
+        The spacing l_s of the lines (default 2 l_n).
     progress : bool
         Show dask's progress bar.
     retries : int

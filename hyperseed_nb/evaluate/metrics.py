@@ -92,6 +92,7 @@ def resample(
     Returns
     -------
     samples : (M, dims)
+        The sample points.
     line : (M,) int
         The line of each sample.
     weight : (M,)
@@ -289,7 +290,7 @@ def interior_ends(
 
 
 def alignment_error(points: Any, offsets: Any, directors: Any) -> float:
-    """Length-weighted mean of ``1 - |t . n|`` over the segments.
+    """Length-weighted mean of ``1 - |t.n|`` over the segments.
 
     ``directors`` holds the director at every segment's midpoint: (S, 2 or 3)
     for the ``S = P - L`` segments in line order (see :func:`segment_midpoints`).

@@ -163,11 +163,13 @@ def from_director(
         an in-plane director), with a ``nz`` axis before ``ny`` in 3-D; normalised here.
     S : float or array_like
         Scalar order parameter, broadcast to the grid.
+    x, y, z
+        As in :func:`from_arrays`.
     P : float or array_like, optional
         Biaxial order parameter.
     m : array_like, optional
         Secondary director (needed with ``P``); its component along ``n`` is removed.
-    x, y, z, t, mask, l_n, attrs
+    t, mask, l_n, attrs
         As in :func:`from_arrays`.
     """
     nn = _as_unit_vectors(n, "n")

@@ -12,15 +12,15 @@ from .validation import validate_field
 def zslice(ds: xr.Dataset, z: float | None = None, *, index: int | None = None) -> xr.Dataset:
     """One z-plane of a 3-D field, as a 2-D field for the method.
 
+    The plane's ``inside`` becomes the 2-D ``mask``; ``attrs["z_slice"]`` records it.
+    A 2-D field is returned unchanged.
+
     Parameters
     ----------
     z : float, optional
         The plane nearest to this coordinate.
     index : int, optional
         The plane's index (default: the middle plane).
-
-    The plane's ``inside`` becomes the 2-D ``mask``; ``attrs["z_slice"]`` records it.
-    A 2-D field is returned unchanged.
     """
     if "z" not in ds["Q"].dims:
         return ds

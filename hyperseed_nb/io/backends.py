@@ -444,7 +444,7 @@ def read_openqmin(
         folder, a glob pattern, or a plain single file.
     lattice_spacing : float
         The distance between lattice sites: coordinates are ``lattice_spacing * site``.
-        (The old name ``spacing=`` raises a TypeError.)
+        The old name ``spacing=`` raises a TypeError.
     l_n : float, optional
         Nematic correlation length in the units of the coordinates. The ``l_n`` a file
         written by :func:`~hyperseed_nb.io.openqmin.write_openqmin` records in its header

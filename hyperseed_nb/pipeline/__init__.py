@@ -50,6 +50,7 @@ def stages_of(
     Returns
     -------
     PlanarStages or VolumeStages
+        The stages of a 2-D or of a 3-D field.
     """
     if not isinstance(ds, xr.Dataset):
         raise FieldTypeError(

@@ -21,6 +21,7 @@ def placement_metrics(lines: Any, ds: xr.Dataset, *, defects: Any = None) -> dic
     Parameters
     ----------
     lines : Hyperstreamlines
+        The lines to measure.
     ds : xarray.Dataset
         The field (one snapshot) the lines were traced on.
     defects : Defects, optional

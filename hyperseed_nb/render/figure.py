@@ -155,6 +155,7 @@ class Figure:
     window_size : (int, int)
         Size of one panel in pixels.
     background : str
+        Background colour of the panels.
     """
 
     def __init__(

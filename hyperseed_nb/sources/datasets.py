@@ -81,7 +81,7 @@ def analytic_defects(
     core : {"melted", "biaxial", "none"}
         Core structure.
     core_radius : float, optional
-        r_c of the core profile; defaults to ``l_n``.
+        The radius r_c of the core profile; defaults to ``l_n``.
     core_floor : float
         The order left at a core centre, as a fraction of S0 (``f`` runs from
         ``core_floor`` to 1): 0.2 mimics simulators whose cores only partly melt.
