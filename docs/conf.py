@@ -43,6 +43,10 @@ def _copy_notebooks() -> list[str]:
 
 
 NOTEBOOKS = _copy_notebooks()
+sys.path.insert(0, str(DOCS / "tools"))
+import gallery  # noqa: E402
+
+gallery.check()  # every notebook has a card and a thumbnail
 
 project = "hyperseed_nb"
 author = "the hyperseed_nb authors"

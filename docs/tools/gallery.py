@@ -1,10 +1,10 @@
 """The notebook gallery's cards and the notebooks' thumbnails.
 
 ``python docs/tools/gallery.py`` writes ``docs/_static/thumbnails/<notebook>.png`` from the
-first image output of each notebook executed by a docs build (the myst-nb cache in
-``docs/_build/.jupyter_cache``): run it after a build when a notebook is added or its
-first picture changes, and commit the PNGs. ``conf.py`` calls :func:`check` so a notebook
-without a thumbnail or a card fails the build.
+first picture (or the one :data:`PICTURE` names) of each notebook executed by a docs build
+(the myst-nb cache in ``docs/_build/.jupyter_cache``): run it after a build when a notebook
+is added or its first picture changes, and commit the PNGs. ``conf.py`` calls
+:func:`check`, so a notebook without a thumbnail or a card fails the build.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ DOCS = Path(__file__).resolve().parents[1]
 ROOT = DOCS.parent
 THUMBS = DOCS / "_static" / "thumbnails"
 WIDTH = 360  # pixels: a card's picture
+# which picture of a notebook is its thumbnail, where the first is not the best one
+PICTURE = {"02_paper_figures": 4, "04_dynamics": 1}
 
 
 def notebooks() -> list[str]:
@@ -42,29 +44,33 @@ def check(index: Path = DOCS / "gallery" / "index.md") -> None:
         )
 
 
-def first_image(nb_path: Path) -> bytes | None:
-    """The first image/png output of an executed notebook, from the myst-nb cache."""
+def first_image(nb_path: Path, index: int = 0) -> bytes | None:
+    """The first (or the ``index``-th) image/png output of an executed notebook, from the
+    myst-nb cache."""
+    import nbformat
     from jupyter_cache import get_cache
 
     cache = get_cache(DOCS / "_build" / ".jupyter_cache")
-    record = cache.get_cache_record_of_notebook(str(nb_path))  # raises KeyError: not executed
+    # the cached run of the notebook's current code (KeyError: not executed since it changed)
+    record = cache.match_cache_notebook(nbformat.read(nb_path, as_version=4))
     nb = cache.get_cache_bundle(record.pk).nb
-    for cell in nb.cells:
-        for out in cell.get("outputs", []):
-            png = out.get("data", {}).get("image/png")
-            if png:
-                return base64.b64decode(png)
-    return None
+    pngs = [
+        out["data"]["image/png"]
+        for cell in nb.cells
+        for out in cell.get("outputs", [])
+        if "image/png" in out.get("data", {})
+    ]
+    return base64.b64decode(pngs[index]) if len(pngs) > index else None
 
 
 def write_thumbnails() -> None:
     """Write every notebook's thumbnail (its first picture, WIDTH pixels wide)."""
-    from PIL import Image
+    from PIL import Image, ImageOps
 
     THUMBS.mkdir(parents=True, exist_ok=True)
     for name in notebooks():
         try:
-            data = first_image(DOCS / "gallery" / f"{name}.ipynb")
+            data = first_image(DOCS / "gallery" / f"{name}.ipynb", PICTURE.get(name, 0))
         except KeyError:
             print(f"{name}: not executed yet (build the docs first)", file=sys.stderr)
             continue
@@ -72,7 +78,7 @@ def write_thumbnails() -> None:
             print(f"{name}: no picture in its outputs", file=sys.stderr)
             continue
         im = Image.open(io.BytesIO(data)).convert("RGB")
-        im.thumbnail((WIDTH, WIDTH * 3 // 4))
+        im = ImageOps.pad(im, (WIDTH, WIDTH * 3 // 4), color="white")  # every card alike
         im.save(THUMBS / f"{name}.png", optimize=True)
         print(f"{name}: {im.size[0]}x{im.size[1]}")
 
