@@ -1,10 +1,13 @@
 """The docs name every public object: a new public name or accessor method without an API
-entry fails here (the docs build itself runs in .ci/run); the README stays short and its
-test command is the one .ci/run runs; every notebook has a gallery card and thumbnail."""
+entry fails here (the docs build itself runs in .ci/run); public docstrings pass the
+numpydoc checks docs/conf.py names; the README stays short and its test command is the one
+.ci/run runs; every notebook has a gallery card and thumbnail."""
 
 from __future__ import annotations
 
+import ast
 import importlib
+import inspect
 import re
 import sys
 from pathlib import Path
@@ -112,3 +115,51 @@ def test_every_notebook_has_a_gallery_card_and_thumbnail():
     finally:
         sys.path.pop(0)
     gallery.check()
+
+
+def _conf_value(name: str):
+    """A literal assigned in docs/conf.py (read, not run: running it copies notebooks)."""
+    tree = ast.parse((ROOT / "docs" / "conf.py").read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == name for t in node.targets
+        ):
+            return ast.literal_eval(node.value)
+    raise KeyError(name)
+
+
+def _public_callables() -> list[str]:
+    """Every public function, class and class member (method, property) the API pages
+    document: the entries of ``__all__``, the functions of its modules, the accessor's."""
+    names = []
+    for n in hs.__all__:
+        obj = getattr(hs, n)
+        if inspect.ismodule(obj):
+            members = getattr(obj, "__all__", None) or [
+                k for k, v in vars(obj).items() if getattr(v, "__module__", None) == obj.__name__
+            ]
+            names += [f"{obj.__name__}.{k}" for k in members if callable(getattr(obj, k))]
+        elif inspect.isclass(obj):
+            names.append(f"hyperseed_nb.{n}")
+            names += [
+                f"hyperseed_nb.{n}.{k}"
+                for k, v in vars(obj).items()
+                if not k.startswith("_")
+                and (inspect.isfunction(v) or isinstance(v, (property, classmethod, staticmethod)))
+            ]
+        elif callable(obj):
+            names.append(f"hyperseed_nb.{n}")
+    names += [f"hyperseed_nb.accessor.HyperseedAccessor.{k}" for k in vars(HyperseedAccessor)]
+    return [n for n in names if not n.rpartition(".")[2].startswith("_")]
+
+
+def test_public_docstrings_pass_numpydoc_validation():
+    """The checks of the docs build, on class members too (the build skips properties)."""
+    validate = pytest.importorskip("numpydoc.validate")
+    checks = validate.get_validation_checks(_conf_value("numpydoc_validation_checks"))
+    failures = {}
+    for name in _public_callables():
+        errors = [e for e in validate.validate(name)["errors"] if e[0] in checks]
+        if errors:
+            failures[name] = errors
+    assert not failures, f"docstrings failing numpydoc validation: {failures}"

@@ -163,26 +163,32 @@ class FieldContext:
     # ------------------------------------------------------------ grid
     @property
     def nx(self) -> int:
+        """Number of grid nodes along x."""
         return int(self.x.size)
 
     @property
     def ny(self) -> int:
+        """Number of grid nodes along y."""
         return int(self.y.size)
 
     @property
     def dx(self) -> float:
+        """Grid spacing along x."""
         return float((self.x[-1] - self.x[0]) / (self.nx - 1))
 
     @property
     def dy(self) -> float:
+        """Grid spacing along y."""
         return float((self.y[-1] - self.y[0]) / (self.ny - 1))
 
     @property
     def nz(self) -> int:
+        """Number of z planes (1 for a 2-D field)."""
         return 1 if self.z is None else int(self.z.size)
 
     @property
     def dz(self) -> float:
+        """Grid spacing along z (inf for a 2-D field)."""
         return float("inf") if self.z is None else float((self.z[-1] - self.z[0]) / (self.nz - 1))
 
     @property
@@ -213,6 +219,7 @@ class FieldContext:
 
     @property
     def n_times(self) -> int:
+        """Number of snapshots."""
         return len(self.times)
 
     @property
@@ -228,7 +235,7 @@ class FieldContext:
     # ------------------------------------------------------------ derived lengths
     @property
     def default_spacing(self) -> float:
-        """l_s = 2 l_n, the paper's choice."""
+        """The default line spacing l_s = 2 l_n, the paper's choice."""
         return 2.0 * self.l_n
 
     @property

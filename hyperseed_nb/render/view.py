@@ -149,6 +149,7 @@ class View:
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
+        """The names of the view options."""
         return tuple(f.name for f in fields(cls))
 
     def changed(self, **changes: Any) -> View:

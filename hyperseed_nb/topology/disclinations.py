@@ -141,6 +141,7 @@ class DisclinationLines:
 
     @property
     def total_length(self) -> float:
+        """Total length of all lines."""
         return float(self.lengths.sum())
 
     def linking_numbers(self) -> np.ndarray:

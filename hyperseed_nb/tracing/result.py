@@ -56,6 +56,7 @@ class Hyperstreamlines:
 
     @property
     def n_points(self) -> int:
+        """Number of points of all lines."""
         return int(self.points.shape[0])
 
     def line(self, k: int) -> np.ndarray:
