@@ -125,7 +125,7 @@ html_theme_options = {
     "footer_end": ["sphinx-version"],
     "secondary_sidebar_items": ["page-toc"],
 }
-html_sidebars = {"index": [], "benchmarks": [], "changelog": []}
+html_sidebars = {"index": [], "getting-started": [], "benchmarks": [], "changelog": []}
 html_show_sourcelink = False
 html_copy_source = False
 nitpicky = False
