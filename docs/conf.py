@@ -46,7 +46,27 @@ NOTEBOOKS = _copy_notebooks()
 sys.path.insert(0, str(DOCS / "tools"))
 import gallery  # noqa: E402
 
-gallery.check()  # every notebook has a card and a thumbnail
+gallery.check(thumbnails=False)  # every notebook has a card (thumbnails: once executed)
+
+
+def _read_gallery_last(app, env, docnames: list[str]) -> None:
+    """Read the gallery's index after its notebooks: by then they have run, so a new
+    notebook's thumbnail can be made from its first picture before the index shows it."""
+    if "gallery/index" in docnames:
+        docnames.remove("gallery/index")
+        docnames.append("gallery/index")
+
+
+def _gallery_thumbnails(app, docname: str, source: list[str]) -> None:
+    if docname == "gallery/index":
+        gallery.write_thumbnails(missing_only=True)
+        gallery.check()
+
+
+def setup(app):
+    app.connect("env-before-read-docs", _read_gallery_last)
+    app.connect("source-read", _gallery_thumbnails)
+
 
 project = "hyperseed_nb"
 author = "the hyperseed_nb authors"

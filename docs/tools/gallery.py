@@ -1,10 +1,12 @@
 """The notebook gallery's cards and the notebooks' thumbnails.
 
-``python docs/tools/gallery.py`` writes ``docs/_static/thumbnails/<notebook>.png`` from the
-first picture (or the one :data:`PICTURE` names) of each notebook executed by a docs build
-(the myst-nb cache in ``docs/_build/.jupyter_cache``): run it after a build when a notebook
-is added or its first picture changes, and commit the PNGs. ``conf.py`` calls
-:func:`check`, so a notebook without a thumbnail or a card fails the build.
+A notebook's thumbnail, ``docs/_static/thumbnails/<notebook>.png``, is its first picture
+(or the one :data:`PICTURE` names) from the run of a docs build (the myst-nb cache in
+``docs/_build/.jupyter_cache``). The build makes the thumbnails that are missing (a new
+notebook's) when it reads the gallery's index, after the notebooks; commit them.
+``python docs/tools/gallery.py`` writes them all again, after a build, when a first picture
+changes. ``conf.py`` calls :func:`check`, so a notebook without a card or a thumbnail
+fails the build.
 """
 
 from __future__ import annotations
@@ -27,11 +29,12 @@ def notebooks() -> list[str]:
     return sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
 
 
-def check(index: Path = DOCS / "gallery" / "index.md") -> None:
-    """Raise when a notebook has no thumbnail or no card on the gallery page."""
+def check(index: Path = DOCS / "gallery" / "index.md", *, thumbnails: bool = True) -> None:
+    """Raise when a notebook has no card on the gallery page (or, with ``thumbnails``, no
+    thumbnail)."""
     text = index.read_text()
     missing = [n for n in notebooks() if not (THUMBS / f"{n}.png").exists()]
-    if missing:
+    if thumbnails and missing:
         raise RuntimeError(
             f"notebooks without a gallery thumbnail: {missing}. Build the docs once, then run "
             "python docs/tools/gallery.py and commit docs/_static/thumbnails/."
@@ -63,12 +66,15 @@ def first_image(nb_path: Path, index: int = 0) -> bytes | None:
     return base64.b64decode(pngs[index]) if len(pngs) > index else None
 
 
-def write_thumbnails() -> None:
-    """Write every notebook's thumbnail (its first picture, WIDTH pixels wide)."""
+def write_thumbnails(*, missing_only: bool = False) -> None:
+    """Write every notebook's thumbnail (its first picture, WIDTH pixels wide), or only
+    those that do not exist yet."""
     from PIL import Image, ImageOps
 
     THUMBS.mkdir(parents=True, exist_ok=True)
     for name in notebooks():
+        if missing_only and (THUMBS / f"{name}.png").exists():
+            continue
         try:
             data = first_image(DOCS / "gallery" / f"{name}.ipynb", PICTURE.get(name, 0))
         except KeyError:
