@@ -326,3 +326,20 @@ def test_the_pom_view_and_its_microscope_controls(square):
     c["underlay"].value = "none"
     assert "underlay" not in ex.plotter.renderer.actors
     ex.close()
+
+
+def test_a_closed_explorer_frees_what_it_held(square):
+    """Issue 33, item 11: the widget registry kept every closed explorer alive (through
+    its controls' callbacks), with its plotter and meshes."""
+    import gc
+    import weakref
+
+    refs = []
+    for _ in range(3):
+        ex = Explorer(square, time=-1, window_size=(200, 200))
+        ex.widget()
+        ex.close()
+        refs.append(weakref.ref(ex))
+        del ex
+    gc.collect()
+    assert [r() for r in refs] == [None, None, None]

@@ -400,9 +400,34 @@ class TrameView:
         self._kept_timer = loop.call_later(1.5, refresh)
 
     def close(self) -> None:
-        """Release the plotter (the trame server lives and dies with the kernel)."""
+        """Release what the explorer holds: its widgets (the notebook's widget registry
+        kept them, and through their callbacks the explorer, its plotter and meshes), the
+        served view, the plotter, a pending refresh of the saved copy. The trame server
+        lives and dies with the kernel."""
+        timer = getattr(self, "_kept_timer", None)
+        if timer is not None:
+            timer.cancel()
+        self._kept_timer = self._kept = None
+        todo = [self._widget, self._viewer, getattr(self, "_beacon", None)]
+        todo += list(self._controls.values())
+        seen: set[int] = set()
+        while todo:
+            w = todo.pop()
+            if w is None or id(w) in seen:
+                continue
+            seen.add(id(w))
+            todo.extend(getattr(w, "children", ()) or ())
+            todo += [getattr(w, "layout", None), getattr(w, "style", None)]  # (models too)
+            with contextlib.suppress(Exception):
+                w.close()
+        viewer = getattr(self._viewer, "viewer", None)
+        with contextlib.suppress(Exception):
+            viewer.release_resources()
+        _LIVE["views"].discard(self)
         try:
             self.plotter.close()
         finally:
-            self._viewer = None
+            self._viewer = self._widget = None
+            self._controls = {}
+            self.meshes, self.frames = [], []
             self._closed = True
