@@ -118,7 +118,39 @@ def _wait_idle(page, timeout_ms: int) -> None:
     )
 
 
-def _run_quickstart(tmp: Path, env_extra: dict) -> dict:
+def _reopened(page) -> dict:
+    """Save the notebook, shut its kernel down, reload the page: the explorer's saved
+    copy must show and turn on a drag, with no kernel behind it."""
+    page.keyboard.press("Control+s")
+    time.sleep(3)
+    page.click("div.lm-MenuBar-itemLabel:text-is('Kernel')")
+    page.click("li.lm-Menu-item:has-text('Shut Down Kernel')")
+    time.sleep(3)
+    page.reload()
+    page.wait_for_selector(".jp-Notebook", timeout=90_000)
+    kept = page.locator(".jp-OutputArea iframe[srcdoc]").first
+    kept.wait_for(state="visible", timeout=60_000)
+    page.frame_locator(".jp-OutputArea iframe[srcdoc]").first.locator("canvas").first.wait_for(
+        timeout=60_000
+    )
+    kept.scroll_into_view_if_needed()
+    time.sleep(2)
+    before = _png_array(kept.screenshot())
+    box = kept.bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + 120, cy + 40, steps=8)
+    page.mouse.up()
+    time.sleep(1)
+    after = _png_array(kept.screenshot())
+    return {
+        "reopened_std": float(before.std()),
+        "reopened_dragged": float(np.mean(np.abs(after - before).max(-1) > 40) * 100),
+    }
+
+
+def _run_quickstart(tmp: Path, env_extra: dict, reopen: bool = False) -> dict:
     from playwright.sync_api import sync_playwright
 
     proc, port, token = _start_lab(tmp, env_extra)
@@ -207,6 +239,8 @@ def _run_quickstart(tmp: Path, env_extra: dict) -> dict:
             _wait_idle(page, 120_000)
             outputs = page.locator(".jp-OutputArea-output").all_inner_texts()
             result["errors"] = [t for t in outputs if "Traceback" in t or "Error:" in t]
+            if reopen:
+                result.update(_reopened(page))
             browser.close()
     finally:
         _stop(proc)
@@ -220,13 +254,15 @@ def test_quickstart_in_jupyterlab(tmp_path, proxy):
     env = {"PYVISTA_TRAME_SERVER_PROXY_PREFIX": "/proxy/"} if proxy else {}
     if not proxy:
         env["PYVISTA_TRAME_SERVER_PROXY_PREFIX"] = ""
-    r = _run_quickstart(tmp_path, env)
+    r = _run_quickstart(tmp_path, env, reopen=not proxy)
     print({k: v for k, v in r.items() if k != "log"})
     assert r["std"] > 10, r  # a rendered scene, not a blank canvas
     assert r["changed_percent"] > 1.0, r  # moving l_s changed the picture
     assert r["pom_percent"] > 1.0 and r["turn_percent"] > 1.0, r  # the POM view reacts
     assert r["errors"] == [], r
     assert r["kept_copies"] >= 1 and r["kept_visible"] == 0, r
+    if not proxy:  # saved, kernel shut down, reopened: the saved copy shows and turns
+        assert r["reopened_std"] > 10 and r["reopened_dragged"] > 1.0, r
     if proxy:
         assert "/proxy/" in r["src"], r["src"]
     else:

@@ -55,47 +55,40 @@ def _scene_state(plotter: Any) -> dict:
     app.SetImageEncoding(0)
     plotter.render()
     view_id = str(app.GetObjectIdMap().GetGlobalId(plotter.render_window))
-    return _Serializer(app).get_standalone_state(view_id)
+    protocol = _Serializer(app)
+    install_serializers()
+    return protocol.get_standalone_state(view_id)
 
 
-def _walk(node: Any):
-    """Every serialized object of a scene description."""
-    if isinstance(node, dict):
-        if "type" in node and "id" in node:
-            yield node
-        for child in node.get("dependencies", ()):
-            yield from _walk(child)
+def install_serializers() -> None:
+    """trame-vtk's serializers for cameras and colour bars, completed: a camera keeps its
+    parallel projection, scale and view angle, a colour bar its place and size (VTK's
+    normalized viewport coordinates become vtk.js's [-1, 1] box; trame-vtk puts every bar
+    at one fixed spot). Used for exported pages and for client-side views alike. Called
+    after a geometry protocol is made, since making one resets the registry."""
+    from trame_vtk.modules.vtk.serializers import actors, registry, render_windows
 
+    def camera(parent, cam, obj_id, context, depth):
+        out = render_windows.camera_serializer(parent, cam, obj_id, context, depth)
+        out["properties"].update(
+            parallelProjection=bool(cam.GetParallelProjection()),
+            parallelScale=cam.GetParallelScale(),
+            viewAngle=cam.GetViewAngle(),
+        )
+        return out
 
-def _restore(state: dict, plotter: Any) -> None:
-    """Put back what the serializer leaves out: each camera's projection, scale and view
-    angle, and each colour bar's place and size (VTK's normalized viewport coordinates
-    become vtk.js's [-1, 1] box)."""
-    from trame_vtk.modules.vtk.serializers.utils import reference_id
+    def bar(parent, actor, actor_id, context, depth):
+        out = actors.scalar_bar_actor_serializer(parent, actor, actor_id, context, depth)
+        if out:
+            (x, y), (w, h) = actor.GetPosition(), actor.GetPosition2()
+            out["properties"].update(
+                automated=False, boxPosition=[2 * x - 1, 2 * y - 1], boxSize=[2 * w, 2 * h]
+            )
+        return out
 
-    cameras, bars = {}, {}
-    for ren in plotter.renderers:
-        cam = ren.GetActiveCamera()
-        cameras[reference_id(cam)] = {
-            "parallelProjection": bool(cam.GetParallelProjection()),
-            "parallelScale": cam.GetParallelScale(),
-            "viewAngle": cam.GetViewAngle(),
-        }
-        props = ren.GetViewProps()
-        for i in range(props.GetNumberOfItems()):
-            p = props.GetItemAsObject(i)
-            if p.IsA("vtkScalarBarActor"):
-                x, y = p.GetPosition()
-                w, h = p.GetPosition2()
-                bars[reference_id(p)] = {
-                    "automated": False,
-                    "boxPosition": [2 * x - 1, 2 * y - 1],
-                    "boxSize": [2 * w, 2 * h],
-                }
-    for node in _walk(state["scene"]):
-        extra = cameras.get(node["id"]) or bars.get(node["id"])
-        if extra is not None:
-            node.setdefault("properties", {}).update(extra)
+    for name in ("vtkCamera", "vtkOpenGLCamera"):
+        registry.register_instance_serializer(name, camera)
+    registry.register_instance_serializer("vtkScalarBarActor", bar)
 
 
 def scene_html(plotter: Any, *, title: str = "hyperseed_nb scene", size=None) -> str:
@@ -118,7 +111,6 @@ def scene_html(plotter: Any, *, title: str = "hyperseed_nb scene", size=None) ->
     from trame_vtk.tools.vtksz2html import HTML_VIEWER_PATH
 
     state = _scene_state(plotter)
-    _restore(state, plotter)
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as z:
         z.writestr("index.json", json.dumps(state), compress_type=zipfile.ZIP_DEFLATED)

@@ -313,6 +313,10 @@ class TrameView:
                     self.plotter, mode=self._attached_mode, collapse_menu=True, handler=page,
                     **kw,
                 )  # fmt: skip
+            if self._attached_mode == "client":  # (its geometry protocol exists now)
+                from ..render.scene_html import install_serializers
+
+                install_serializers()
         self._viewer.layout.width = f"{self.window_size[0] * self._columns + 20}px"
         self._viewer.layout.height = f"{self.window_size[1] + 20}px"
         if self._widget is not None:
