@@ -1,7 +1,10 @@
 """Throughput of the batched 3x3 eigensolver against np.linalg.eigh, same run: on one core,
-then the closed form on every core (as the pipeline runs it; eigh's batch is serial).
+then the closed form on every core (as the pipeline runs it; eigh's batch is serial);
+then the public ``ds.hyperseed.eigen()`` of a 512^2 field with every output read
+(validation, the Dataset, eigenvalues, n, m, l, S and biaxiality), against eigh of its Q.
 
 Run: python benchmarks/bench_eigen.py   (ratios: min-max over the rounds)
+     python benchmarks/bench_eigen.py --public   (the public row only)
 """
 
 from __future__ import annotations
@@ -27,7 +30,39 @@ def _best(f, repeat=3):
     return best
 
 
+def public(rounds: int = 5) -> list[float]:
+    """``ds.hyperseed.eigen()`` with all outputs read, as x np.linalg.eigh, per round."""
+    import hyperseed_nb as hs
+
+    ds = hs.datasets.analytic_defects(n=512, noise=0.05, rng=1)
+    Q = ds["Q"].values
+
+    def call():
+        e = ds.hyperseed.eigen()
+        for name in e.data_vars:
+            np.asarray(e[name].values).sum()  # read every output
+
+    def ref():
+        vals, vecs = np.linalg.eigh(Q)
+        vals.sum(), vecs.sum()
+
+    call()  # compile / load the kernels
+    ratios = []
+    for _ in range(rounds):  # alternated, best of 3 each
+        t_ref = _best(ref)
+        ratios.append(t_ref / _best(call))
+    span = f"{min(ratios):.2f}-{max(ratios):.2f}x eigh"
+    print(f"{'512x512':>12} {'ds.hyperseed.eigen()':>22} {span:>18}")
+    print(f"  target >= 10x: {'PASS' if np.median(ratios) >= 10 else 'FAIL'} (median)")
+    return ratios
+
+
 def main() -> None:
+    import sys
+
+    if "--public" in sys.argv:
+        public()
+        return
     import numba
 
     from hyperseed_nb.field.eigen import eigh3
@@ -57,6 +92,7 @@ def main() -> None:
             rate = np.median(rates[backend, threads])
             print(f"{label:>12} {name:>16} {rate:12.3e} {min(r):8.2f}-{max(r):.2f}")
         del A
+    public()
 
 
 if __name__ == "__main__":

@@ -69,7 +69,12 @@ def _tubes() -> None:
 
 
 def _tracing() -> None:
-    _field2d().hyperseed.hyperstreamlines(method="uniform", spacing=SPACING)
+    from .field.checks import _compiled
+
+    ds = _field2d()
+    _compiled(ds["Q"].values, None)  # validation's pass (used on larger fields)
+    ds.hyperseed.eigen()
+    ds.hyperseed.hyperstreamlines(method="uniform", spacing=SPACING)
 
 
 def _fill() -> None:

@@ -218,3 +218,36 @@ def test_blocked_batch_equals_one_tensor_at_a_time():
     np.testing.assert_array_equal(vec[0], np.eye(3))
     for size in (1, 5, EIG_BLOCK + 1):
         np.testing.assert_array_equal(eigh3(A[:size])[0], lam[:size])
+
+
+@pytest.mark.parametrize("kind", ["random", "uniaxial", "isotropic"])
+def test_public_eigen_matches_eigh(kind):
+    """ds.hyperseed.eigen() (the fused kernel) against np.linalg.eigh of the same Q, on
+    random, uniaxial (a degenerate pair) and isotropic (all equal) tensors."""
+    rng = np.random.default_rng(5)
+    shape = (40, 50)
+    if kind == "random":
+        Q = _random_q(rng, 2000).reshape(shape + (3, 3)) * 0.2
+    elif kind == "uniaxial":
+        Q = _uniaxial(rng, 2000, S=0.4).reshape(shape + (3, 3))
+    else:
+        Q = np.zeros(shape + (3, 3))
+    ds = hs.from_arrays(Q, x=np.linspace(0, 1, 50), y=np.linspace(0, 1, 40))
+    e = ds.hyperseed.eigen()
+    w, U = np.linalg.eigh(Q)
+    lam = e["eigenvalues"].values
+    np.testing.assert_allclose(lam, w[..., ::-1] + 1 / 3, atol=1e-12)
+    np.testing.assert_allclose(e["S"].values, 1.5 * w[..., -1], atol=1e-12)
+    np.testing.assert_allclose(e["biaxiality"].values, biaxiality_of(Q), atol=1e-9)
+    n, m, l = (e[k].values for k in ("n", "m", "l"))
+    frame = np.stack([n, m, l], axis=-2)
+    np.testing.assert_allclose(np.linalg.det(frame), 1.0, atol=1e-12)
+    rec = np.einsum("...ki,...k,...kj->...ij", frame, lam - 1 / 3, frame)
+    np.testing.assert_allclose(rec, Q, atol=1e-12)
+    if kind == "uniaxial":  # the isolated eigenvector is eigh's, up to sign
+        np.testing.assert_allclose(np.abs(np.sum(n * U[..., :, -1], -1)), 1.0, atol=1e-10)
+    if kind == "isotropic":
+        np.testing.assert_array_equal(n, np.broadcast_to([1.0, 0, 0], n.shape))
+        assert float(np.abs(e["biaxiality"]).max()) == 0.0
+    assert e["n"].dims == ("y", "x", "i") and e["S"].dims == ("y", "x")
+    np.testing.assert_array_equal(e["x"].values, ds["x"].values)

@@ -22,6 +22,13 @@ def _coord(values: Any, name: str, n: int) -> np.ndarray:
     return arr.copy()
 
 
+def _variable(dims: tuple[str, ...], data: np.ndarray) -> xr.Variable:
+    """A Variable of a numpy array, made without xarray's duck-array checks: those
+    import dask.array (about 0.2 s and 30 MB in a fresh process) to learn that a numpy
+    array is not a dask one."""
+    return xr.Variable(dims, data, fastpath=True)
+
+
 def from_arrays(
     Q: Any,
     *,
@@ -96,7 +103,9 @@ def from_arrays(
             f"t was given but Q has no time axis (shape {Q.shape}); expected "
             f"{shape.split(' or ')[1]}, or drop t."
         )
-    ds = xr.Dataset({"Q": (dims, Q)}, coords=coords)
+    ds = xr.Dataset(
+        {"Q": _variable(dims, Q)}, coords={k: _variable((k,), v) for k, v in coords.items()}
+    )
     if mask is not None:
         m = np.array(mask, copy=True)
         if m.shape != Q.shape[-2 - ng : -2]:
@@ -104,7 +113,7 @@ def from_arrays(
                 f"mask must have the grid's shape {Q.shape[-2 - ng : -2]} ({', '.join(grid)}); "
                 f"got {m.shape}."
             )
-        ds["mask"] = (grid, m)
+        ds["mask"] = _variable(grid, m)
     if attrs:
         ds.attrs.update(attrs)
     if l_n is not None:

@@ -16,95 +16,12 @@ import numpy as np
 import xarray as xr
 
 from .._numba import HAVE_NUMBA, njit, parallel_for
+from .jacobi import _jacobi_range, _put_frame, _sym
 
 IN_PLANE_MIN = 0.1
 """Below this length of its in-plane part (n within about 6 degrees of z) the director has
 no in-plane direction: no in-plane line is traced there, and its lattice winding is not
 resolved (the projected angle turns faster than the lattice samples it)."""
-
-
-@njit(cache=True, inline="always")
-def _largest_positive(v0, v1, v2):  # pragma: no cover - compiled
-    """The sign convention: the component of largest magnitude is positive."""
-    big = v1 if abs(v1) > abs(v0) else v0
-    big = v2 if abs(v2) > abs(big) else big
-    sgn = -1.0 if big < 0.0 else 1.0
-    return sgn * v0, sgn * v1, sgn * v2
-
-
-@njit(cache=True)
-def _rot(app, aqq, apq, arp, arq, vp0, vp1, vp2, vq0, vq1, vq2):  # pragma: no cover
-    """One Jacobi rotation zeroing a_pq; r is the third index. Returns updated values."""
-    if apq == 0.0:
-        return app, aqq, arp, arq, vp0, vp1, vp2, vq0, vq1, vq2
-    theta = (aqq - app) / (2.0 * apq)
-    if abs(theta) > 1e150:
-        t = 0.5 / theta
-    else:
-        t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
-        if theta < 0.0:
-            t = -t
-    c = 1.0 / math.sqrt(t * t + 1.0)
-    s = t * c
-    tau = s / (1.0 + c)
-    app = app - t * apq
-    aqq = aqq + t * apq
-    g, h = arp, arq
-    arp = g - s * (h + g * tau)
-    arq = h + s * (g - h * tau)
-    g, h = vp0, vq0
-    vp0 = g - s * (h + g * tau)
-    vq0 = h + s * (g - h * tau)
-    g, h = vp1, vq1
-    vp1 = g - s * (h + g * tau)
-    vq1 = h + s * (g - h * tau)
-    g, h = vp2, vq2
-    vp2 = g - s * (h + g * tau)
-    vq2 = h + s * (g - h * tau)
-    return app, aqq, arp, arq, vp0, vp1, vp2, vq0, vq1, vq2
-
-
-@njit(cache=True)
-def _eig3(a00, a01, a02, a11, a12, a22):  # pragma: no cover - compiled
-    """Cyclic Jacobi on one symmetric 3x3; returns sorted (l0, l1, l2, n, m) scalars."""
-    # columns of V: u (col 0), v (col 1), w (col 2)
-    u0, u1, u2 = 1.0, 0.0, 0.0
-    v0, v1, v2 = 0.0, 1.0, 0.0
-    w0, w1, w2 = 0.0, 0.0, 1.0
-    diag = a00 * a00 + a11 * a11 + a22 * a22
-    for _sweep in range(50):
-        off = a01 * a01 + a02 * a02 + a12 * a12
-        if off <= 1e-30 * (diag + off) or not (off == off):
-            break
-        # (p, q, r) = (0, 1, 2)
-        a00, a11, a02, a12, u0, u1, u2, v0, v1, v2 = _rot(
-            a00, a11, a01, a02, a12, u0, u1, u2, v0, v1, v2
-        )
-        a01 = 0.0
-        # (0, 2, 1)
-        a00, a22, a01, a12, u0, u1, u2, w0, w1, w2 = _rot(
-            a00, a22, a02, a01, a12, u0, u1, u2, w0, w1, w2
-        )
-        a02 = 0.0
-        # (1, 2, 0)
-        a11, a22, a01, a02, v0, v1, v2, w0, w1, w2 = _rot(
-            a11, a22, a12, a01, a02, v0, v1, v2, w0, w1, w2
-        )
-        a12 = 0.0
-    l0, l1, l2 = a00, a11, a22
-    # sort descending, carrying the vectors
-    if l1 > l0:
-        l0, l1 = l1, l0
-        u0, u1, u2, v0, v1, v2 = v0, v1, v2, u0, u1, u2
-    if l2 > l1:
-        l1, l2 = l2, l1
-        v0, v1, v2, w0, w1, w2 = w0, w1, w2, v0, v1, v2
-        if l1 > l0:
-            l0, l1 = l1, l0
-            u0, u1, u2, v0, v1, v2 = v0, v1, v2, u0, u1, u2
-    u0, u1, u2 = _largest_positive(u0, u1, u2)
-    v0, v1, v2 = _largest_positive(v0, v1, v2)
-    return l0, l1, l2, u0, u1, u2, v0, v1, v2
 
 
 @njit(cache=True, inline="always")
@@ -269,48 +186,29 @@ def _eig_blocks(A, lam, V, b0, b1):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _jacobi_range(A, lam, V, k0, k1):  # pragma: no cover - compiled
-    """Tensors k0 to k1 through the cyclic Jacobi solver :func:`_eig3`."""
-    for k in range(k0, k1):
-        l0, l1, l2, n0, n1, n2, m0, m1, m2 = _eig3(
-            A[k, 0, 0], _sym(A, k, 0, 1), _sym(A, k, 0, 2), A[k, 1, 1], _sym(A, k, 1, 2),
-            A[k, 2, 2],
-        )  # fmt: skip
-        _put_frame(lam, V, k, l0, l1, l2, n0, n1, n2, m0, m1, m2)
-
-
-@njit(cache=True, inline="always")
-def _sym(A, k, i, j):  # pragma: no cover - compiled
-    return 0.5 * (A[k, i, j] + A[k, j, i])
-
-
-@njit(cache=True, inline="always")
-def _put_frame(lam, V, k, l0, l1, l2, n0, n1, n2, m0, m1, m2):  # pragma: no cover
-    lam[k, 0], lam[k, 1], lam[k, 2] = l0, l1, l2
-    V[k, 0, 0], V[k, 0, 1], V[k, 0, 2] = n0, n1, n2
-    V[k, 1, 0], V[k, 1, 1], V[k, 1, 2] = m0, m1, m2
-    V[k, 2, 0] = n1 * m2 - n2 * m1
-    V[k, 2, 1] = n2 * m0 - n0 * m2
-    V[k, 2, 2] = n0 * m1 - n1 * m0
-
-
-@njit(cache=True)
 def _eig_block(A, lam, V, a, b):  # pragma: no cover - compiled
     """Tensors a to b through :func:`_eig3_fast` in one loop over a contiguous work
     array (one column per tensor, passed whole with a count: a sliced view would hide
     its unit stride from the vectoriser)."""
     w = np.empty((15, EIG_BLOCK))
     n = b - a
-    for j in range(n):
-        k = a + j
-        w[0, j], w[1, j], w[2, j] = A[k, 0, 0], _sym(A, k, 0, 1), _sym(A, k, 0, 2)
-        w[3, j], w[4, j], w[5, j] = A[k, 1, 1], _sym(A, k, 1, 2), A[k, 2, 2]
-    _eig_lanes(w, n)
+    _solve_block(A, w, a, n)
     for j in range(n):
         _put_frame(
             lam, V, a + j, w[6, j], w[7, j], w[8, j], w[9, j], w[10, j], w[11, j], w[12, j],
             w[13, j], w[14, j],
         )  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def _solve_block(A, w, a, n):  # pragma: no cover - compiled
+    """Tensors a to a + n of A (their symmetric part) into rows 0-5 of the work array,
+    solved into its rows 6-14 (eigenvalues, n, m)."""
+    for j in range(n):
+        k = a + j
+        w[0, j], w[1, j], w[2, j] = A[k, 0, 0], _sym(A, k, 0, 1), _sym(A, k, 0, 2)
+        w[3, j], w[4, j], w[5, j] = A[k, 1, 1], _sym(A, k, 1, 2), A[k, 2, 2]
+    _eig_lanes(w, n)
 
 
 @njit(cache=True)
@@ -421,10 +319,64 @@ def _biaxiality(q2: np.ndarray, q3: np.ndarray) -> np.ndarray:
     return np.clip(b, 0.0, 1.0)
 
 
+@njit(cache=True)
+def _field_blocks(A, lam, n, m, l, S, beta, b0, b1):  # pragma: no cover - compiled
+    """Blocks b0 to b1 (EIG_BLOCK tensors each) of the public eigen-analysis: the
+    eigenvalues of D = Q + I/3, the frame n, m, l, S and the biaxiality, each written
+    straight into its own output (no frame array to copy the vectors out of)."""
+    N = A.shape[0]
+    w = np.empty((15, EIG_BLOCK))
+    for blk in range(b0, b1):
+        a = blk * EIG_BLOCK
+        cnt = min(N, a + EIG_BLOCK) - a
+        _solve_block(A, w, a, cnt)
+        for j in range(cnt):
+            k = a + j
+            q0, q1, q2 = w[6, j], w[7, j], w[8, j]
+            lam[k, 0], lam[k, 1], lam[k, 2] = q0 + 1.0 / 3.0, q1 + 1.0 / 3.0, q2 + 1.0 / 3.0
+            n0, n1, n2 = w[9, j], w[10, j], w[11, j]
+            m0, m1, m2 = w[12, j], w[13, j], w[14, j]
+            n[k, 0], n[k, 1], n[k, 2] = n0, n1, n2
+            m[k, 0], m[k, 1], m[k, 2] = m0, m1, m2
+            l[k, 0] = n1 * m2 - n2 * m1
+            l[k, 1] = n2 * m0 - n0 * m2
+            l[k, 2] = n0 * m1 - n1 * m0
+            S[k] = 1.5 * q0
+            # beta^2 = 1 - 6 (tr Q^3)^2 / (tr Q^2)^3, from the eigenvalues of Q
+            t2 = q0 * q0 + q1 * q1 + q2 * q2
+            t3 = q0 * q0 * q0 + q1 * q1 * q1 + q2 * q2 * q2
+            b = 0.0
+            if t2 > 1e-300:
+                b = min(1.0, max(0.0, 1.0 - 6.0 * t3 * t3 / (t2 * t2 * t2)))
+            beta[k] = b
+
+
 def _analyse(Q: np.ndarray) -> tuple[np.ndarray, ...]:
-    lam, vec = eigh3(Q)
-    lam_d = lam + 1.0 / 3.0
-    return lam_d, vec[..., 0, :], vec[..., 1, :], vec[..., 2, :]
+    """Eigenvalues of D, n, m, l, S and biaxiality of a batch Q (..., 3, 3)."""
+    lead = Q.shape[:-2]
+    if not HAVE_NUMBA:
+        lam, vec = eigh3(Q)
+        lam_d = lam + 1.0 / 3.0
+        vecs = [np.ascontiguousarray(vec[..., r, :]) for r in range(3)]
+        return lam_d, *vecs, 1.5 * lam[..., 0], biaxiality_from_eigenvalues(lam_d)
+    flat = np.ascontiguousarray(Q, dtype=float).reshape(-1, 3, 3)
+    N = flat.shape[0]
+    lam, n, m, l = (np.empty((N, 3)) for _ in range(4))
+    S, beta = np.empty(N), np.empty(N)
+    blocks = (N + EIG_BLOCK - 1) // EIG_BLOCK
+    parallel_for(_field_blocks, blocks, flat, lam, n, m, l, S, beta, grain=128)
+    vec = lead + (3,)
+    return (
+        lam.reshape(vec),
+        n.reshape(vec),
+        m.reshape(vec),
+        l.reshape(vec),
+        *(v.reshape(lead) for v in (S, beta)),
+    )
+
+
+_NAMES = ("eigenvalues", "n", "m", "l", "S", "biaxiality")
+_ATTRS = {"tensor": "D = Q + I/3", "order": "decreasing", "frame": "l = n x m"}
 
 
 def eigen(ds: xr.Dataset) -> xr.Dataset:
@@ -438,29 +390,27 @@ def eigen(ds: xr.Dataset) -> xr.Dataset:
         largest eigenvalue of Q) and ``biaxiality``. Lazy (dask) input gives lazy output.
     """
     Q = ds["Q"]
-    lam, n, m, l = xr.apply_ufunc(
-        _analyse,
-        Q,
-        input_core_dims=[["i", "j"]],
-        output_core_dims=[["eig"], ["i"], ["i"], ["i"]],
-        dask="parallelized",
-        output_dtypes=[float, float, float, float],
-        dask_gufunc_kwargs={"output_sizes": {"eig": 3, "i": 3}},
-    )
-    out = xr.Dataset(
-        {"eigenvalues": lam, "n": n, "m": m, "l": l},
-        coords={"eig": [1, 2, 3]},
-        attrs={"tensor": "D = Q + I/3", "order": "decreasing", "frame": "l = n x m"},
-    )
-    out["S"] = 1.5 * (lam.isel(eig=0) - 1.0 / 3.0)
-    out["biaxiality"] = xr.apply_ufunc(
-        biaxiality_of,
-        Q,
-        input_core_dims=[["i", "j"]],
-        dask="parallelized",
-        output_dtypes=[float],
-    )
-    return out
+    lead = Q.dims[:-2]
+    core = [("eig",), ("i",), ("i",), ("i",), (), ()]
+    if Q.chunks is not None:
+        outs = xr.apply_ufunc(
+            _analyse,
+            Q,
+            input_core_dims=[["i", "j"]],
+            output_core_dims=[list(c) for c in core],
+            dask="parallelized",
+            output_dtypes=[float] * 6,
+            dask_gufunc_kwargs={"output_sizes": {"eig": 3, "i": 3}},
+        )
+        out = xr.Dataset(dict(zip(_NAMES, outs)), coords={"eig": [1, 2, 3]}, attrs=_ATTRS)
+        return out
+    # numpy data: the Dataset is assembled directly (apply_ufunc's alignment and
+    # duck-array checks cost as much as the solve on a 512^2 field)
+    arrays = _analyse(np.asarray(Q.values))
+    data = {k: xr.Variable(lead + c, a, fastpath=True) for k, c, a in zip(_NAMES, core, arrays)}
+    coords = {k: v.variable for k, v in Q.coords.items() if set(v.dims) <= set(lead)}
+    coords["eig"] = xr.Variable(("eig",), np.array([1, 2, 3]), fastpath=True)
+    return xr.Dataset(data, coords=coords, attrs=dict(_ATTRS))
 
 
 def westin(ds: xr.Dataset) -> xr.Dataset:

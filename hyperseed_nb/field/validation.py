@@ -22,6 +22,7 @@ import numpy as np
 import xarray as xr
 
 from ..errors import FieldError, FieldTypeError, HyperseedWarning
+from .checks import value_stats
 from .context import l_n_of
 
 SPATIAL_DIMS = ("y", "x")
@@ -198,15 +199,13 @@ def _check_values(
     q: np.ndarray, mask: np.ndarray | None, tol: float, project: bool, *, stacklevel: int
 ) -> np.ndarray | None:
     """Raise on bad values; the projected array when ``project`` changes Q, else None."""
-    inside = q if mask is None else q[..., mask, :, :]
-    if not np.all(np.isfinite(inside)):
-        nbad = int(np.sum(~np.isfinite(inside).all(axis=(-1, -2))))
+    nbad, peak, asym, trace = value_stats(q, mask)
+    if nbad:
         where = "inside the mask" if mask is not None else "(no mask is set)"
         raise FieldError(
             f"Q has {nbad} non-finite tensor(s) {where}. Fill them (ds.fillna(0)) or "
             "exclude them with a boolean 'mask' variable (False there)."
         )
-    peak = float(np.max(np.abs(inside))) if inside.size else 0.0
     if peak > MAX_MAGNITUDE:
         raise FieldError(
             f"Q reaches {peak:.3g}: an alignment tensor's entries lie within +-1 (its "
@@ -215,10 +214,7 @@ def _check_values(
             "the units of the file."
         )
     scale = max(peak, 1e-300)
-    if not inside.size:  # (a dask chunk wholly outside the mask: nothing to check)
-        return None
-    asym = float(np.max(np.abs(inside - np.swapaxes(inside, -1, -2)))) / scale
-    trace = float(np.max(np.abs(np.trace(inside, axis1=-2, axis2=-1)))) / scale
+    asym, trace = asym / scale, trace / scale
     if project and asym > PROJECT_ASYMMETRY:
         raise FieldError(
             f"Q is far from symmetric (relative asymmetry {asym:.3g}, more than "

@@ -19,7 +19,7 @@ import xarray as xr
 
 from .._validation import check_choice, check_nonnegative, check_positive
 from ..errors import HyperseedWarning, ParameterError
-from ..field.container import from_arrays, uniaxial_q
+from ..field.container import _variable, from_arrays, uniaxial_q
 from .lines3d import (  # noqa: F401  (the 3-D analytic datasets, in hs.datasets)
     disclination_loop,
     true_lines,
@@ -242,7 +242,7 @@ def _load(path: Path) -> xr.Dataset:
             attrs=attrs,
         )
         if "free_energy" in z.files:
-            ds["free_energy"] = ("t", z["free_energy"])
+            ds["free_energy"] = _variable(("t",), z["free_energy"])
         return ds
 
 
