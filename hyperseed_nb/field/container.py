@@ -29,6 +29,15 @@ def _variable(dims: tuple[str, ...], data: np.ndarray) -> xr.Variable:
     return xr.Variable(dims, data, fastpath=True)
 
 
+def _index(name: str, values: np.ndarray) -> xr.IndexVariable:
+    """A dimension coordinate, given to xarray as the pandas index it builds from it
+    (from a numpy array it first asks dask whether the array is a dask collection,
+    which imports dask: most of reading a built-in dataset in a fresh process)."""
+    import pandas as pd  # (imported by xarray already)
+
+    return xr.IndexVariable((name,), pd.Index(values))
+
+
 def from_arrays(
     Q: Any,
     *,
@@ -74,6 +83,27 @@ def from_arrays(
         The field; the input arrays are copied, never modified.
     """
     Q = np.array(Q, dtype=float, copy=True)
+    m = None if mask is None else np.array(mask, copy=True)
+    ds = assemble(Q, x=x, y=y, z=z, t=t, mask=m, l_n=l_n, attrs=attrs)
+    return validate_field(ds, project=project, tol=tol)
+
+
+def assemble(
+    Q: np.ndarray,
+    *,
+    x: Any,
+    y: Any,
+    z: Any = None,
+    t: Any = None,
+    mask: Any = None,
+    l_n: float | None = None,
+    attrs: dict | None = None,
+) -> xr.Dataset:
+    """The field Dataset of :func:`from_arrays`, holding ``Q`` and ``mask`` themselves
+    (no copy) and with the shapes checked but not the values: for arrays the caller
+    owns and knows valid (the package's own dataset cache, written from validated
+    fields)."""
+    Q = np.asarray(Q, dtype=float)
     grid: tuple[str, ...] = ("z",) + SPATIAL_DIMS if z is not None else SPATIAL_DIMS
     ng = len(grid)
     shape = (
@@ -103,11 +133,9 @@ def from_arrays(
             f"t was given but Q has no time axis (shape {Q.shape}); expected "
             f"{shape.split(' or ')[1]}, or drop t."
         )
-    ds = xr.Dataset(
-        {"Q": _variable(dims, Q)}, coords={k: _variable((k,), v) for k, v in coords.items()}
-    )
+    ds = xr.Dataset({"Q": _variable(dims, Q)}, coords={k: _index(k, v) for k, v in coords.items()})
     if mask is not None:
-        m = np.array(mask, copy=True)
+        m = np.asarray(mask)
         if m.shape != Q.shape[-2 - ng : -2]:
             raise FieldError(
                 f"mask must have the grid's shape {Q.shape[-2 - ng : -2]} ({', '.join(grid)}); "
@@ -118,7 +146,7 @@ def from_arrays(
         ds.attrs.update(attrs)
     if l_n is not None:
         ds.attrs["l_n"] = check_positive(l_n, name="l_n")
-    return validate_field(ds, project=project, tol=tol)
+    return ds
 
 
 def uniaxial_q(n: np.ndarray, S: Any) -> np.ndarray:

@@ -19,7 +19,7 @@ import xarray as xr
 
 from .._validation import check_choice, check_nonnegative, check_positive
 from ..errors import HyperseedWarning, ParameterError
-from ..field.container import _variable, from_arrays, uniaxial_q
+from ..field.container import _variable, assemble, from_arrays, uniaxial_q
 from .lines3d import (  # noqa: F401  (the 3-D analytic datasets, in hs.datasets)
     disclination_loop,
     true_lines,
@@ -232,7 +232,9 @@ def _load(path: Path) -> xr.Dataset:
         attrs = {k[5:]: z[k][()] for k in z.files if k.startswith("attr_")}
         attrs = {k: (v.item() if np.ndim(v) == 0 else v) for k, v in attrs.items()}
         get = {k: z[k] for k in ("mask", "z", "t") if k in z.files}
-        ds = from_arrays(
+        # (no second copy and no value checks: np.load's arrays are fresh, the zip's
+        # checksums catch a damaged file, and the field was validated when stored)
+        ds = assemble(
             z["Q"],
             x=z["x"],
             y=z["y"],
