@@ -192,6 +192,41 @@ def warm(
     return out
 
 
+DATASETS: tuple[tuple[str, dict], ...] = (
+    ("uniform_disk", {}),
+    ("two_defect_disk", {}),
+    ("many_defect_square", {}),
+    ("many_defect_square", {"times": (80.0,)}),
+    ("saturn_ring", {}),
+    ("saturn_ring", {"n": 32, "radius_cells": 6}),
+    ("quench3d", {}),
+)
+"""The built-in datasets the notebooks read, with their arguments: simulated once into
+the dataset cache by ``hyperseed-nb warmup --datasets`` (an image's build step), since
+the 3-D ones take 10-50 s each on a first run."""
+
+
+def build_datasets(log: Callable[[str], None] | None = None) -> dict[str, float]:
+    """Simulate (or find in the cache) every dataset of :data:`DATASETS`.
+
+    Returns
+    -------
+    dict
+        Seconds per dataset call, by a label with its arguments.
+    """
+    from .sources import datasets
+
+    out: dict[str, float] = {}
+    for name, options in DATASETS:
+        label = name + (f"({', '.join(f'{k}={v}' for k, v in options.items())})")
+        t0 = time.perf_counter()
+        getattr(datasets, name)(**options)
+        out[label] = time.perf_counter() - t0
+        if log:
+            log(f"{out[label]:6.1f} s  dataset {label}")
+    return out
+
+
 def _cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -269,6 +304,11 @@ def _options(p: argparse.ArgumentParser) -> None:
         default=",".join(PARTS),
         help=f"comma-separated parts (default all: {','.join(PARTS)})",
     )
+    p.add_argument(
+        "--datasets",
+        action="store_true",
+        help="also simulate the built-in datasets the notebooks read into the cache",
+    )
     p.add_argument("--nice", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("-q", "--quiet", action="store_true", help="no output")
 
@@ -278,12 +318,17 @@ def run(args: argparse.Namespace) -> int:
     parts = check_parts([p.strip() for p in args.parts.split(",") if p.strip()])
     if args.nice and hasattr(os, "nice"):
         os.nice(5)  # a helper: the job it helps comes first
+    log = None if args.quiet else print
     if not HAVE_NUMBA:
-        if not args.quiet:
-            print("numba is not installed: nothing to compile (the kernels run as Python).")
+        if log:
+            log("numba is not installed: nothing to compile (the kernels run as Python).")
+        if args.datasets:
+            build_datasets(log=log)
         return 0
     t0 = time.perf_counter()
-    done = warm(parts, log=None if args.quiet else print, helper=args.nice)
+    done = warm(parts, log=log, helper=args.nice)
+    if args.datasets:
+        build_datasets(log=log)
     if not args.quiet:
         print(
             f"{len(done)} of {len(parts)} parts in {time.perf_counter() - t0:.1f} s; cache: "
