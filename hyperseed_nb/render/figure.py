@@ -136,6 +136,9 @@ class Panel:
         empty where no vector copy exists (3-D scenes).
     frame : Frame or None
         The stages' results the panel shows.
+    make_vector : callable, optional
+        Makes ``vector`` when :meth:`shapes` first needs it: the shapes of a panel of
+        many lines take seconds, and only .svg/.pdf output reads them.
     """
 
     label: str
@@ -143,6 +146,13 @@ class Panel:
     camera: Any
     vector: list = field(default_factory=list)
     frame: Any = None
+    make_vector: Any = None
+
+    def shapes(self) -> list:
+        """The vector shapes (made now if they were left for later)."""
+        if self.make_vector is not None:
+            self.vector, self.make_vector = self.make_vector(), None
+        return self.vector
 
 
 class Figure:
@@ -243,7 +253,7 @@ class Figure:
         elif ext in (".svg", ".pdf"):
             from .vector import save_vector
 
-            if any(not p.vector for p in self.panels):
+            if any(not p.shapes() for p in self.panels):
                 raise ParameterError(
                     f"{path.name}: vector output draws 2-D pictures; this figure shows a "
                     "3-D scene. Save it as .png, or as .html for an interactive scene."

@@ -25,8 +25,8 @@ FILL_PANEL = {"method": "topological", "fill": True, "label": "topological + fil
 def field_panel(stages: Any, k: int, view: View, label: str, height: int) -> Panel:
     """One panel of snapshot ``k`` of a field's stages."""
     meshes, frame = stages.scene(k, view, height=height)
-    vector = stages.vector(frame, view) if frame is not None else []
-    return Panel(label, meshes, stages.camera, vector, frame)
+    make = None if frame is None else (lambda: stages.vector(frame, view))
+    return Panel(label, meshes, stages.camera, [], frame, make_vector=make)
 
 
 def field_figure(stages: Any, k: int, view: View, *, window_size=(800, 800),

@@ -68,7 +68,7 @@ def save_vector(figure: Any, path: Path, **options: Any) -> None:
         ax.set_facecolor(figure.background)
         if n > 1:
             ax.set_title(panel.label, fontsize=9)
-        for item in panel.vector:
+        for item in panel.shapes():
             kind = item["kind"]
             if kind == "ribbons" and item["polys"]:
                 v = item["values"]
