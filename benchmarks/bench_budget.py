@@ -76,7 +76,7 @@ def _env(cache: str | None) -> dict:
     return env
 
 
-def run_notebook(name: str, env: dict, idle: float):
+def run_notebook(name: str, env: dict, idle: float, per_cell: bool = False):
     """Execute notebooks/<name>.ipynb in a new kernel; returns (row, client) with the
     kernel still running (the caller shuts it down)."""
     import nbformat
@@ -93,7 +93,16 @@ def run_notebook(name: str, env: dict, idle: float):
     client.start_new_kernel_client()
     pid = client.km.provisioner.process.pid
     for i, cell in enumerate(nb.cells):
+        t = time.perf_counter()
         client.execute_cell(cell, i)
+        if per_cell and cell.cell_type == "code":
+            first = cell.source.strip().splitlines()[0][:50] if cell.source.strip() else ""
+            took = time.perf_counter() - t
+            print(
+                f"    cell {i:2d} {took:6.1f} s  rss {_status(pid, 'VmRSS'):6.0f} "
+                f"peak {_status(pid, 'VmHWM'):6.0f} MB  {first}",
+                flush=True,
+            )
     wall = time.perf_counter() - t0
     c0 = _cpu_seconds(pid)
     time.sleep(idle)
@@ -147,6 +156,7 @@ def main() -> None:
     ap.add_argument("--notebooks", default=",".join(NOTEBOOKS))
     ap.add_argument("--idle", type=float, default=10.0, help="idle seconds measured")
     ap.add_argument("--fresh", action="store_true", help="postBuild into an empty cache first")
+    ap.add_argument("--per-cell", action="store_true", help="time and RSS after each cell")
     args = ap.parse_args()
     cores = len(os.sched_getaffinity(0))
     print(f"cores: {cores} (pin with taskset -c 0 for Binder's one)")
@@ -158,7 +168,7 @@ def main() -> None:
             fresh_image(folder, env)
         print(f"{'notebook':>24} {'wall s':>7} {'peak MB':>8} {'limit':>6} {'idle cpu':>9}  checks")
         for name in [n for n in args.notebooks.split(",") if n]:
-            row, client = run_notebook(name, env, args.idle)
+            row, client = run_notebook(name, env, args.idle, args.per_cell)
             clients.append((row, client))
             checks = [
                 f"peak {_ok(row['peak'] < PEAK_MB.get(name, TOGETHER_MB))}",

@@ -36,7 +36,7 @@ from .field import (
     westin_from_eigenvalues,
 )
 from .io import open, open_field, write_field  # noqa: A004, F401 (hs.open: not in __all__)
-from .pipeline import Pipeline, placement_metrics, stages_of
+from .pipeline import Pipeline, forget, placement_metrics, stages_of
 from .render import Figure, View
 from .render.template_plot import plot_template as _plot_template
 from .seeding import Seeds
@@ -125,6 +125,7 @@ __all__ = [
     "from_image",
     "from_particles",
     "from_polscope",
+    "forget",
     "io",
     "metrics",
     "open_field",

@@ -358,6 +358,13 @@ def scratch(shape):
         _SCRATCH_LOCK.release()
 
 
+def release_scratch() -> int:
+    """Free the kept work array of :func:`scratch`; returns the bytes freed."""
+    with _SCRATCH_LOCK:
+        buf, _SCRATCH[0] = _SCRATCH[0], None
+    return 0 if buf is None else buf.nbytes
+
+
 POOL_KEEP = 160 * 2**20  # bytes: freed result blocks kept (one result of 1.3 M points)
 POOL_MIN = 2**20  # bytes: smaller arrays are left to malloc, which reuses them anyway
 _POOL_LOCK = threading.Lock()

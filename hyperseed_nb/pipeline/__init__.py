@@ -74,8 +74,14 @@ def stages_of(
 
 
 def forget() -> None:
-    """Drop every kept field's stages (frees their memory)."""
+    """Drop every kept field's stages and the tracer's kept work and result blocks (frees
+    their memory for the rest of the session; results a user holds stay valid). Also
+    ``hs.forget()``."""
+    from .._numba import release_pool, release_scratch
+
     _KEPT.clear()
+    release_pool()
+    release_scratch()
 
 
 def Pipeline(ds: xr.Dataset, **_: Any) -> Stages:  # noqa: N802 - the old class name
