@@ -1,4 +1,5 @@
-"""The ``hyperseed-nb`` command: ``demo``, ``render`` and ``info``.
+"""The ``hyperseed-nb`` command: ``demo``, ``render``, ``info``, ``track``, ``movie``,
+``warmup`` and ``serve``.
 
 Run ``hyperseed-nb <command> --help`` for the options of each.
 """
@@ -16,7 +17,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 import hyperseed_nb as hs
-from hyperseed_nb import cli_series, warmup
+from hyperseed_nb import cli_series, cli_serve, warmup
 from hyperseed_nb._validation import check_window_size
 from hyperseed_nb.errors import HyperseedError, ParameterError
 from hyperseed_nb.evaluate import report
@@ -306,10 +307,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hyperseed-nb",
         description="Topologically-informed hyperstreamline seeding for nematic Q-tensor fields.",
-        epilog="Run 'hyperseed-nb <command> --help' for the options of a command.",
+        epilog="Run 'hyperseed-nb <command> --help' for the options of a command.\n\n"
+        + cli_serve.EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="store_true", help="print the version and exit")
-    sub = parser.add_subparsers(dest="command", metavar="{demo,render,info,track,movie,warmup}")
+    sub = parser.add_subparsers(
+        dest="command", metavar="{demo,render,info,track,movie,warmup,serve}"
+    )
 
     demo = sub.add_parser(
         "demo",
@@ -411,6 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true", help="print JSON")
     cli_series.add_commands(sub, file_options)
     warmup.add_command(sub)
+    cli_serve.add_command(sub)
     cli_series.distributed_options(render)
     return parser
 
@@ -429,6 +435,7 @@ def main(argv: list[str] | None = None) -> int:
         "track": lambda a: cli_series.track_command(_open(a), a),
         "movie": lambda a: cli_series.movie_command(_open(a), a),
         "warmup": warmup.run,
+        "serve": cli_serve.run,
     }
     if args.command not in commands:
         parser.print_help()

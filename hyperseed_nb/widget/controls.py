@@ -178,15 +178,37 @@ def _region_rows(ex: Any, w: Any, apply) -> list:
                                     description="thickness", continuous_update=False)  # fmt: skip
 
     def region(_change=None):
-        kind = c["region"].value
-        if kind == "slab":
-            axis = c["slab_axis"].value
-            lo, hi = {"x": ctx.x, "y": ctx.y, "z": ctx.z}[axis][[0, -1]]
-            at = lo + c["slab_at"].value * (hi - lo)
-            apply(region=("slab", axis, float(at), c["slab_width"].value * (hi - lo)), near=None)
-        else:
-            apply(region=kind, near=c["near"].value * ln if kind == "near-lines" else None)
+        values = (c[k].value for k in ("region", "near", "slab_axis", "slab_at", "slab_width"))
+        apply(**region_change(ctx, *values))
 
     for name in ("region", "near", "slab_axis", "slab_at", "slab_width"):
         c[name].observe(region, "value")
     return [c["region"], c["near"], c["slab_axis"], c["slab_at"], c["slab_width"]]
+
+
+def region_change(ctx: Any, kind: str, near: float, axis: str, at: float, width: float) -> dict:
+    """The view changes the region controls ask for.
+
+    Parameters
+    ----------
+    ctx : FieldContext
+        The field's context (its axes and l_n).
+    kind : {"near-lines", "slab", "all"}
+        Where the lines go.
+    near : float
+        The near-lines distance in units of l_n.
+    axis : {"x", "y", "z"}
+        The slab's normal.
+    at, width : float
+        The slab's centre and thickness as fractions of the field's extent along ``axis``.
+
+    Returns
+    -------
+    dict
+        ``region`` and ``near`` for :meth:`Explorer.set`.
+    """
+    if kind == "slab":
+        lo, hi = {"x": ctx.x, "y": ctx.y, "z": ctx.z}[axis][[0, -1]]
+        slab = ("slab", axis, float(lo + at * (hi - lo)), width * (hi - lo))
+        return {"region": slab, "near": None}
+    return {"region": kind, "near": near * ctx.l_n if kind == "near-lines" else None}
