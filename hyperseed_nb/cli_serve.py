@@ -67,7 +67,10 @@ def builtin_datasets() -> tuple[str, ...]:
 
     names = []
     for name, fn in vars(datasets).items():
-        if name.startswith("_") or not inspect.isfunction(fn) or fn.__module__ != datasets.__name__:
+        home = getattr(fn, "__module__", "")  # (the 3-D analytic lines come from lines3d)
+        if name.startswith("_") or not inspect.isfunction(fn) or name == "simulate":
+            continue
+        if not home.startswith("hyperseed_nb.sources"):
             continue
         params = inspect.signature(fn).parameters.values()
         if all(p.default is not p.empty or p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL)

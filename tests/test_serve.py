@@ -89,6 +89,14 @@ def test_loopback_names():
     assert not serve.is_loopback("0.0.0.0") and not serve.is_loopback("192.168.1.4")
 
 
+def test_builtin_names():
+    from hyperseed_nb.cli_serve import builtin_datasets
+
+    names = set(builtin_datasets())
+    assert {"two_defect_disk", "saturn_ring", "wedge_line", "analytic_defects"} <= names
+    assert not names & {"simulate", "true_lines", "filament_image"}  # (not datasets by name)
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [
@@ -237,7 +245,8 @@ def _pixels(png: bytes) -> np.ndarray:
 def test_behind_a_stripping_proxy(server):
     """Through /user/x/proxy/PORT/ with the prefix stripped: the page and its assets
     load; in Chromium the view appears, moving a control re-renders it, the series has a
-    time slider, a reload keeps working and nothing asks the network."""
+    time slider, a reload keeps working, nothing asks the network and the console shows
+    no error."""
     prefix = f"/user/x/proxy/{server.port}/"
     proxy = StrippingProxy(server.port, prefix)
     try:
@@ -264,6 +273,8 @@ def _in_browser(url: str, prefix: str) -> None:
         browser = _launch(p)
         page = browser.new_page(viewport={"width": 1300, "height": 900})
         page.on("request", lambda r: None if "127.0.0.1" in r.url else outside.append(r.url))
+        errors = []  # (e.g. a 405 of the launcher request the trame client makes first)
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         page.goto(url, timeout=60_000)
         view = page.wait_for_selector(".v-main img", timeout=60_000)
         assert prefix in page.url and "token" not in page.url and "secret" not in page.url
@@ -278,7 +289,7 @@ def _in_browser(url: str, prefix: str) -> None:
         view = page.wait_for_selector(".v-main img", timeout=60_000)
         assert _wait_picture(view, None).std() > 10
         browser.close()
-    assert outside == []
+    assert outside == [] and errors == [], (outside, errors)
 
 
 def _wait_picture(view, before, timeout: float = 60.0) -> np.ndarray:

@@ -219,6 +219,15 @@ def guard(token: str, root: str = "/"):
     return check
 
 
+async def _no_launcher(request: Any) -> Any:
+    """The trame client first asks a session launcher at ``paraview/`` (the static files
+    answer 405, an error in the browser's console); "none" (200, ``null``) sends it to the
+    page's own websocket at once."""
+    from aiohttp import web
+
+    return web.json_response(None)
+
+
 def _query(query: Any) -> str:
     from urllib.parse import urlencode
 
@@ -346,6 +355,7 @@ class App:
         from aiohttp import web
 
         app = web_server.app
+        app.router.add_post("/paraview/", _no_launcher)
         if self.prefix == "/":
             app.middlewares.append(guard(self.token))
             return
