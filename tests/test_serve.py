@@ -256,16 +256,19 @@ def test_behind_a_stripping_proxy(server):
         assert get(proxy.url + "vue.global.js", cookies=cookies)[0] == 200
         ws = proxy.url.replace("http://", "ws://") + "ws"
         assert "result" in hello(ws, cookies, server.token)
-        _in_browser(proxy.url + "?token=" + server.token, prefix)
+        if not _in_browser(proxy.url + "?token=" + server.token, prefix):
+            pytest.skip("chromium is missing: the proxy was checked over HTTP only")
     finally:
         proxy.close()
 
 
-def _in_browser(url: str, prefix: str) -> None:
+def _in_browser(url: str, prefix: str) -> bool:
+    """Open the app in Chromium and drive it (see the proxy's test); False without
+    chromium (a failure with HYPERSEED_REQUIRE_BROWSER=1)."""
     if not os.path.exists(CHROMIUM):
         if os.environ.get("HYPERSEED_REQUIRE_BROWSER") == "1":
             pytest.fail("chromium is missing (apt-get install chromium)")
-        pytest.skip("chromium is missing: the proxy was checked over HTTP only")
+        return False
     from playwright.sync_api import sync_playwright
 
     outside = []
@@ -290,6 +293,7 @@ def _in_browser(url: str, prefix: str) -> None:
         assert _wait_picture(view, None).std() > 10
         browser.close()
     assert outside == [] and errors == [], (outside, errors)
+    return True
 
 
 def _wait_picture(view, before, timeout: float = 60.0) -> np.ndarray:
@@ -325,7 +329,8 @@ def test_zz_ctrl_c_stops_cleanly(server):
 
 @pytest.mark.slow
 def test_any_host_warns_and_prefix_is_kept(tmp_path):
-    """--host 0.0.0.0 warns on one stderr line; --prefix serves below the prefix only."""
+    """--host 0.0.0.0 warns on one stderr line; --prefix serves below the prefix only
+    (and the page works there, in Chromium)."""
     s = Server("two_defect_disk", "--port", "0", "--host", "0.0.0.0", "--prefix", "/abs/app")
     try:
         assert "/abs/app/?token=" in s.url
@@ -334,6 +339,7 @@ def test_any_host_warns_and_prefix_is_kept(tmp_path):
         assert get(f"http://127.0.0.1:{s.port}/?token={s.token}")[0] == 404
         status, body, _, _ = get(base + "?token=" + s.token, redirects=True)
         assert status == 200 and '<div id="app">' in body
+        _in_browser(base + "?token=" + s.token, "/abs/app/")  # (where chromium exists)
         rc, _, err = s.interrupt()
         assert rc == 0
         lines = err.strip().splitlines()
