@@ -89,6 +89,21 @@ def test_loopback_names():
     assert not serve.is_loopback("0.0.0.0") and not serve.is_loopback("192.168.1.4")
 
 
+def test_a_closed_tab_is_not_an_error():
+    """wslink writing to a tab that closed raises ConnectionResetError in a task nobody
+    awaits: not reported; any other task error still is."""
+    import aiohttp
+
+    seen = []
+    loop = type("Loop", (), {"default_exception_handler": lambda self, c: seen.append(c)})()
+    gone = aiohttp.ClientConnectionResetError("Cannot write to closing transport")
+    serve._quiet_disconnects(loop, {"message": "Task exception", "exception": gone})
+    assert seen == []
+    other = {"message": "Task exception", "exception": ValueError("a bug")}
+    serve._quiet_disconnects(loop, other)
+    assert seen == [other]
+
+
 def test_builtin_names():
     from hyperseed_nb.cli_serve import builtin_datasets
 

@@ -367,6 +367,7 @@ class App:
         web_server.set_app(outer)
 
     def _ready(self, **_state: Any) -> None:
+        asyncio.get_running_loop().set_exception_handler(_quiet_disconnects)
         host = self.host
         if host in ("0.0.0.0", "::", ""):  # (every interface: name one that reaches it)
             host = socket.gethostname()
@@ -405,6 +406,15 @@ class App:
             self.explorer.close()
         print("hyperseed-nb serve: stopped.", flush=True)
         return 0
+
+
+def _quiet_disconnects(loop: Any, context: dict) -> None:
+    """The event loop's error report, without the ones of a browser tab that went away
+    while wslink wrote to it (a closed tab is a normal end, not "Task exception was
+    never retrieved" and a traceback on stderr)."""
+    if isinstance(context.get("exception"), ConnectionResetError):
+        return
+    loop.default_exception_handler(context)
 
 
 def _shown(name: str) -> str:
