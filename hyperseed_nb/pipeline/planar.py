@@ -21,6 +21,7 @@ from ..seeding.result import Seeds
 from ..topology import Defects, DefectSettings, Domain, build_template, find_defects
 from ..tracing import Hyperstreamlines, TraceField, trace_arrays
 from .base import Frame, Stages
+from .batches import longest_line, traced_in_batches
 
 
 class PlanarStages(Stages):
@@ -192,12 +193,15 @@ class PlanarStages(Stages):
                     f"points; got shape {pts.shape}."
                 )
             starts = dirs = None
-        idx = seeds_inside(self.trace_field(k).inside_points(pts), on_outside)
-        lines = self._trace(
-            k, pts[idx], None if starts is None else starts[idx],
-            None if dirs is None else dirs[idx], p,
-        )  # fmt: skip
-        lines = lines if idx.size == len(pts) else lines.renumbered(idx)
+        f = self.trace_field(k)
+        idx = seeds_inside(f.inside_points(pts), on_outside)
+
+        def batch(i: np.ndarray) -> Hyperstreamlines:
+            s, d = (None if a is None else a[i] for a in (starts, dirs))
+            return self._trace(k, pts[i], s, d, p)
+
+        longest = longest_line(p.trace, f.h, f.diagonal)
+        lines = traced_in_batches(batch, idx, longest, max_length=p.trace.max_length)
         return self.stamped(lines, replace(p, fill=False))
 
     # ------------------------------------------------------------ pictures and measures

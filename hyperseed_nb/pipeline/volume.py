@@ -21,6 +21,7 @@ from ..topology.distance import distance_to_lines
 from ..tracing import Hyperstreamlines
 from ..tracing.tracer3d import TraceField3D, place3d, trace3d
 from .base import Frame, Stages
+from .batches import longest_line, traced_in_batches
 from .planar import PlanarStages
 
 
@@ -163,11 +164,14 @@ class VolumeStages(Stages):
             )
         f = self.trace_field(k)
         idx = seeds_inside(f.inside_points(pts), on_outside)
-        lines = trace3d(
-            f, pts[idx], p.trace, r_core=self.r_core() if p.stop_at_defects else 0.0,
-            time=self.times[k],
-        )  # fmt: skip
-        lines = lines if idx.size == len(pts) else lines.renumbered(idx)
+        r_core = self.r_core() if p.stop_at_defects else 0.0
+
+        def batch(i: np.ndarray) -> Hyperstreamlines:
+            return trace3d(f, pts[i], p.trace, r_core=r_core, time=self.times[k])
+
+        # (the 3-D default max_length is four diagonals: see tracing.tracer3d._cfg)
+        longest = longest_line(p.trace, f.h, 4.0 * f.diagonal)
+        lines = traced_in_batches(batch, idx, longest, max_length=p.trace.max_length)
         return self.stamped(lines, replace(p, fill=False))
 
     def plane_stages(self, k: int, axis: str, value: float) -> PlanarStages | None:
