@@ -22,6 +22,7 @@ import xarray as xr
 
 from ._validation import require
 from .errors import HyperseedWarning, ParameterError
+from .field.times import json_time
 
 STEPS = ("defects", "lines", "metrics", "render")
 
@@ -38,8 +39,7 @@ def run_snapshot(
 
     snap = snap.load()
     st = stages_of(snap, what="hs.process")
-    t = st.times[0]
-    t = float(k) if t is None else float(t)
+    t = float(k) if st.times[0] is None else json_time(st.times[0])  # (dates: ISO text)
     d = st.defects(0)
     table = d.table()
     rows = [[t, *r] for r in table["rows"]]
@@ -219,6 +219,11 @@ def process(
     rows = [row for k in sorted(results) for row in results[k]["rows"]]
     columns = next(iter(results.values()))["columns"] if results else ["t"]
     frame = pd.DataFrame(rows, columns=columns)
+    kind = ds["t"].dtype.kind if "t" in ds.coords else ""
+    if kind == "M":  # dates stay dates (the records hold their ISO text)
+        frame["t"] = pd.to_datetime(frame["t"])
+    elif kind == "m":  # durations (the records hold seconds)
+        frame["t"] = pd.to_timedelta(frame["t"], unit="s")
     frame.attrs["snapshots"] = nt
     frame.attrs["computed"] = len(todo)
     return frame

@@ -20,6 +20,7 @@ from hyperseed_nb import cli_series, warmup
 from hyperseed_nb._validation import check_window_size
 from hyperseed_nb.errors import HyperseedError, ParameterError
 from hyperseed_nb.evaluate import report
+from hyperseed_nb.field.times import json_time, shown
 from hyperseed_nb.pipeline import stages_of
 from hyperseed_nb.render.plots import FILL_PANEL, PAPER_PANELS, field_figure
 from hyperseed_nb.render.view import COLOR_BY, View, view_methods
@@ -182,7 +183,7 @@ def _info(args: argparse.Namespace) -> int:
     for k in progress(range(nt), total=nt, desc="snapshots", enabled=nt > 1 and not args.json):
         snap = ds.isel(t=k) if g.has_time else ds
         d = snap.hyperseed.defects()
-        info["snapshots"].append({"t": g.times[k], **d.summary()})
+        info["snapshots"].append({"t": json_time(g.times[k]), **d.summary()})
         described.append(d.describe())
     if args.json:
         print(json.dumps(info, indent=1))
@@ -196,8 +197,8 @@ def _info(args: argparse.Namespace) -> int:
     print(f"  domain: {info['domain_fraction']:.1%} of the grid")
     if info["z_slice"] is not None:
         print(f"  3-D lattice: the plane z = {info['z_slice']:g} (choose with --z)")
-    for s, text in zip(info["snapshots"], described):
-        head = f"  t = {s['t']:g}: " if s["t"] is not None else "  "
+    for t, text in zip(g.times, described):
+        head = f"  t = {shown(t)}: " if t is not None else "  "
         print(f"{head}{text}")
     return 0
 

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .._validation import check_positive, require
+from ..field.times import elapsed, time_array
 from ..topology.disclinations import DisclinationLines
 
 
@@ -91,11 +92,12 @@ class Tracks:
     def coarsening(self, quantity: str | None = None) -> tuple[float, float]:
         """(exponent, prefactor) of the fit ``N = A t^-exponent`` of the defect count
         (2-D) or the total line length (3-D, ``quantity="length"``, the default there)
-        over the snapshots with t > 0 and N > 0 (least squares in log-log)."""
+        over the snapshots with t > 0 and N > 0 (least squares in log-log). Dates are
+        read as seconds since the first snapshot, durations as seconds."""
         y = self.counts.astype(float)
         if quantity == "length" or (quantity is None and self.lengths is not None):
             y = np.asarray(self.lengths, float)
-        t = np.asarray(self.times, float)
+        t = elapsed(self.times)
         ok = (t > 0) & (y > 0)
         if ok.sum() < 2:
             return float("nan"), float("nan")
@@ -109,13 +111,14 @@ class Tracks:
             _, ax = plt.subplots(figsize=(4.5, 3.5))
         three_d = self.lengths is not None
         y = self.lengths if three_d else self.counts
-        ax.loglog(self.times, y, "o", label="lines: total length" if three_d else "defects")
+        x = elapsed(self.times)
+        ax.loglog(x, y, "o", label="lines: total length" if three_d else "defects")
         nu, A = self.coarsening()
         if np.isfinite(nu):
-            t = np.asarray(self.times, float)
-            t = t[t > 0]
+            t = x[x > 0]
             ax.loglog(t, A * t**-nu, "-", label=f"fit: t^-{nu:.2f}")
-        ax.set_xlabel("t")
+        kind = np.asarray(self.times).dtype.kind
+        ax.set_xlabel({"M": "seconds since the first snapshot", "m": "t (s)"}.get(kind, "t"))
         ax.set_ylabel("total line length" if three_d else "number of defects")
         ax.legend()
         return ax
@@ -169,7 +172,7 @@ def track_points(defects: list, times, max_distance: float, period: np.ndarray) 
     pos = [np.asarray(d.positions, float).reshape(-1, 2) for d in defects]
     ch = [np.round(2 * np.asarray(d.charges, float)).astype(int) for d in defects]
     ids = link(pos, ch, max_distance, period[:2])
-    t = np.asarray([np.nan if v is None else v for v in times], float)
+    t = time_array(times)
     rows = {
         "trajectory": np.concatenate(ids) if ids else np.zeros(0, int),
         "t": np.concatenate([np.full(len(p), t[k]) for k, p in enumerate(pos)]),
@@ -186,7 +189,7 @@ def track_points(defects: list, times, max_distance: float, period: np.ndarray) 
         _pair_events(ev, t[k], pos[k], ch[k], ids[k], born, max_distance, period,
                      "creation", "appearance")  # fmt: skip
     events = {
-        "t": np.asarray(ev["t"], float),
+        "t": np.asarray(ev["t"], t.dtype),
         "event": np.asarray(ev["event"], dtype="<U13"),
         "x": np.asarray(ev["x"], float),
         "y": np.asarray(ev["y"], float),
@@ -238,7 +241,7 @@ def track_lines(lines_list: list, times, max_distance: float, period: np.ndarray
     cen = [_centroids(L) for L in lines_list]
     lab = [np.array([kinds.index(str(k)) for k in L.kind], int) for L in lines_list]
     ids = link(cen, lab, max_distance, period)
-    t = np.asarray([np.nan if v is None else v for v in times], float)
+    t = time_array(times)
     lengths = [L.lengths for L in lines_list]
     rows = {
         "trajectory": np.concatenate(ids) if ids else np.zeros(0, int),
@@ -273,7 +276,7 @@ def track_lines(lines_list: list, times, max_distance: float, period: np.ndarray
             if int(i) not in before:
                 add(t[k], "creation", cen[k][j], i)
     events = {
-        "t": np.asarray(ev["t"], float),
+        "t": np.asarray(ev["t"], t.dtype),
         "event": np.asarray(ev["event"], dtype="<U13"),
         "x": np.asarray(ev["x"], float),
         "y": np.asarray(ev["y"], float),

@@ -16,6 +16,7 @@ import xarray as xr
 
 from .._validation import check_positive
 from ..errors import FieldError, HyperseedWarning, ParameterError
+from .times import checked_times, one_time
 
 L_N_DEFAULT_CELLS = 2.0
 """Without an ``l_n`` attribute, l_n is this many grid cells: the smallest core a grid resolves."""
@@ -47,30 +48,6 @@ def check_time_dims(Q: xr.DataArray, what: str, *, allow_3d: bool = False) -> tu
         f"{what} handles Q with dims (t, {grid}, i, j) or ({grid}, i, j); got leading dims "
         f"{lead}. Time must be called 't': {fix}."
     )
-
-
-def _checked_times(t: np.ndarray) -> np.ndarray:
-    """Snapshot times, refused unless finite and strictly increasing (tracking and the
-    coarsening fit read them in order)."""
-    if np.issubdtype(t.dtype, np.number):
-        v = t.astype(float)
-        if not np.all(np.isfinite(v)):
-            raise FieldError(
-                f"the t coordinate has NaN or infinite values ({int(np.sum(~np.isfinite(v)))} "
-                "of them); give every snapshot a time, or drop those: ds.isel(t=...)."
-            )
-        d = np.diff(v)
-        if np.any(d == 0):
-            raise FieldError(
-                f"the t coordinate repeats {v[1:][d == 0][0]:g}: every snapshot needs its own "
-                "time. Drop duplicates: ds.drop_duplicates('t')."
-            )
-        if np.any(d < 0):
-            raise FieldError(
-                "the t coordinate is not increasing: snapshots must be in time order. "
-                "Sort them: ds.sortby('t')."
-            )
-    return t
 
 
 def l_n_of(ds: xr.Dataset) -> float | None:
@@ -152,9 +129,9 @@ class FieldContext:
         given = read is not None
         l_n = read if given else L_N_DEFAULT_CELLS * h
         if lead:
-            times = tuple(float(t) for t in _checked_times(ds["t"].values))
+            times = checked_times(ds["t"].values)
         elif "t" in ds.coords and ds["t"].ndim == 0:
-            times = (float(ds["t"]),)
+            times = (one_time(ds["t"].values),)
         else:
             times = (None,)
         mask = domain_mask(ds) if "mask" in ds.variables else None

@@ -9,6 +9,7 @@ import numpy as np
 import xarray as xr
 
 from ..errors import ParameterError
+from ..field.times import shown
 
 KINDS = ("loop", "spanning", "open")
 
@@ -175,7 +176,7 @@ class DisclinationLines:
                 "mean_beta": ("line", self.mean_beta),
             },
             coords={"xyz": ["x", "y", "z"], "line": np.arange(len(self))},
-            attrs={"time": np.nan if self.time is None else self.time, "bulk_c_l": self.bulk_c_l},
+            attrs={"time": _attr_time(self.time), "bulk_c_l": self.bulk_c_l},
         )
 
     def summary(self) -> dict:
@@ -220,3 +221,11 @@ def _gauss_link(a: np.ndarray, b: np.ndarray) -> float:
     cross = np.cross(da[:, None, :], db[None, :, :])
     val = np.sum(np.einsum("ijk,ijk->ij", cross, r) / np.maximum(dist, 1e-300) ** 3)
     return float(val / (4.0 * np.pi))
+
+
+def _attr_time(t) -> float | str:
+    """A time for a file attribute: a number, or the text of a date or duration (netCDF
+    and zarr attributes hold no datetime64)."""
+    if t is None:
+        return np.nan
+    return float(t) if not isinstance(t, (np.datetime64, np.timedelta64)) else shown(t)

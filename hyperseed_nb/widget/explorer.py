@@ -25,6 +25,7 @@ import xarray as xr
 
 from .._validation import check_window_size, require
 from ..errors import MissingDependencyError, ParameterError
+from ..field.times import shown as shown_time
 from ..pipeline import stages_of
 from ..render.figure import add_meshes, render_environment
 from ..render.view import View
@@ -211,7 +212,7 @@ class Explorer(TrameView):
         """One line: lines, defects, time per stage."""
         f = self.frames[0] if self.frames else None
         t = self.pipeline.times[self.time_index]
-        when = "" if t is None else f"t = {t:g}, "
+        when = "" if t is None else f"t = {shown_time(t)}, "
         if f is not None and f.glyph_points is not None:
             what = f"{len(f.glyph_points)} glyphs"
         else:
