@@ -337,7 +337,9 @@ class VtkBackendEntrypoint(BackendEntrypoint):
 
     description = "VTK image, rectilinear and axis-aligned structured grids as Q-tensor fields"
     url = "https://docs.vtk.org/en/latest/design_documents/VTKFileFormats.html"
-    open_dataset_parameters = ("filename_or_obj", "drop_variables", "array", "l_n", "project")
+    open_dataset_parameters = (
+        "filename_or_obj", "drop_variables", "array", "l_n", "project", "order",
+    )  # fmt: skip
 
     @check_keywords(f"xr.open_dataset(..., engine={VTK_ENGINE!r})")
     def open_dataset(  # type: ignore[override]
@@ -348,6 +350,7 @@ class VtkBackendEntrypoint(BackendEntrypoint):
         array: str | None = None,
         l_n: float | None = None,
         project: bool = True,
+        order: str | None = None,
     ) -> xr.Dataset:
         """Open a VTK file, or a series of them (a glob).
 
@@ -357,7 +360,7 @@ class VtkBackendEntrypoint(BackendEntrypoint):
             A VTK file, or a glob of several (one snapshot each, the same grid).
         drop_variables : str or list of str, optional
             Variables left out (``Q``, ``mask``, coordinates).
-        array, l_n, project
+        array, l_n, project, order
             As for :func:`~hyperseed_nb.io.vtk.read_vtk`.
 
         Returns
@@ -366,7 +369,7 @@ class VtkBackendEntrypoint(BackendEntrypoint):
             The field (a series' later files read when selected).
         """
         paths = _vtk_files(_path_of(filename_or_obj, VTK_ENGINE, "a VTK file or a glob"))
-        options = {"array": array, "l_n": l_n, "project": project}
+        options = {"array": array, "l_n": l_n, "project": project, "order": order}
         first = read_vtk(paths[0], **options)
         if len(paths) == 1:
             return _drop(first, drop_variables)

@@ -17,19 +17,80 @@ import numpy as np
 import xarray as xr
 
 from .._validation import require
-from ..errors import FieldError, HyperseedError
+from ..errors import FieldError, HyperseedError, HyperseedWarning
 from ..field.validation import validate_field
 from .attrs import decode_attrs, encode_attrs
 from .lattice import field_3d
 
+SYMMETRIC_ORDERS = {
+    "vtk": ("xx", "yy", "zz", "xy", "yz", "xz"),  # VTK's own (vtkTensor, ParaView)
+    "rows": ("xx", "xy", "xz", "yy", "yz", "zz"),  # the upper triangle row by row
+}
+"""The two orders six symmetric components come in, by the name ``order=`` takes."""
+ORDER_TOL = 1e-3
+"""A 6-component array is read in an order in which its trace is constant over the field
+to within this much of its largest entry (0 for Q, 1 for D = Q + I/3)."""
 
-def _tensor_from_columns(a: np.ndarray, source: str, array: str) -> np.ndarray:
-    """(..., 9 | 6 | 5) columns -> (..., 3, 3)."""
+
+def _named(order: str) -> str:
+    return ", ".join(SYMMETRIC_ORDERS[order])
+
+
+def _symmetric_order(a: np.ndarray, source: str, array: str, order: str | None) -> str:
+    """The order of a (..., 6) array: ``order`` when given, else the one in which its
+    trace is constant (VTK's own when both are; a warning when it is the row order)."""
+    if order is not None:
+        if order not in SYMMETRIC_ORDERS:
+            raise FieldError(
+                f"order must be one of {tuple(SYMMETRIC_ORDERS)} (VTK's {_named('vtk')}, or "
+                f"row by row {_named('rows')}); got {order!r}."
+            )
+        return order
+    rows = a.reshape(-1, 6)
+    rows = rows[np.isfinite(rows).all(axis=1) & (rows != 0).any(axis=1)]
+    if not len(rows):
+        return "vtk"
+    scale = max(float(np.max(np.abs(rows))), 1e-300)
+    spread, level = {}, {}
+    for name, comps in SYMMETRIC_ORDERS.items():
+        tr = sum(rows[:, comps.index(c)] for c in ("xx", "yy", "zz"))
+        spread[name] = float(np.ptp(tr)) / scale
+        level[name] = float(np.max(np.abs(tr))) / scale
+    fits = [name for name in SYMMETRIC_ORDERS if spread[name] <= ORDER_TOL]
+    if len(fits) == 2:  # (a uniform field) the traceless one, else VTK's
+        fits = [n for n in fits if level[n] <= ORDER_TOL] or ["vtk"]
+        return fits[0] if len(fits) == 1 else "vtk"
+    if fits == ["vtk"]:
+        return "vtk"
+    if fits == ["rows"]:
+        warnings.warn(
+            f"{source}: array {array!r} has 6 components whose trace is constant in the row "
+            f"order {_named('rows')}, not in VTK's {_named('vtk')} (there it varies by "
+            f"{spread['vtk']:.3g} of the largest entry): read in the row order. Pass "
+            "order='rows' to say so (order='vtk' to force VTK's).",
+            HyperseedWarning,
+            stacklevel=5,
+        )
+        return "rows"
+    raise FieldError(
+        f"{source}: array {array!r} has 6 components, but their trace varies over the field "
+        f"in both common orders (VTK's {_named('vtk')}: by {spread['vtk']:.3g} of the largest "
+        f"entry; row by row {_named('rows')}: by {spread['rows']:.3g}), so it is not Q (nor "
+        "Q + I/3) in either. Check the array, or pass order='vtk' or order='rows' to read it "
+        "in one of them (project=True then removes the trace)."
+    )
+
+
+def _tensor_from_columns(
+    a: np.ndarray, source: str, array: str, order: str | None = None
+) -> np.ndarray:
+    """(..., 9 | 6 | 5) columns -> (..., 3, 3); six are in ``order`` (None: found)."""
     c = a.shape[-1]
     if c == 9:
         return a.reshape(a.shape[:-1] + (3, 3))
-    if c == 6:  # VTK's symmetric order: xx, yy, zz, xy, yz, xz
-        xx, yy, zz, xy, yz, xz = (a[..., i] for i in range(6))
+    if c == 6:
+        comps = SYMMETRIC_ORDERS[_symmetric_order(a, source, array, order)]
+        xx, yy, zz, xy, yz, xz = (a[..., comps.index(n)] for n in SYMMETRIC_ORDERS["vtk"])
     elif c == 5:  # Qxx, Qxy, Qxz, Qyy, Qyz
         xx, xy, xz, yy, yz = (a[..., i] for i in range(5))
         zz = -xx - yy
@@ -59,11 +120,16 @@ def read_vtk(
     array: str | None = None,
     l_n: float | None = None,
     project: bool = True,
+    order: str | None = None,
 ) -> xr.Dataset:
     """Q from a VTK image or rectilinear file (``.vti``, ``.vtr``, legacy ``.vtk``).
 
-    The tensor array holds 9 components (a full tensor), 6 (VTK's symmetric order
-    xx, yy, zz, xy, yz, xz) or 5 (Qxx, Qxy, Qxz, Qyy, Qyz). Point data are
+    The tensor array holds 9 components (a full tensor), 6 or 5 (Qxx, Qxy, Qxz, Qyy,
+    Qyz). Six come in VTK's symmetric order xx, yy, zz, xy, yz, xz (``order="vtk"``) or
+    row by row xx, xy, xz, yy, yz, zz (``order="rows"``); by default the order in which
+    the trace is constant is used (with a warning when that is the row order), and an
+    array whose trace varies in both is refused. With several tensor-sized arrays and
+    none called ``Q``, ``array=`` must name one. Point data are
     preferred; cell data are read on the grid of the cell centres. A structured
     (``.vts``-like) grid is accepted when its points form an axis-aligned uniform
     lattice; curvilinear grids must be resampled first. A point array
@@ -82,14 +148,16 @@ def read_vtk(
         detail = problems[0].splitlines()[-1].strip() if problems else "no points"
         raise FieldError(f"{source}: not a readable VTK file ({detail}).")
     try:
-        return _field_of(mesh, source, array, l_n, project)
+        return _field_of(mesh, source, array, l_n, project, order)
     except HyperseedError:
         raise
     except Exception as e:  # a damaged file's arrays (names, sizes, bytes)
         raise FieldError(f"{source}: not a readable VTK file ({type(e).__name__}: {e}).") from e
 
 
-def _field_of(mesh: Any, source: str, array: str | None, l_n: float | None, project: bool):
+def _field_of(
+    mesh: Any, source: str, array: str | None, l_n: float | None, project: bool, order=None
+):
     """The field of a mesh :func:`read_vtk` read."""
     if not hasattr(mesh, "dimensions"):
         raise FieldError(
@@ -121,11 +189,17 @@ def _field_of(mesh: Any, source: str, array: str | None, l_n: float | None, proj
                 f"{source}: no point or cell array with 9, 6 or 5 components (Q); arrays: "
                 f"{names + list(mesh.cell_data.keys())}. Pass array='name'."
             )
+        if "Q" not in cands and len(cands) > 1:
+            raise FieldError(
+                f"{source}: {len(cands)} arrays could be Q ({', '.join(map(repr, cands))}, with "
+                "9, 6 or 5 components); name the one to read: hs.open(path, array="
+                f"{cands[0]!r})."
+            )
         array = "Q" if "Q" in cands else cands[0]
     elif array not in names:
         raise FieldError(f"{source}: no point array {array!r}; arrays: {names}.")
     a = np.asarray(data[array], dtype=float).reshape(nz, ny, nx, -1)
-    Q = _tensor_from_columns(a, source, array)
+    Q = _tensor_from_columns(a, source, array, order)
     attrs = {}
     for key in mesh.field_data.keys():
         if key == "t":
