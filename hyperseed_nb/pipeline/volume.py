@@ -21,8 +21,13 @@ from ..topology.distance import distance_to_lines
 from ..tracing import Hyperstreamlines
 from ..tracing.tracer3d import TraceField3D, place3d, trace3d
 from .base import Frame, Stages
-from .batches import longest_line, traced_in_batches
+from .batches import FREE_FRACTION, available_bytes, longest_line, traced_in_batches
 from .planar import PlanarStages
+
+LOADED_BYTES_PER_NODE = 420
+"""Memory per node of a lazy 3-D snapshot once lines are placed in it: Q loaded (72 B),
+its finite copy, the tracer's arrays, the distance to the lines and the template
+(measured on the default placement of a 96^3 loop)."""
 
 
 class VolumeStages(Stages):
@@ -52,6 +57,27 @@ class VolumeStages(Stages):
         """Lines stop this close to a disclination line: l_n plus a cell (the lines are
         located to within a cell)."""
         return self.ctx.l_n + self.ctx.h
+
+    def check_loadable(self, what: str = "hyperstreamlines()") -> None:
+        """Refuse, before anything is read, to load a lazy (dask) snapshot that the lines'
+        arrays would not fit in memory with; the message names the sizes and the fix."""
+        if self.ds["Q"].chunks is None:
+            return
+        nodes = int(np.prod(self.ctx.shape))
+        need = nodes * LOADED_BYTES_PER_NODE
+        free = available_bytes()
+        if free is None or need <= FREE_FRACTION * free:
+            return
+        nz, ny, nx = self.ctx.shape
+        side = max(16, int((FREE_FRACTION * free / LOADED_BYTES_PER_NODE) ** (1 / 3)))
+        raise ParameterError(
+            f"{what} loads a snapshot of this lazy {nx} x {ny} x {nz} field whole: Q and the "
+            f"tracer's arrays take about {need / 2**30:.3g} GiB, but only about "
+            f"{free / 2**30:.3g} GiB of memory is free. Take a region first, e.g. "
+            f"ds.isel(x=slice(0, {min(nx, side)}), y=slice(0, {min(ny, side)}), "
+            f"z=slice(0, {min(nz, side)})), or a plane: ds.hyperseed.slice(z=...). "
+            "(defects() takes the whole field: it reads it block by block.)"
+        )
 
     def line_distance(self, k: int, reach: float | None = None) -> np.ndarray:
         """Distance of every node to the nearest disclination line of snapshot k."""
@@ -124,6 +150,8 @@ class VolumeStages(Stages):
 
     # ------------------------------------------------------------ lines
     def _frame(self, k: int, p: Placement) -> Frame:
+        if p.region.kind != "planes":  # (planes are cut from the lazy field, not loaded)
+            self.check_loadable()
         t0 = _time.perf_counter()
         d = self.defects(k)
         t: dict[str, float] = {"defects": _time.perf_counter() - t0}
@@ -156,6 +184,7 @@ class VolumeStages(Stages):
         indices refer to the seeds given."""
         k = self.index_of(k)
         p = self.placement(placement)
+        self.check_loadable("hyperstreamlines(seeds=...)")
         pts = np.asarray(seeds, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ParameterError(

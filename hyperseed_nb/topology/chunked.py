@@ -32,12 +32,17 @@ def _blocks(Qd: Any, depth: int, periodic: bool):
     over = da.overlap.overlap(Qd, depth=axes, boundary={0: bnd, 1: bnd, 2: bnd, 3: bnd, 4: bnd})
     starts = [np.concatenate([[0], np.cumsum(c)]) for c in Qd.chunks[:3]]
     nblocks = [len(c) for c in Qd.chunks[:3]]
+    # the blocks as delayed objects of one graph: a compute of several of them reads
+    # each source chunk (and runs its validation) once; separate ``over.blocks[i]``
+    # collections each carried their own copy of the graph, so every block computed
+    # its neighbours again (8x the reads and checks at depth 1)
+    delayed = over.to_delayed()
     out = []
     for idx in np.ndindex(*nblocks):
         start = np.array([starts[a][idx[a]] for a in range(3)])
         size = np.array([Qd.chunks[a][idx[a]] for a in range(3)])
         below = np.array([depth if periodic or idx[a] > 0 else 0 for a in range(3)])
-        out.append((over.blocks[idx + (0, 0)], start, size, below))
+        out.append((delayed[idx + (0, 0)], start, size, below))
     return out
 
 
