@@ -59,21 +59,26 @@ def _from_xarray(
     for names in COMPONENT_NAMES:
         if all(n in ds.data_vars for n in names):
             comps = [ds[n] for n in names]
-            lead = [d for d in comps[0].dims if d not in ("x", "y")]
-            if set(lead) - {"t"}:
+            grid = ("z", "y", "x") if "z" in comps[0].dims else ("y", "x")
+            lead = [d for d in comps[0].dims if d not in grid]
+            if set(lead) - {"t"} or not set(grid) <= set(comps[0].dims):
                 raise FieldError(
-                    f"{source}: the components have dims {comps[0].dims}; expected (y, x) "
-                    "or (t, y, x). Select one value of the others (ds.isel(z=0)) first."
+                    f"{source}: the components have dims {comps[0].dims}; expected (y, x), "
+                    "(z, y, x), or either with t first. Select one value of the others "
+                    "(ds.isel(...)) first."
                 )
-            order = tuple(lead) + ("y", "x")
-            comps = [c.transpose(*order) for c in comps]
+            comps = [c.transpose(*lead, *grid) for c in comps]
             t = ds["t"].values if "t" in lead else None
             mvar = mask or next((m for m in ("mask", "inside", "domain") if m in ds), None)
-            mval = None if mvar is None else (ds[mvar].transpose("y", "x").values != 0)
+            mval = None
+            if mvar is not None:  # (a 3-D field's mask is (z, y, x) or one (y, x) for all)
+                m = ds[mvar]
+                mval = m.transpose(*[d for d in grid if d in m.dims]).values != 0
             return from_components(
                 *[c.values for c in comps],
                 x=ds["x"].values,
                 y=ds["y"].values,
+                z=ds["z"].values if "z" in grid else None,
                 t=t,
                 mask=mval,
                 l_n=attrs.pop("l_n", None),

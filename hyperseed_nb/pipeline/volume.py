@@ -4,12 +4,13 @@ them, and lines placed in a region (or through given seeds) in the volume."""
 from __future__ import annotations
 
 import time as _time
+import warnings
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import HyperseedWarning, ParameterError
 from ..field.context import FieldContext, seeds_inside, snapshot
 from ..field.slicing import _FRAMES, plane
 from ..seeding.placement import Placement
@@ -127,6 +128,12 @@ class VolumeStages(Stages):
             )
         if placement.include_boundary:
             raise ParameterError("include_boundary applies to 2-D templates; drop it in 3-D.")
+        if placement.force:
+            raise ParameterError(
+                "force=True lets a 2-D placement use lengths below half a grid cell; a 3-D "
+                "placement needs spacing and vertex_radius of at least half a cell (the points "
+                "filling a volume grow as 1 / spacing^2). Drop force, or refine the grid."
+            )
         return placement
 
     def template(self, k: int, placement: Placement | None = None) -> Template3D:
@@ -167,12 +174,66 @@ class VolumeStages(Stages):
                 else None
             )
             field = self.trace_field(k).restricted(region.mask(self.ctx, dist))
+            empty = not field.valid.any()
+            if empty:
+                warnings.warn(self._why_empty(region, d, dist), HyperseedWarning, stacklevel=5)
             lines = place3d(
                 field, tpl.seeds, tpl.sign, p.spacing, p.trace, r_core=self.r_core(),
                 fill=p.fill, time=self.times[k],
             )  # fmt: skip
+            width = _width(region, self.ctx)
+            if not empty and not len(lines) and width < p.spacing:
+                what = (
+                    f"near={region.reach(self.ctx):g} keeps the lines in a tube {width:.3g} across,"
+                    if region.kind == "near-lines"
+                    else f"the {region.kind} is {width:.3g} across,"
+                )
+                warnings.warn(
+                    f"{what} less than the spacing l_s = {p.spacing:.3g}: lines shorter than "
+                    "l_s are dropped, so no lines were placed. Widen the region (near: a few "
+                    f"l_n, default 6 l_n = {6 * self.ctx.l_n:.3g}) or lower the spacing.",
+                    HyperseedWarning,
+                    stacklevel=5,
+                )
         t["lines"] = _time.perf_counter() - t0
         return Frame(d, tpl, None, self.stamped(lines, p), k, None, t)
+
+    def _why_empty(self, region: Any, lines: Any, dist: np.ndarray | None) -> str:
+        """Why a region holds no node of the material, and what to pass instead."""
+        ctx = self.ctx
+        span = {a: (float(v[0]), float(v[-1])) for a, v in zip("xyz", (ctx.x, ctx.y, ctx.z))}
+        box = ", ".join(f"{a} in [{lo:g}, {hi:g}]" for a, (lo, hi) in span.items())
+        end = "no lines were placed."
+        if region.kind == "slab":
+            half = 0.5 * region.thickness
+            return (
+                f"the slab {region.axis} = {region.position:g} +- {half:g} holds no node of the "
+                f"material (the field spans {box}); {end} Move it inside, or make it thicker "
+                f"than a grid cell ({ctx.h:g})."
+            )
+        if region.kind == "box":
+            given = ", ".join(
+                f"{a} in [{lo:g}, {hi:g}]" for a, (lo, hi) in zip("xyz", region.bounds)
+            )
+            return (
+                f"the box {given} holds no node of the material (the field spans {box}); {end} "
+                "Give a box that overlaps it."
+            )
+        if region.kind == "near-lines" and not len(lines):
+            return (
+                "this 3-D field has no resolved disclination lines (defects() found none), so "
+                f"the default region 'near-lines' is empty; {end} Pass region='all' or "
+                "region='planes' to draw its director field, or check the detector's settings."
+            )
+        if region.kind == "near-lines":
+            closest = float(np.min(dist)) if dist is not None and dist.size else float("nan")
+            return (
+                f"no node of the material lies within near={region.reach(ctx):g} of the "
+                f"{len(lines)} disclination line(s) (the closest is {closest:.3g} away; the grid "
+                f"cell is {ctx.h:g}); {end} Use near of a few l_n (default 6 l_n = "
+                f"{6 * ctx.l_n:.3g})."
+            )
+        return f"the region {region.kind!r} holds no node of the material; {end}"
 
     def trace_seeds(
         self, k: int, seeds: Any, placement: Placement | None = None, *, on_outside: str = "warn"
@@ -297,3 +358,14 @@ def concatenate(parts: list[Hyperstreamlines], time: Any, step: float) -> Hypers
         cat("points"), np.concatenate(offs), cat("eigenvalues"), cat("n"), cat("m"), cat("l"),
         cat("seed"), cat("stop_start"), cat("stop_end"), step=step, time=time,
     )  # fmt: skip
+
+
+def _width(region: Any, ctx: FieldContext) -> float:
+    """How wide a region is across (its narrowest extent): lines in it are no longer."""
+    if region.kind == "near-lines":
+        return 2.0 * region.reach(ctx)
+    if region.kind == "slab":
+        return float(region.thickness)
+    if region.kind == "box":
+        return float(min(b - a for a, b in region.bounds))
+    return float("inf")

@@ -101,13 +101,16 @@ class SeedSettings:
             ("edge_ratio x spacing", self.edge_ratio * self.spacing),
         ):
             if value < 0.5 * h:
-                per_cell = (h / max(value, 1e-300)) ** 2
+                volume = ctx.ndim == 3
+                per_cell = (h / max(value, 1e-300)) ** (3 if volume else 2)
+                cells = ctx.nx * ctx.ny * (ctx.nz if volume else 1)
+                # (3-D placements take no force=True: their buffers grow as l_s^-2 per cell)
+                way = "" if volume else ", or pass force=True"
                 raise ParameterError(
                     f"{name} = {value:.3g} is below half a grid cell (h = {h:.3g}): it resolves "
                     f"nothing the grid holds and asks for about {per_cell:.3g} seeds or samples "
-                    f"per cell ({per_cell * ctx.nx * ctx.ny:.3g} in all). Use lengths >= "
-                    f"{0.5 * h:.3g} (l_s of 1-4 l_n, here {ctx.default_spacing:.3g}), or pass "
-                    "force=True."
+                    f"per cell ({per_cell * cells:.3g} in all). Use lengths >= "
+                    f"{0.5 * h:.3g} (l_s of 1-4 l_n, here {ctx.default_spacing:.3g}){way}."
                 )
 
 
