@@ -52,3 +52,13 @@ def test_a_lazy_field_too_big_to_trace_is_refused_before_reading(monkeypatch):
         lazy.hyperseed.hyperstreamlines(seeds=np.full((3, 3), 0.5))
     assert reads == []  # refused up front, nothing read
     assert len(lazy.hyperseed.defects()) == 1  # defects read it block by block all the same
+
+
+def test_the_one_pass_value_check_measures_as_numpy():
+    from hyperseed_nb.field import validation
+
+    q = np.random.default_rng(5).normal(size=(4000, 3, 3))
+    q[7, 1, 2] = np.nan
+    q[9, 0, 0] = np.inf
+    assert validation._tensor_stats(q) == pytest.approx(validation._numpy_stats(q))
+    assert validation._tensor_stats(q)[0] == 2

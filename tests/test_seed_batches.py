@@ -41,6 +41,19 @@ def test_batched_lines_equal_one_batch(dim, monkeypatch):
     _same(whole, parts)
 
 
+def test_arrays_grow_when_the_first_batch_had_short_lines(monkeypatch):
+    ds = datasets.two_defect_disk().isel(t=-1)
+    rng = np.random.default_rng(4)
+    core = ds.hyperseed.defects().positions[0]
+    # the first batch sits in a defect core (no lines): the result's arrays must grow
+    seeds = np.vstack([core + 1e-4 * rng.random((50, 2)), 0.5 * (rng.random((1500, 2)) - 0.5)])
+    whole = ds.hyperseed.hyperstreamlines(seeds=seeds, max_length=0.3)
+    monkeypatch.setattr(batches, "FIRST_BATCH", 50)
+    monkeypatch.setattr(batches, "BATCH_BYTES", 2000 * batches.POINT_BYTES)
+    hs.pipeline.forget()
+    _same(whole, ds.hyperseed.hyperstreamlines(seeds=seeds, max_length=0.3))
+
+
 def test_lines_that_would_not_fit_are_refused_naming_the_seeds(monkeypatch):
     ds = datasets.wedge_pair(n=16)
     seeds = np.random.default_rng(2).random((20_000, 3))

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from .._numba import HAVE_NUMBA, njit
 from ..errors import FieldError, FieldTypeError, HyperseedWarning
 from .context import l_n_of
 
@@ -194,19 +195,56 @@ def _one_plane(ds: xr.Dataset) -> xr.Dataset:
 MAX_MAGNITUDE = 1e6  # |Q| entries; an alignment tensor's are below 1 (S <= 1)
 
 
+@njit(cache=True)
+def _tensor_stats(q: np.ndarray) -> tuple[int, float, float, float]:  # pragma: no cover
+    """(tensors with a non-finite entry, largest |entry|, largest |Q - Q^T| and largest
+    |trace| over the finite tensors) of q (N, 3, 3)."""
+    bad = 0
+    peak = asym = trace = 0.0
+    for k in range(q.shape[0]):
+        finite = True
+        for i in range(3):
+            for j in range(3):
+                if not np.isfinite(q[k, i, j]):
+                    finite = False
+        if not finite:
+            bad += 1
+            continue
+        for i in range(3):
+            for j in range(3):
+                peak = max(peak, abs(q[k, i, j]))
+        asym = max(asym, abs(q[k, 0, 1] - q[k, 1, 0]), abs(q[k, 0, 2] - q[k, 2, 0]),
+                   abs(q[k, 1, 2] - q[k, 2, 1]))  # fmt: skip
+        trace = max(trace, abs(q[k, 0, 0] + q[k, 1, 1] + q[k, 2, 2]))
+    return bad, peak, asym, trace
+
+
+def _numpy_stats(q: np.ndarray) -> tuple[int, float, float, float]:
+    """:func:`_tensor_stats` without numba."""
+    ok = np.isfinite(q).all(axis=(-1, -2))
+    good = q[ok]
+    if not good.size:
+        return int(np.sum(~ok)), 0.0, 0.0, 0.0
+    asym = float(np.max(np.abs(good - np.swapaxes(good, -1, -2))))
+    trace = float(np.max(np.abs(np.trace(good, axis1=-2, axis2=-1))))
+    return int(np.sum(~ok)), float(np.max(np.abs(good))), asym, trace
+
+
 def _check_values(
     q: np.ndarray, mask: np.ndarray | None, tol: float, project: bool, *, stacklevel: int
 ) -> np.ndarray | None:
     """Raise on bad values; the projected array when ``project`` changes Q, else None."""
     inside = q if mask is None else q[..., mask, :, :]
-    if not np.all(np.isfinite(inside)):
-        nbad = int(np.sum(~np.isfinite(inside).all(axis=(-1, -2))))
+    # one pass over the tensors for all four measures (numpy's took five, each over a
+    # copy; a dask block, often a strided view, is copied once to read it in order)
+    flat = np.ascontiguousarray(inside, dtype=np.float64).reshape(-1, 3, 3)
+    nbad, peak, asym_abs, trace_abs = _tensor_stats(flat) if HAVE_NUMBA else _numpy_stats(flat)
+    if nbad:
         where = "inside the mask" if mask is not None else "(no mask is set)"
         raise FieldError(
             f"Q has {nbad} non-finite tensor(s) {where}. Fill them (ds.fillna(0)) or "
             "exclude them with a boolean 'mask' variable (False there)."
         )
-    peak = float(np.max(np.abs(inside))) if inside.size else 0.0
     if peak > MAX_MAGNITUDE:
         raise FieldError(
             f"Q reaches {peak:.3g}: an alignment tensor's entries lie within +-1 (its "
@@ -217,8 +255,8 @@ def _check_values(
     scale = max(peak, 1e-300)
     if not inside.size:  # (a dask chunk wholly outside the mask: nothing to check)
         return None
-    asym = float(np.max(np.abs(inside - np.swapaxes(inside, -1, -2)))) / scale
-    trace = float(np.max(np.abs(np.trace(inside, axis1=-2, axis2=-1)))) / scale
+    asym = asym_abs / scale
+    trace = trace_abs / scale
     if project and asym > PROJECT_ASYMMETRY:
         raise FieldError(
             f"Q is far from symmetric (relative asymmetry {asym:.3g}, more than "

@@ -104,13 +104,18 @@ def traced_in_batches(
     _check_fits(per_seed, size, n, first.n_points, max_length, what)
     out = _Joined(first, int(1.25 * per_seed * n) + 1024, int(1.25 * len(first) / size * n) + 64)
     out.add(first, index[:size])
+    del first
     done = size
     while done < n:
         size = int(min(max(256, BATCH_BYTES // (per_seed * POINT_BYTES)), 2**20))
         stop = min(n, done + size)
-        out.add(trace(index[done:stop]), index[done:stop])
+        part = trace(index[done:stop])
+        per_seed = max((out.points + part.n_points) / stop, 1.0)
+        # (room for the lines at the rate so far, this batch's included: an array that
+        # grows is copied about once, not at every batch)
+        out.add(part, index[done:stop], int(1.25 * per_seed * n))
+        del part
         done = stop
-        per_seed = max(out.points / done, 1.0)
         if done < n:
             _check_fits(per_seed, done, n, out.points, max_length, what)
     return out.result()
@@ -146,12 +151,14 @@ class _Joined:
 
     Each batch's own arrays come from the tracer's pool and are reused by the next
     batch, so the result's memory is touched once (fresh pages are slow to fault in);
-    the arrays grow (doubling) when the first batch's estimate falls short, and pages
-    past the end are never touched.
+    the arrays grow (to the size the rate so far projects) when the first batch's
+    estimate falls short, and pages past the end are never touched.
     """
 
     def __init__(self, first: Hyperstreamlines, points: int, lines: int) -> None:
-        self.like = first
+        # (only the first batch's stamps: holding it would keep its pooled blocks out of
+        # the pool for the batches after it)
+        self.like = {a: getattr(first, a) for a in ("step", "time", "settings", "context")}
         # (numba's malloc, not numpy's huge-page arrays: see _numba.buffer)
         self.arrays = {a: buffer((points, 3)) for a in _POINT_ARRAYS}
         self.line = {a: np.empty(lines, np.int64) for a in _LINE_ARRAYS}
@@ -160,19 +167,21 @@ class _Joined:
         self.points = self.lines = 0
 
     @staticmethod
-    def _room(a: np.ndarray, used: int, need: int) -> np.ndarray:
+    def _room(a: np.ndarray, used: int, need: int, expect: int = 0) -> np.ndarray:
         if need <= len(a):
             return a
-        shape = (max(need, 2 * len(a)), *a.shape[1:])
+        shape = (max(need, expect, len(a) + len(a) // 2), *a.shape[1:])
         grown = buffer(shape) if a.dtype == np.float64 else np.empty(shape, a.dtype)
         grown[:used] = a[:used]
         return grown
 
-    def add(self, part: Hyperstreamlines, index: np.ndarray) -> None:
+    def add(self, part: Hyperstreamlines, index: np.ndarray, expect: int = 0) -> None:
+        """Append a batch's lines (``seed`` numbered by ``index``); ``expect``: the points
+        the whole result is now expected to hold (what a grown array makes room for)."""
         p0, p1 = self.points, self.points + part.n_points
         l0, l1 = self.lines, self.lines + len(part)
         for a in _POINT_ARRAYS:
-            self.arrays[a] = self._room(self.arrays[a], p0, p1)
+            self.arrays[a] = self._room(self.arrays[a], p0, p1, expect)
             self.arrays[a][p0:p1] = getattr(part, a)
         for a in _LINE_ARRAYS:
             self.line[a] = self._room(self.line[a], l0, l1)
@@ -183,12 +192,11 @@ class _Joined:
         self.points, self.lines = p1, l1
 
     def result(self) -> Hyperstreamlines:
-        P, L, f = self.points, self.lines, self.like
+        P, L = self.points, self.lines
         pts, lam, n, m, l = (self.arrays[a][:P] for a in _POINT_ARRAYS)
         seed, start, end = (self.line[a][:L] for a in _LINE_ARRAYS)
         return Hyperstreamlines(
-            pts, self.offsets[: L + 1], lam, n, m, l, seed, start, end, step=f.step,
-            time=f.time, settings=f.settings, context=f.context,
+            pts, self.offsets[: L + 1], lam, n, m, l, seed, start, end, **self.like,
         )  # fmt: skip
 
 
