@@ -5,7 +5,7 @@ Each case runs in a fresh process and reports the peak resident memory the call 
 the two; "one batch" runs the same call with every seed in a single batch (the tracer
 as it was before seeds were batched), "batched" as the package does it.
 
-    python benchmarks/bench_seed_memory.py [--rounds 2]
+    python benchmarks/bench_seed_memory.py [--rounds 2] [--default-length]
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ import numpy as np
 from hyperseed_nb import datasets
 from hyperseed_nb.pipeline import batches
 
-dim, n, max_length, whole = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), sys.argv[4] == "1"
+dim, n, whole = sys.argv[1], int(sys.argv[2]), sys.argv[4] == "1"
+max_length = float(sys.argv[3]) or None  # (0: the default, the domain's size)
 if whole:  # every seed in one batch
     batches.FIRST_BATCH = batches.BATCH_BYTES = 2**62
 rng = np.random.default_rng(0)
@@ -59,14 +60,18 @@ def run(dim: str, n: int, max_length: float, whole: bool) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument(
+        "--default-length", action="store_true",
+        help="the issue's cases: the default max_length (slower, about 1 GiB of lines each)",
+    )  # fmt: skip
     args = ap.parse_args()
     mib = 2**20
-    for dim, n, max_length in CASES:
+    for dim, n, max_length in [(d, n, 0.0) for d, n, _ in CASES] if args.default_length else CASES:
         for rnd in range(args.rounds):
             for whole in (True, False):  # alternated, in the same run
                 r = run(dim, n, max_length, whole)
                 print(
-                    f"{dim}-D {n:>7} seeds max_length={max_length:<4} "
+                    f"{dim}-D {n:>7} seeds max_length={max_length or 'default':<7} "
                     f"{'one batch' if whole else 'batched  '} round {rnd}: "
                     f"peak +{r['added'] / mib:6.0f} MiB, lines {r['out'] / mib:6.0f} MiB "
                     f"(peak / lines {r['added'] / max(r['out'], 1):.2f}), {r['s']:.1f} s"
