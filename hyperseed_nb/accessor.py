@@ -7,6 +7,7 @@ unchanged field are kept by :func:`~hyperseed_nb.pipeline.stages_of`, by content
 from __future__ import annotations
 
 import copy
+import warnings
 from dataclasses import replace
 from typing import Any
 
@@ -14,7 +15,7 @@ import numpy as np
 import xarray as xr
 
 from ._validation import check_window_size
-from .errors import FieldError, ParameterError
+from .errors import FieldError, HyperseedWarning, ParameterError
 from .evaluate.track import track_defects
 from .field.context import FieldContext
 from .field.eigen import eigen as _eigen_of
@@ -208,7 +209,7 @@ class HyperseedAccessor:
             stop_at_defects=stop_at_defects, **placing,
         )  # fmt: skip
         if seeds is None:
-            return st.each(lambda k: st.lines(k, p))
+            return st.each(lambda k: _placed(st, k, p))
         if fill:
             raise ParameterError(
                 "fill=True places lines from the method's seeds (spacing=...); explicit seeds "
@@ -376,3 +377,14 @@ class HyperseedAccessor:
 
 
 __all__ = ["HyperseedAccessor", "check_keywords"]
+
+
+def _placed(st: Any, k: int, p: Placement):
+    """The lines of snapshot k, with a warning naming the reason when the placement's
+    own parameters leave none (figures and explorers draw such a region quietly)."""
+    lines = st.lines(k, p)
+    if not len(lines):
+        why = st.why_no_lines(k, p)
+        if why:  # (stacklevel: the caller of hyperstreamlines())
+            warnings.warn(why, HyperseedWarning, stacklevel=6)
+    return lines

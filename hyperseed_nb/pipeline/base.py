@@ -213,6 +213,11 @@ class Stages:
         """The placed hyperstreamlines of snapshot k (through the kept frames)."""
         return self.frame(k, placement).lines
 
+    def why_no_lines(self, k: int, placement: Placement | None = None) -> str | None:
+        """Why a placement gives no lines in snapshot k when its parameters are the reason
+        (3-D regions); None when they are not."""
+        return None
+
     # ------------------------------------------------------------ the dimension's part
     def _detect(self, k: int):
         raise NotImplementedError

@@ -4,13 +4,12 @@ them, and lines placed in a region (or through given seeds) in the volume."""
 from __future__ import annotations
 
 import time as _time
-import warnings
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from ..errors import HyperseedWarning, ParameterError
+from ..errors import ParameterError
 from ..field.context import FieldContext, seeds_inside, snapshot
 from ..field.slicing import _FRAMES, plane
 from ..seeding.placement import Placement
@@ -174,29 +173,39 @@ class VolumeStages(Stages):
                 else None
             )
             field = self.trace_field(k).restricted(region.mask(self.ctx, dist))
-            empty = not field.valid.any()
-            if empty:
-                warnings.warn(self._why_empty(region, d, dist), HyperseedWarning, stacklevel=5)
             lines = place3d(
                 field, tpl.seeds, tpl.sign, p.spacing, p.trace, r_core=self.r_core(),
                 fill=p.fill, time=self.times[k],
             )  # fmt: skip
-            width = _width(region, self.ctx)
-            if not empty and not len(lines) and width < p.spacing:
-                what = (
-                    f"near={region.reach(self.ctx):g} keeps the lines in a tube {width:.3g} across,"
-                    if region.kind == "near-lines"
-                    else f"the {region.kind} is {width:.3g} across,"
-                )
-                warnings.warn(
-                    f"{what} less than the spacing l_s = {p.spacing:.3g}: lines shorter than "
-                    "l_s are dropped, so no lines were placed. Widen the region (near: a few "
-                    f"l_n, default 6 l_n = {6 * self.ctx.l_n:.3g}) or lower the spacing.",
-                    HyperseedWarning,
-                    stacklevel=5,
-                )
         t["lines"] = _time.perf_counter() - t0
         return Frame(d, tpl, None, self.stamped(lines, p), k, None, t)
+
+    def why_no_lines(self, k: int, placement: Placement | None = None) -> str | None:
+        """Why the region of the placement gives no lines in snapshot k, when its
+        parameters say (a region without material, narrower than l_s, or near-lines of a
+        field without lines); None otherwise."""
+        k, p = self.index_of(k), self.placement(placement)
+        region = p.region
+        if region.kind == "planes":
+            return None
+        d = self.defects(k)
+        near = region.kind == "near-lines"
+        dist = self.line_distance(k, region.reach(self.ctx)) if near else None
+        if not (region.mask(self.ctx, dist) & self.trace_field(k).valid).any():
+            return self._why_empty(region, d, dist)
+        width = _width(region, self.ctx)
+        if width >= p.spacing:
+            return None
+        what = (
+            f"near={region.reach(self.ctx):g} keeps the lines in a tube {width:.3g} across,"
+            if near
+            else f"the {region.kind} is {width:.3g} across,"
+        )
+        return (
+            f"{what} less than the spacing l_s = {p.spacing:.3g}: lines shorter than l_s are "
+            "dropped, so no lines were placed. Widen the region (near: a few l_n, default "
+            f"6 l_n = {6 * self.ctx.l_n:.3g}) or lower the spacing."
+        )
 
     def _why_empty(self, region: Any, lines: Any, dist: np.ndarray | None) -> str:
         """Why a region holds no node of the material, and what to pass instead."""
