@@ -21,7 +21,13 @@ from ..topology.distance import distance_to_lines
 from ..tracing import Hyperstreamlines
 from ..tracing.tracer3d import TraceField3D, place3d, trace3d
 from .base import Frame, Stages
+from .batches import FREE_FRACTION, available_bytes, longest_line, traced_in_batches
 from .planar import PlanarStages
+
+LOADED_BYTES_PER_NODE = 420
+"""Memory per node of a lazy 3-D snapshot once lines are placed in it: Q loaded (72 B),
+its finite copy, the tracer's arrays, the distance to the lines and the template
+(measured on the default placement of a 96^3 loop)."""
 
 
 class VolumeStages(Stages):
@@ -51,6 +57,27 @@ class VolumeStages(Stages):
         """Lines stop this close to a disclination line: l_n plus a cell (the lines are
         located to within a cell)."""
         return self.ctx.l_n + self.ctx.h
+
+    def check_loadable(self, what: str = "hyperstreamlines()") -> None:
+        """Refuse, before anything is read, to load a lazy (dask) snapshot that the lines'
+        arrays would not fit in memory with; the message names the sizes and the fix."""
+        if self.ds["Q"].chunks is None:
+            return
+        nodes = int(np.prod(self.ctx.shape))
+        need = nodes * LOADED_BYTES_PER_NODE
+        free = available_bytes()
+        if free is None or need <= FREE_FRACTION * free:
+            return
+        nz, ny, nx = self.ctx.shape
+        side = max(16, int((FREE_FRACTION * free / LOADED_BYTES_PER_NODE) ** (1 / 3)))
+        raise ParameterError(
+            f"{what} loads a snapshot of this lazy {nx} x {ny} x {nz} field whole: Q and the "
+            f"tracer's arrays take about {need / 2**30:.3g} GiB, but only about "
+            f"{free / 2**30:.3g} GiB of memory is free. Take a region first, e.g. "
+            f"ds.isel(x=slice(0, {min(nx, side)}), y=slice(0, {min(ny, side)}), "
+            f"z=slice(0, {min(nz, side)})), or a plane: ds.hyperseed.slice(z=...). "
+            "(defects() takes the whole field: it reads it block by block.)"
+        )
 
     def line_distance(self, k: int, reach: float | None = None) -> np.ndarray:
         """Distance of every node to the nearest disclination line of snapshot k."""
@@ -100,6 +127,12 @@ class VolumeStages(Stages):
             )
         if placement.include_boundary:
             raise ParameterError("include_boundary applies to 2-D templates; drop it in 3-D.")
+        if placement.force:
+            raise ParameterError(
+                "force=True lets a 2-D placement use lengths below half a grid cell; a 3-D "
+                "placement needs spacing and vertex_radius of at least half a cell (the points "
+                "filling a volume grow as 1 / spacing^2). Drop force, or refine the grid."
+            )
         return placement
 
     def template(self, k: int, placement: Placement | None = None) -> Template3D:
@@ -123,6 +156,8 @@ class VolumeStages(Stages):
 
     # ------------------------------------------------------------ lines
     def _frame(self, k: int, p: Placement) -> Frame:
+        if p.region.kind != "planes":  # (planes are cut from the lazy field, not loaded)
+            self.check_loadable()
         t0 = _time.perf_counter()
         d = self.defects(k)
         t: dict[str, float] = {"defects": _time.perf_counter() - t0}
@@ -145,6 +180,70 @@ class VolumeStages(Stages):
         t["lines"] = _time.perf_counter() - t0
         return Frame(d, tpl, None, self.stamped(lines, p), k, None, t)
 
+    def why_no_lines(self, k: int, placement: Placement | None = None) -> str | None:
+        """Why the region of the placement gives no lines in snapshot k, when its
+        parameters say (a region without material, narrower than l_s, or near-lines of a
+        field without lines); None otherwise."""
+        k, p = self.index_of(k), self.placement(placement)
+        region = p.region
+        if region.kind == "planes":
+            return None
+        d = self.defects(k)
+        near = region.kind == "near-lines"
+        dist = self.line_distance(k, region.reach(self.ctx)) if near else None
+        if not (region.mask(self.ctx, dist) & self.trace_field(k).valid).any():
+            return self._why_empty(region, d, dist)
+        width = _width(region, self.ctx)
+        if width >= p.spacing:
+            return None
+        what = (
+            f"near={region.reach(self.ctx):g} keeps the lines in a tube {width:.3g} across,"
+            if near
+            else f"the {region.kind} is {width:.3g} across,"
+        )
+        return (
+            f"{what} less than the spacing l_s = {p.spacing:.3g}: lines shorter than l_s are "
+            "dropped, so no lines were placed. Widen the region (near: a few l_n, default "
+            f"6 l_n = {6 * self.ctx.l_n:.3g}) or lower the spacing."
+        )
+
+    def _why_empty(self, region: Any, lines: Any, dist: np.ndarray | None) -> str:
+        """Why a region holds no node of the material, and what to pass instead."""
+        ctx = self.ctx
+        span = {a: (float(v[0]), float(v[-1])) for a, v in zip("xyz", (ctx.x, ctx.y, ctx.z))}
+        box = ", ".join(f"{a} in [{lo:g}, {hi:g}]" for a, (lo, hi) in span.items())
+        end = "no lines were placed."
+        if region.kind == "slab":
+            half = 0.5 * region.thickness
+            return (
+                f"the slab {region.axis} = {region.position:g} +- {half:g} holds no node of the "
+                f"material (the field spans {box}); {end} Move it inside, or make it thicker "
+                f"than a grid cell ({ctx.h:g})."
+            )
+        if region.kind == "box":
+            given = ", ".join(
+                f"{a} in [{lo:g}, {hi:g}]" for a, (lo, hi) in zip("xyz", region.bounds)
+            )
+            return (
+                f"the box {given} holds no node of the material (the field spans {box}); {end} "
+                "Give a box that overlaps it."
+            )
+        if region.kind == "near-lines" and not len(lines):
+            return (
+                "this 3-D field has no resolved disclination lines (defects() found none), so "
+                f"the default region 'near-lines' is empty; {end} Pass region='all' or "
+                "region='planes' to draw its director field, or check the detector's settings."
+            )
+        if region.kind == "near-lines":
+            closest = float(np.min(dist)) if dist is not None and dist.size else float("nan")
+            return (
+                f"no node of the material lies within near={region.reach(ctx):g} of the "
+                f"{len(lines)} disclination line(s) (the closest is {closest:.3g} away; the grid "
+                f"cell is {ctx.h:g}); {end} Use near of a few l_n (default 6 l_n = "
+                f"{6 * ctx.l_n:.3g})."
+            )
+        return f"the region {region.kind!r} holds no node of the material; {end}"
+
     def trace_seeds(
         self, k: int, seeds: Any, placement: Placement | None = None, *, on_outside: str = "warn"
     ) -> Hyperstreamlines:
@@ -155,6 +254,7 @@ class VolumeStages(Stages):
         indices refer to the seeds given."""
         k = self.index_of(k)
         p = self.placement(placement)
+        self.check_loadable("hyperstreamlines(seeds=...)")
         pts = np.asarray(seeds, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ParameterError(
@@ -163,11 +263,14 @@ class VolumeStages(Stages):
             )
         f = self.trace_field(k)
         idx = seeds_inside(f.inside_points(pts), on_outside)
-        lines = trace3d(
-            f, pts[idx], p.trace, r_core=self.r_core() if p.stop_at_defects else 0.0,
-            time=self.times[k],
-        )  # fmt: skip
-        lines = lines if idx.size == len(pts) else lines.renumbered(idx)
+        r_core = self.r_core() if p.stop_at_defects else 0.0
+
+        def batch(i: np.ndarray) -> Hyperstreamlines:
+            return trace3d(f, pts[i], p.trace, r_core=r_core, time=self.times[k])
+
+        # (the 3-D default max_length is four diagonals: see tracing.tracer3d._cfg)
+        longest = longest_line(p.trace, f.h, 4.0 * f.diagonal)
+        lines = traced_in_batches(batch, idx, longest, max_length=p.trace.max_length)
         return self.stamped(lines, replace(p, fill=False))
 
     def plane_stages(self, k: int, axis: str, value: float) -> PlanarStages | None:
@@ -264,3 +367,14 @@ def concatenate(parts: list[Hyperstreamlines], time: Any, step: float) -> Hypers
         cat("points"), np.concatenate(offs), cat("eigenvalues"), cat("n"), cat("m"), cat("l"),
         cat("seed"), cat("stop_start"), cat("stop_end"), step=step, time=time,
     )  # fmt: skip
+
+
+def _width(region: Any, ctx: FieldContext) -> float:
+    """How wide a region is across (its narrowest extent): lines in it are no longer."""
+    if region.kind == "near-lines":
+        return 2.0 * region.reach(ctx)
+    if region.kind == "slab":
+        return float(region.thickness)
+    if region.kind == "box":
+        return float(min(b - a for a, b in region.bounds))
+    return float("inf")
