@@ -42,10 +42,10 @@ from ..tracing import (
     assemble,
 )
 from ..tracing.layout import INV_DX, INV_DY, XMAX, XMIN, YMAX, YMIN
+from .ends import JOIN_ANGLE, _end_tangent, extend_ends
 from .result import Seeds
 
 PRIORITY = {"circle": 0, "edge": 1, "boundary": 2}
-JOIN_ANGLE = 30.0  # degrees: both ends must point at each other within this
 CONVERGE_BAND = 2.0  # l_s: the band outside a defect's circle where lines may converge
 CONVERGE_MIN = 0.4  # l_s: the separation they keep at the circle
 CLEARANCE = 0.85  # l_s: a gap seed needs no line closer than this
@@ -177,6 +177,10 @@ def place_separated(
     polylines = [t.points for t in place.lines]
     stops = np.array([(t.stop_start, t.stop_end) for t in place.lines], dtype=np.int64)
     if join and polylines:
+        polylines, stops = extend_ends(
+            field, polylines, stops.reshape(-1, 2), spacing, settings=settings, cores=cores,
+            defect_reach=0.0 if near is None else near[0],
+        )  # fmt: skip
         polylines, stops = join_ends(polylines, stops.reshape(-1, 2), spacing)
     return assemble(
         field, polylines, np.asarray(stops).reshape(-1, 2), step=settings.step, time=time
@@ -264,17 +268,6 @@ def _side_kernel(pts, spacing, geom, eps, inside):  # pragma: no cover - compile
                 out[count, 1] = py
                 count += 1
     return out[:count]
-
-
-def _end_tangent(pts: np.ndarray, end: int, reach: float) -> np.ndarray:
-    """Unit vector pointing out of the line at its start (0) or end (1), over ``reach``."""
-    p = pts if end == 1 else pts[::-1]
-    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    back = np.cumsum(seg[::-1])
-    k = int(np.searchsorted(back, reach))
-    a = p[max(len(p) - 2 - k, 0)]
-    v = p[-1] - a
-    return v / max(np.linalg.norm(v), 1e-300)
 
 
 def join_ends(
