@@ -7,7 +7,10 @@
     and the public call ds.hyperseed.hyperstreamlines(seeds=...) on the same Dataset.
 (a) and (c) are timed in alternating rounds, after an untimed warm-up round of both;
 the ratios are given as the range of the per-round ratios. Prints wall time,
-points/s, ratios, and segment reversals. Run by hand:
+points/s, ratios, and segment reversals; and, since wall time on a shared machine
+depends on what else runs, the CPU time of each call (the process's, all threads) and
+points per CPU-second, with the load average before and after. The public call is also
+timed on one thread (``numba.set_num_threads(1)``). Run by hand:
 
     python benchmarks/bench_tracing.py [--hyper-seeds 1000] [--rounds 5]
 """
@@ -15,6 +18,7 @@ points/s, ratios, and segment reversals. Run by hand:
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -147,23 +151,39 @@ def main() -> None:
     # compiled; then round 0 is an untimed warm-up round of both (a process's first
     # large calls fault their result memory in)
     elliptic_tubes(trace_arrays(field, seeds[:10], **opts), spacing=0.02, sides=12)
-    t_as, t_cs, t_cts, t_ps = [], [], [], []
+    import numba
+
+    threads = numba.get_num_threads()
+    load0 = os.getloadavg()
+    t_as, t_cs, t_cts, t_ps, t_p1 = [], [], [], [], []
+    c_as, c_ps, c_p1 = [], [], []  # CPU seconds (process_time: every thread's)
     for _ in range(args.rounds + 1):
         st.Modified()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         st.Update()
         t_as.append(time.perf_counter() - t0)
+        c_as.append(time.process_time() - c0)
         t0 = time.perf_counter()
         L = trace_arrays(field, seeds, **opts)
         t1 = time.perf_counter()
         mesh = elliptic_tubes(L, spacing=0.02, sides=12)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
+        P = ds.hyperseed.hyperstreamlines(seeds=seeds, stop_at_defects=False, **opts)
+        t3, c3 = time.perf_counter(), time.process_time()
+        numba.set_num_threads(1)
         ds.hyperseed.hyperstreamlines(seeds=seeds, stop_at_defects=False, **opts)
-        t3 = time.perf_counter()
+        t4, c4 = time.perf_counter(), time.process_time()
+        numba.set_num_threads(threads)
         t_cs.append(t1 - t0)
         t_cts.append(t2 - t0)
         t_ps.append(t3 - t2)
-    t_as, t_cs, t_cts, t_ps = (np.array(v[1:]) for v in (t_as, t_cs, t_cts, t_ps))
+        t_p1.append(t4 - t3)
+        c_ps.append(c3 - c2)
+        c_p1.append(c4 - c3)
+    load1 = os.getloadavg()
+    t_as, t_cs, t_cts, t_ps, t_p1, c_as, c_ps, c_p1 = (
+        np.array(v[1:]) for v in (t_as, t_cs, t_cts, t_ps, t_p1, c_as, c_ps, c_p1)
+    )
     best_c, best_ct = float(np.median(t_cs)), float(np.median(t_cts))
     rev_c = reversals([L.line(k) for k in range(len(L))])
     # the same tubes with a ring at every traced point (what vtkHyperStreamline does)
@@ -207,19 +227,32 @@ def main() -> None:
     def span(r: np.ndarray) -> str:
         return f"{r.min():.1f}-{r.max():.1f}x, median {np.median(r):.1f}x"
 
+    def ms(label: str, rows: dict) -> None:
+        print(
+            label,
+            " | ".join(f"{k} " + " ".join(f"{t * 1e3:.0f}" for t in v) for k, v in rows.items()),
+        )
+
+    ms("per round, ms:", {"(a)": t_as, "(c)": t_cs, "(c) + tubes": t_cts, "public": t_ps,
+                          "public, 1 thread": t_p1})  # fmt: skip
+    ms("CPU ms per round:", {"(a)": c_as, "public": c_ps, "public, 1 thread": c_p1})
     print(
-        "per round, ms: (a)",
-        " ".join(f"{t * 1e3:.0f}" for t in t_as),
-        "| (c)",
-        " ".join(f"{t * 1e3:.0f}" for t in t_cs),
-        "| (c) + tubes",
-        " ".join(f"{t * 1e3:.0f}" for t in t_cts),
-        "| public",
-        " ".join(f"{t * 1e3:.0f}" for t in t_ps),
+        f"load average (1, 5, 15 min) before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
+        f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}; {os.cpu_count()} cores, "
+        f"{threads} numba threads"
     )
     print(f"medians over {args.rounds} rounds; ratios paired round by round (range):")
     print(f"  (a)/(c) tracing                {span(t_as / t_cs)} (target >= 8x)")
-    print(f"  (a)/public hyperstreamlines()  {span(t_as / t_ps)} (target >= 8x)")
+    print(
+        f"  (a)/public hyperstreamlines()  {span(t_as / t_ps)} (target >= 8x quiet, >= 5x loaded)"
+    )
+    print(f"  (a)/public, one thread         {span(t_as / t_p1)}")
+    pa, pp = out_a.n_points / c_as, P.n_points / c_ps
+    print(
+        f"  points per CPU-second: (a) {np.median(pa):.3g}, public {np.median(pp):.3g} "
+        f"({span(pp / pa)}), public on one thread {np.median(P.n_points / c_p1):.3g} "
+        f"({span(P.n_points / c_p1 / pa)})"
+    )
     print(f"  (b)/(c) tracing + tubes        {span(t_b / t_cts)} (target >= 10x)")
     print(f"  (b)/(c) with a ring at every point {t_b / (best_c + best_full):.1f}x")
 

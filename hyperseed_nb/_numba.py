@@ -239,14 +239,24 @@ else:  # pragma: no cover
     prefetch = _no_prefetch
 
 
+def _usable_cpus() -> int:
+    """CPUs this process may run on (its affinity mask: a container or ``taskset`` may
+    allow fewer than the machine has, and numba's default counts them all)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # (no affinity call on macOS and Windows)
+        return os.cpu_count() or 1
+
+
 def threads() -> int:
     """Threads a parallel call may use: numba's count (``NUMBA_NUM_THREADS``, or what
-    ``numba.set_num_threads`` set in the calling thread); 1 without numba."""
+    ``numba.set_num_threads`` set in the calling thread), at most the CPUs this process
+    may run on (more threads than those only wait for each other); 1 without numba."""
     if not HAVE_NUMBA:  # (plain Python kernels hold the GIL: threads would not help)
         return 1
     import numba
 
-    return int(numba.get_num_threads())
+    return min(int(numba.get_num_threads()), _usable_cpus())
 
 
 _THREADS: list = [None, 0]  # the executor and its number of workers
