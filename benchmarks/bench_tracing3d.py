@@ -8,7 +8,9 @@ lines, step 0.5 cell, max length 0.5, both directions.
     near the lines, so both trace comparable lengths.
 
 Prints wall times over the runs (range, not the best), points per second, the ratio
-measured in the same run and the reversals of each. Target (issue 15): >= 3x. Run by
+measured in the same run and the reversals of each; and the CPU time of each call (the
+process's, every thread) with points per CPU-second, and the load average, since on a
+shared machine the wall times depend on what else runs. Target (issue 15): >= 3x. Run by
 hand:
 
     python benchmarks/bench_tracing3d.py [--n 128] [--seeds 2000] [--runs 3]
@@ -17,6 +19,7 @@ hand:
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -65,16 +68,20 @@ def main() -> None:
     field = TraceField3D.from_arrays(Q, x, x, x, valid=valid, periodic=False)
     settings = TraceSettings(step=STEP, max_length=MAX_LEN, cl_stop=0.0)  # (max_angle 45)
     trace3d(field, seeds[:10], settings)  # compile once
-    t_vtk, t_ours = [], []
+    t_vtk, t_ours, c_vtk, c_ours = [], [], [], []
+    load0 = os.getloadavg()
     for _ in range(args.runs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         st.Modified()
         st.Update()
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         ours = trace3d(field, seeds, settings)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         t_vtk.append(t1 - t0)
         t_ours.append(t2 - t1)
+        c_vtk.append(c1 - c0)
+        c_ours.append(c2 - c1)
+    load1 = os.getloadavg()
     out = pv.wrap(st.GetOutput())
     rev_vtk = csr_reversals(vtk_lines(out))
     rev_ours = reversals(ours.points, ours.offsets)
@@ -102,6 +109,20 @@ def main() -> None:
     # vanishes (stagnation), so it traces fewer points for the same seeds
     pps = (ours.n_points / np.array(t_ours)) / (out.n_points / np.array(t_vtk))
     print(f"points per second: {pps.min():.1f}-{pps.max():.1f}x vtkStreamTracer's")
+    cpu = np.array(c_vtk) / np.array(c_ours)
+    ppc = (ours.n_points / np.array(c_ours)) / (out.n_points / np.array(c_vtk))
+    print(
+        "CPU ms per round: vtk " + " ".join(f"{1e3 * t:.0f}" for t in c_vtk)
+        + " | ours " + " ".join(f"{1e3 * t:.0f}" for t in c_ours)
+    )  # fmt: skip
+    print(
+        f"CPU time ratio  : {cpu.min():.1f}-{cpu.max():.1f}x, median {np.median(cpu):.1f}x; "
+        f"points per CPU-second {ppc.min():.1f}-{ppc.max():.1f}x, median {np.median(ppc):.1f}x"
+    )
+    print(
+        f"load average (1, 5, 15 min) before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
+        f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}; {os.cpu_count()} cores"
+    )
 
 
 if __name__ == "__main__":
