@@ -10,6 +10,7 @@ divided by the workers (no oversubscription).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import warnings
@@ -96,15 +97,39 @@ def _client(client: Any, workers: int | None):
     saved = os.environ.get("NUMBA_NUM_THREADS")
     os.environ["NUMBA_NUM_THREADS"] = str(threads)  # the worker processes inherit it
     try:
-        cluster = distributed.LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
-        )
+        with _forked_workers():
+            cluster = distributed.LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+            )
     finally:
         if saved is None:
             os.environ.pop("NUMBA_NUM_THREADS", None)
         else:
             os.environ["NUMBA_NUM_THREADS"] = saved
     return distributed.Client(cluster), cluster
+
+
+# what a task imports: a forkserver imports them once, and every worker starts with them
+WORKER_PRELOAD = ("numpy", "xarray", "scipy.spatial", "hyperseed_nb.batch",
+                  "hyperseed_nb.pipeline", "hyperseed_nb.seeding.placement")  # fmt: skip
+
+
+@contextlib.contextmanager
+def _forked_workers():
+    """Start the LocalCluster's worker processes from a forkserver that has imported the
+    package (where the platform has one). Spawned workers each imported it anew (3-4 s
+    per worker on a loaded 2-core machine, paid again for every worker), and took over
+    4 s to exit, so the nanny killed them at every close; forked ones exit at once."""
+    import multiprocessing
+
+    import dask
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        yield
+        return
+    multiprocessing.get_context("forkserver").set_forkserver_preload(list(WORKER_PRELOAD))
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        yield
 
 
 def process(
