@@ -23,7 +23,7 @@ from ..tracing import StopReason, TraceField, TraceSettings, trace_arrays
 
 REACH = 8.0  # l_s: how far an end may be carried on
 JOIN_ANGLE = 30.0  # degrees: ends met or joined must point at each other within this
-MIN_GAP = 0.25  # l_s: the closest an extension may come to another line (clutter: 0.25)
+MIN_GAP = 0.3  # l_s: the closest an extension may come to another line (clutter: 0.25)
 
 
 def _end_tangent(pts: np.ndarray, end: int, reach: float) -> np.ndarray:
@@ -182,6 +182,6 @@ def _clear(pts, tree, owner, own, kept, gap) -> bool:
             return False
     for other in kept:
         d = np.linalg.norm(pts[:, None, :] - other[None], axis=2)
-        if np.min(d) < gap:
+        if np.min(d) <= gap:
             return False
     return True
