@@ -155,7 +155,9 @@ def _arrival(pts, stop, near_edge, margin, centres, defect_reach, tip_tree, tips
     # a free end of another line within half a spacing of the extension, facing it as
     # join_ends asks: ahead of the extension, its own direction pointing back at it
     cos_max = math.cos(math.radians(JOIN_ANGLE))
-    for a, b in enumerate(tip_tree.query_ball_point(pts[:first], 0.5 * spacing)):
+    hits = tip_tree.query_ball_point(pts[:first], 0.5 * spacing)
+    for a in (a for a, b in enumerate(hits) if len(b) > (k in b)):  # (another end near)
+        b = hits[a]
         u = tangents[k] if a == 0 else pts[a] - pts[a - 1]
         u = u / max(float(np.linalg.norm(u)), 1e-300)
         others = []
