@@ -95,11 +95,12 @@ nb_execution_timeout = 900
 nb_execution_raise_on_error = True  # a notebook that fails fails the build
 nb_execution_in_temp = True  # notebooks that write files write them in a temp folder
 nb_execution_show_tb = True
-# the picture of a live explorer, not its widget (whose page would need a kernel or a CDN)
+# an explorer cell's kept copy (its interactive scene, text/html), not its widget (whose
+# page would need a kernel or a CDN)
 nb_mime_priority_overrides = [
     ("html", "application/vnd.jupyter.widget-view+json", None),
-    ("html", "image/png", 5),
 ]
+nb_ipywidgets_js = {}  # (so no page asks a CDN for the widget manager it does not use)
 nb_merge_streams = True
 
 # -- autodoc / autosummary / numpydoc ---------------------------------------------
