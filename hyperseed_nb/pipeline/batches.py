@@ -27,6 +27,10 @@ BATCH_BYTES = 64 * 2**20
 line the settings allow, the next ones from the points per seed so far)."""
 FIRST_BATCH = 4096
 """Seeds of the first batch (fewer when lines may be long)."""
+ONE_CALL = 4
+"""Seeds whose lines, even at their longest, take at most this many batches' bytes are
+traced in one call: the tracer's arrays are the result, with no copy (copying a million
+points into joined arrays cost half of a 1000-seed call)."""
 FREE_FRACTION = 0.8
 """The share of the free memory the lines may take (the rest is left to everything else)."""
 
@@ -96,6 +100,8 @@ def traced_in_batches(
         the free memory: naming how many seeds would.
     """
     n = len(index)
+    if n * longest * POINT_BYTES <= ONE_CALL * BATCH_BYTES:
+        return trace(index).renumbered(index)
     size = max(1, min(FIRST_BATCH, BATCH_BYTES // max(1, longest * POINT_BYTES)))
     first = trace(index[:size])
     if size >= n:
