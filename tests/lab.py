@@ -27,6 +27,21 @@ ARGS = [
 LIVE_VIEW = ".jp-OutputArea iframe:not([srcdoc])"  # the kernel's view, not its kept copy
 
 
+def require_browser(*modules: str) -> None:
+    """Skip (fail, with HYPERSEED_REQUIRE_BROWSER=1) without chromium or ``modules``."""
+    import importlib.util
+
+    import pytest
+
+    missing = [m for m in ("playwright", "PIL", *modules) if importlib.util.find_spec(m) is None]
+    if not os.path.exists(CHROMIUM):
+        missing.append("chromium (apt-get install chromium)")
+    if missing:
+        if os.environ.get("HYPERSEED_REQUIRE_BROWSER") == "1":
+            pytest.fail(f"browser test prerequisites missing: {missing}")
+        pytest.skip(f"browser test prerequisites missing: {missing}")
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -144,6 +159,39 @@ def launch(playwright):
     return playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
 
 
+def changed_percent(before: np.ndarray, after: np.ndarray) -> float:
+    """Percent of the pixels that changed by more than 40 levels in a channel (0 when the
+    pictures differ in size)."""
+    if before.shape != after.shape:
+        return 0.0
+    return float(np.mean(np.abs(after - before).max(-1) > 40) * 100)
+
+
+def changed_within(element, act, timeout: float = 60.0) -> float:
+    """Percent of ``element``'s pixels changed within ``timeout`` s of ``act()``
+    (screenshots every 2 s, until more than 1 % changed)."""
+    before = png_array(element.screenshot())
+    act()
+    deadline, moved = time.time() + timeout, 0.0
+    while time.time() < deadline and moved <= 1.0:
+        time.sleep(2)
+        moved = changed_percent(before, png_array(element.screenshot()))
+    return moved
+
+
+def drag_across(page, element, dx: float = 120, dy: float = 40) -> tuple[np.ndarray, np.ndarray]:
+    """The element's picture before and after a drag across its middle."""
+    before = png_array(element.screenshot())
+    box = element.bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + dx, cy + dy, steps=8)
+    page.mouse.up()
+    time.sleep(1)
+    return before, png_array(element.screenshot())
+
+
 def time_to_change(frame_el, act, timeout: float = 30.0, threshold: float = 0.5) -> float:
     """Seconds from ``act()`` until the view's pixels change (more than ``threshold``
     percent of them, by more than 40 levels); inf if they do not. Screenshots are taken
@@ -152,11 +200,7 @@ def time_to_change(frame_el, act, timeout: float = 30.0, threshold: float = 0.5)
     t0 = time.perf_counter()
     act()
     while time.perf_counter() - t0 < timeout:
-        now = png_array(frame_el.screenshot())
-        if (
-            now.shape == before.shape
-            and np.mean(np.abs(now - before).max(-1) > 40) * 100 > threshold
-        ):
+        if changed_percent(before, png_array(frame_el.screenshot())) > threshold:
             return time.perf_counter() - t0
     return float("inf")
 

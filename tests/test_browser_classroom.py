@@ -6,26 +6,22 @@ HYPERSEED_REQUIRE_BROWSER=1."""
 
 from __future__ import annotations
 
-import os
-
 import pytest
 
-from .lab import drag, launch, notebook, open_and_run, start_lab, stop, time_to_change, type_into
+from .lab import (
+    drag,
+    launch,
+    notebook,
+    open_and_run,
+    require_browser,
+    start_lab,
+    stop,
+    time_to_change,
+    type_into,
+    wait_idle,
+)  # fmt: skip
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
-
-
-def _require():
-    from .lab import CHROMIUM
-
-    missing = [m for m in ("playwright", "jupyterlab", "jupyter_server_proxy", "PIL")
-               if __import__("importlib").util.find_spec(m) is None]  # fmt: skip
-    if not os.path.exists(CHROMIUM):
-        missing.append("chromium (apt-get install chromium)")
-    if missing:
-        if os.environ.get("HYPERSEED_REQUIRE_BROWSER") == "1":
-            pytest.fail(f"browser test prerequisites missing: {missing}")
-        pytest.skip(f"browser test prerequisites missing: {missing}")
 
 
 SLIDER_TRACKS = """() => [...document.querySelectorAll('.jp-OutputArea .widget-slider')]
@@ -52,8 +48,6 @@ def run_3d(tmp_path, mode: str) -> dict:
         with sync_playwright() as p:
             browser = launch(p)
             page, el, errors = open_and_run(browser, port, token, "e3.ipynb")
-            from .lab import wait_idle
-
             wait_idle(page, 120_000)
             texts = page.locator(".jp-OutputArea-output").all_inner_texts()
             out = [t for t in texts if t.strip().endswith(("client", "server"))]
@@ -75,7 +69,7 @@ def run_3d(tmp_path, mode: str) -> dict:
 
 @pytest.mark.parametrize("mode", ["server", "client"])
 def test_the_3d_explorer_in_a_classroom(tmp_path, mode):
-    _require()
+    require_browser("jupyterlab", "jupyter_server_proxy")
     r = run_3d(tmp_path, mode)
     print(r)
     assert r["mode"] == mode and "/proxy/" in r["src"], r

@@ -20,10 +20,10 @@ import pytest
 import hyperseed_nb as hs
 from hyperseed_nb import datasets
 
+from .lab import ROOT, changed_percent, drag_across, launch, require_browser
+
 pytest.importorskip("pyvista")
 pytest.importorskip("trame_vtk")
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _scene(page: str) -> dict:
@@ -76,36 +76,15 @@ def test_3d_colour_bars_keep_their_own_places():
 
 
 # ------------------------------------------------------------------ in a real browser
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-ARGS = [
-    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]  # fmt: skip
-
-
-def _browser_or_skip():
-    import os
-
-    if not os.path.exists(CHROMIUM):
-        if os.environ.get("HYPERSEED_REQUIRE_BROWSER") == "1":
-            pytest.fail("chromium missing (apt-get install chromium)")
-        pytest.skip("chromium missing")
-    pytest.importorskip("playwright")
-
-
 def _drag_offline(path: Path, selector: str | None = None) -> dict:
     """Open ``path`` from disk with every non-local request refused; drag the scene.
     Returns what was refused, console errors, the share of non-white pixels and the share
     of pixels a drag changed."""
-    from PIL import Image
     from playwright.sync_api import sync_playwright
-
-    def shot(el) -> np.ndarray:
-        return np.asarray(Image.open(io.BytesIO(el.screenshot())).convert("RGB"), float)
 
     out = {"refused": [], "errors": []}
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+        browser = launch(p)
         page = browser.new_page(viewport={"width": 1100, "height": 900})
 
         def route(r):
@@ -126,18 +105,10 @@ def _drag_offline(path: Path, selector: str | None = None) -> dict:
         frame.locator("canvas").first.wait_for(timeout=60_000)
         el.scroll_into_view_if_needed()
         time.sleep(2)
-        before = shot(el)
-        box = el.bounding_box()
-        cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-        page.mouse.move(cx, cy)
-        page.mouse.down()
-        page.mouse.move(cx + 120, cy + 40, steps=8)
-        page.mouse.up()
-        time.sleep(1)
-        after = shot(el)
+        before, after = drag_across(page, el)
         browser.close()
     out["filled"] = float(np.mean(before.sum(-1) < 3 * 235))
-    out["dragged"] = float(np.mean(np.abs(after - before).max(-1) > 40))
+    out["dragged"] = changed_percent(before, after) / 100
     return out
 
 
@@ -145,7 +116,7 @@ def _drag_offline(path: Path, selector: str | None = None) -> dict:
 @pytest.mark.browser
 @pytest.mark.parametrize("which", ["2d", "3d"])
 def test_a_figure_page_turns_on_a_drag_with_no_network(which, disk, tmp_path):
-    _browser_or_skip()
+    require_browser()
     ds = disk if which == "2d" else datasets.quench3d()
     fig = hs.plot(ds, window_size=(420, 420))
     png = fig.to_numpy().astype(float)
@@ -161,7 +132,7 @@ def test_a_figure_page_turns_on_a_drag_with_no_network(which, disk, tmp_path):
 @pytest.mark.slow
 @pytest.mark.browser
 def test_an_nbconvert_export_keeps_the_explorer_scene(tmp_path):
-    _browser_or_skip()
+    require_browser()
     nb = tmp_path / "01_quickstart.ipynb"
     shutil.copy(ROOT / "notebooks" / "01_quickstart.ipynb", nb)
     subprocess.run(

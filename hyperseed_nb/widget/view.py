@@ -388,8 +388,8 @@ class TrameView:
         try:
             import asyncio
 
-            loop = asyncio.get_event_loop()
-        except RuntimeError:  # no loop (a script): now
+            loop = asyncio.get_running_loop()  # (a kernel runs cells and callbacks in one)
+        except RuntimeError:  # no running loop (a script): now
             self._kept.update(self.kept_scene(), raw=True)
             return
         handle = getattr(self, "_kept_timer", None)
